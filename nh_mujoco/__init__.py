@@ -2,10 +2,19 @@
 
 Architecture (imports flow one way, left to right):
   kinematics  (models, chained forms)  <-  controllers  <-  ideal (simulator)  <-  api / cli / results
-The physics side (servo layer, MuJoCo runner, comparison) builds on these and is never imported by them.
+The physics side (servo layer, MuJoCo runner, comparison, rendering, studies) builds on these and is
+never imported by them.
 """
 
+import os as _os
+import sys as _sys
+
 __version__ = "0.1.0"
+
+# MuJoCo reads MUJOCO_GL once, when it is first imported: off-screen EGL unless the user chose a
+# backend (headless machines have no display for GLFW). nh_mujoco.rendering falls back to OSMesa.
+if _sys.platform.startswith("linux"):
+    _os.environ.setdefault("MUJOCO_GL", "egl")
 
 
 def simulate(*args, **kwargs):

@@ -28,6 +28,9 @@ from nh_mujoco.kinematics.base import make_params
 from nh_mujoco.kinematics.chained import get_chained
 
 BACKENDS = ("kinematic", "mujoco")
+RUN_FORMAT = 1
+"""Layout version of run directories (``format`` in run.json and comparison.json); readers such as
+``nh-mujoco render`` refuse another version with a message."""
 
 # PhysicsOptions fields settable by --set (the servo limits and MJCF parameters are settable too)
 PHYSICS_SCALARS = ("timestep", "integrator", "latency", "seed", "settle_time", "engine", "threads")
@@ -79,6 +82,12 @@ class Run:
 
     config: dict[str, Any]
     result: BatchResult
+    recorder: Any = None     # physics.StateRecorder: the full MuJoCo states (record_states=...)
+    reference: "Run | None" = None   # the ideal kinematic run of the same law and q0 (with_reference)
+
+    def states(self, i: int = 0):
+        """Recorded MuJoCo states of run ``i`` (:class:`~nh_mujoco.physics.RecordedStates`), or None."""
+        return None if self.recorder is None else self.recorder.states(i)
 
     def run(self, i: int = 0) -> RunResult:
         return self.result.run(i)
@@ -98,8 +107,13 @@ class Run:
         cfg["q0"] = self.result.q[i, 0].tolist()
         if cfg.get("q0_chained") is not None:
             cfg["q0_chained"] = np.atleast_2d(cfg["q0_chained"])[i].tolist()
-        return {"config": cfg, "versions": versions(), "status": r.status, "stop_reason": r.stop_reason,
-                "t_stop": r.t_stop, "metrics": r.metrics}
+        out = {"format": RUN_FORMAT, "config": cfg, "versions": versions(), "status": r.status,
+               "stop_reason": r.stop_reason, "t_stop": r.t_stop, "metrics": r.metrics}
+        if self.reference is not None:
+            ref = self.reference.run(i)
+            out["ideal"] = {"status": ref.status, "stop_reason": ref.stop_reason, "t_stop": ref.t_stop,
+                            "final_error_norm": ref.metrics["final_error_norm"]}
+        return out
 
     def save(self, out, i: int = 0, *, force: bool = False):
         from nh_mujoco import results
@@ -110,7 +124,7 @@ def simulate(vehicle: str, controller: str, q0: Any = None, *, q0_chained: Any =
              overrides: Mapping[str, Any] | None = None, gains: Mapping[str, Any] | None = None,
              model_params: Mapping[str, Any] | None = None, backend: str = "kinematic",
              friction: float | None = None, noise_std: Mapping[str, float] | None = None,
-             **options: Any) -> Run:
+             record_states: float | None = None, with_reference: bool = False, **options: Any) -> Run:
     """Run ``controller`` on ``vehicle`` from ``q0`` (physical order) or ``q0_chained``.
 
     ``backend``: ``"kinematic"`` (the ideal model) or ``"mujoco"`` (the MJCF vehicle through the
@@ -119,6 +133,11 @@ def simulate(vehicle: str, controller: str, q0: Any = None, *, q0_chained: Any =
     parameters and, for MuJoCo, servo limits, MJCF parameters and physics options; ``gains`` /
     ``model_params`` give the first two explicitly.  Remaining keyword arguments are
     :class:`~nh_mujoco.ideal.SimOptions` fields.
+
+    ``record_states``: for the MuJoCo backend, record the full MuJoCo state at this rate [Hz] or
+    faster (``run.states(i)``, saved as ``states.npz``: what ``nh-mujoco render`` replays).
+    ``with_reference``: for the MuJoCo backend, also run the ideal kinematic loop of the same law,
+    gains and q0 (``run.reference``, saved as ``trajectory_ideal.csv``: the ghost of a video).
     """
     model = get_model(vehicle)
     cls = controller_class(controller, vehicle)
@@ -148,11 +167,18 @@ def simulate(vehicle: str, controller: str, q0: Any = None, *, q0_chained: Any =
         q0 = cf.from_chained(xc2, params)
     opt = SimOptions.from_kwargs(**options)
     ctrl = cls(gains=gains_obj, model_params=params)
-    physics = None
+    physics = recorder = reference = None
+    if (record_states is not None or with_reference) and backend != "mujoco":
+        raise errors.BadParameterError("record_states and with_reference need backend 'mujoco' (an ideal run's "
+                                       "trajectory is its whole state)")
     if backend == "mujoco":
+        from nh_mujoco.physics.record import StateRecorder
         from nh_mujoco.physics.runner import simulate_physics
         physics = physics_options(vehicle, groups, friction=friction, noise_std=noise_std)
-        result = simulate_physics(ctrl, q0, options=opt, physics=physics)
+        recorder = None if record_states is None else StateRecorder(record_states)
+        if with_reference:   # first: it is cheap and checks q0 (singular sets) before MuJoCo runs
+            reference = simulate(vehicle, controller, q0, gains=g, model_params=mp, **options)
+        result = simulate_physics(ctrl, q0, options=opt, physics=physics, recorder=recorder)
     else:
         result = simulate_ideal(ctrl, q0, options=opt)
     config = {
@@ -170,7 +196,7 @@ def simulate(vehicle: str, controller: str, q0: Any = None, *, q0_chained: Any =
         "state_names": list(model.state_names),
         "input_names": list(model.input_names),
     }
-    return Run(config, result)
+    return Run(config, result, recorder, reference)
 
 
 def physics_options(vehicle: str, groups: Mapping[str, Mapping[str, Any]], *, friction=None, noise_std=None):

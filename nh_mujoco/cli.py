@@ -1,4 +1,4 @@
-"""``nh-mujoco`` command line: ``run``, ``compare`` and ``list``.
+"""``nh-mujoco`` command line: ``run``, ``compare``, ``render`` and ``list``.
 
 Bad input exits with code 2 and one line naming the bad value and what is
 allowed; no output directory is left behind.
@@ -10,6 +10,8 @@ import argparse
 import json
 import math
 import sys
+
+import numpy as np
 
 from nh_mujoco import errors
 
@@ -64,6 +66,18 @@ def _add_run_arguments(r: argparse.ArgumentParser, *, backend: bool) -> None:
     r.add_argument("--friction", help="ground friction mu (MuJoCo; default: the model's 1.0)")
     r.add_argument("--out", required=True, help="output directory (must not exist or be empty)")
     r.add_argument("--force", action="store_true", help="replace a non-empty --out")
+    r.add_argument("--record-states", action="store_true",
+                   help="record the full MuJoCo state (states.npz) for `nh-mujoco render` (implied by --video)")
+
+
+def _add_video_arguments(r: argparse.ArgumentParser) -> None:
+    g = r.add_argument_group("video")
+    g.add_argument("--camera", default="tracking", help="tracking (follows the vehicle, default) or overhead (fixed)")
+    g.add_argument("--width", default="640", help="frame width [px], even (default 640)")
+    g.add_argument("--height", default="480", help="frame height [px], even (default 480)")
+    g.add_argument("--fps", default="30", help="frames per second (default 30)")
+    g.add_argument("--speed", default="1", help="simulated seconds per video second (default 1)")
+    g.add_argument("--shadows", action="store_true", help="shadows, reflections, fine tessellation (slower)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -72,9 +86,20 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     r = sub.add_parser("run", help="one closed-loop run; writes trajectory.csv, run.json, plot.png")
     _add_run_arguments(r, backend=True)
+    r.add_argument("--video", nargs="?", const="", metavar="FILE.mp4",
+                   help="also render an mp4 (default: OUT/video.mp4); a MuJoCo run shows the ideal run as a ghost")
+    _add_video_arguments(r)
     c = sub.add_parser("compare", help="MuJoCo run vs the ideal references: comparison.json, error budget, "
-                                       "overlay plots")
+                                       "overlay plots, report.md")
     _add_run_arguments(c, backend=False)
+    c.add_argument("--video", action="store_true", help="also render OUT/video.mp4 (linked from report.md)")
+    _add_video_arguments(c)
+    v = sub.add_parser("render", help="render the video of a saved run or comparison directory (replays its "
+                                      "recorded MuJoCo states; never re-runs the controller)")
+    v.add_argument("run_dir", metavar="RUN_DIR", help="output directory of `nh-mujoco run` or `nh-mujoco compare`")
+    v.add_argument("--out", help="mp4 path (default: RUN_DIR/video.mp4)")
+    v.add_argument("--force", action="store_true", help="replace an existing video")
+    _add_video_arguments(v)
     lst = sub.add_parser("list", help="vehicles and controllers with their parameters")
     lst.add_argument("--json", action="store_true", help="machine-readable output")
     return p
@@ -93,18 +118,86 @@ def _common(a) -> dict:
         tol=_number(a.tol, "--tol"))
 
 
+def _integer(text: str, flag: str) -> int:
+    x = _number(text, flag)
+    if not math.isfinite(x) or x != int(x):
+        raise errors.BadParameterError(f"{flag} must be an integer, got {text!r}")
+    return int(x)
+
+
+def _video_options(a):
+    """VideoOptions from the video flags, validated (before anything runs)."""
+    from nh_mujoco.rendering import VideoOptions
+    opt = VideoOptions(width=_integer(a.width, "--width"), height=_integer(a.height, "--height"),
+                       fps=_number(a.fps, "--fps"), speed=_number(a.speed, "--speed"), camera=a.camera,
+                       shadows=a.shadows, progress=sys.stderr.isatty())
+    opt.validate()
+    return opt
+
+
+def _preflight_video(vehicle: str, opt) -> None:
+    """Fail before the run, not after it: a vehicle with a MuJoCo model and a working OpenGL."""
+    from nh_mujoco.physics import LAYOUTS
+    from nh_mujoco.rendering import gl
+    if vehicle not in LAYOUTS:
+        raise errors.BadParameterError(f"--video needs a vehicle with a MuJoCo model ({', '.join(LAYOUTS)}); "
+                                       f"{vehicle!r} is a kinematic plant")
+    gl.check()
+
+
+def _record_rate(a, opt) -> float | None:
+    from nh_mujoco.physics.record import DEFAULT_RATE
+    if opt is not None:
+        return opt.fps * opt.speed
+    return DEFAULT_RATE if a.record_states else None
+
+
+def _render_saved(run_dir, video, opt, *, force: bool = False) -> int:
+    """Render the video of a saved directory; a failure keeps the saved results and says how to retry."""
+    from pathlib import Path
+    from nh_mujoco.rendering import load_replay, render_video
+    try:
+        info = render_video(load_replay(run_dir), video, opt, force=force)
+    except errors.NhMujocoError as exc:
+        msg = str(exc).replace("\n", " ")
+        print(f"nh-mujoco: error: the results are saved in {run_dir}/, but the video failed: {msg}; "
+              f"render it again with: nh-mujoco render {run_dir}", file=sys.stderr)
+        return 2
+    if (Path(run_dir) / "comparison.json").is_file() and Path(video).resolve() == (Path(run_dir) / "video.mp4").resolve():
+        from nh_mujoco.comparison.report import write_report
+        write_report(run_dir)
+    print(f"wrote {info['path']}: {info['frames']} frames, {info['duration']:.2f} s at {info['fps']:g} fps "
+          f"({info['seconds']:.1f} s to render)")
+    return 0
+
+
 def _cmd_run(a) -> int:
+    from pathlib import Path
     from nh_mujoco import api, results
+    from nh_mujoco.rendering import check_video_path
     kw = _common(a)
-    # check the output location before spending time on the run
+    # check the output location (and the video's) before spending time on the run
     final = results.check_out(a.out, force=a.force)
+    opt = video = None
+    if a.video is not None:
+        opt = _video_options(a)
+        video = check_video_path(a.video, force=a.force) if a.video else final / "video.mp4"
+        _preflight_video(a.vehicle, opt)
+    mujoco_backend = a.backend == "mujoco"
+    if a.record_states and not mujoco_backend:
+        raise errors.BadParameterError("--record-states needs --backend mujoco (an ideal run's trajectory is its "
+                                       "whole state)")
     run = api.simulate(
         a.vehicle, a.controller, backend=a.backend, mode=a.mode,
-        noise_std={k: _number(v, f"--noise {k}") for k, v in _overrides(a.noise, "--noise").items()}, **kw)
+        noise_std={k: _number(v, f"--noise {k}") for k, v in _overrides(a.noise, "--noise").items()},
+        record_states=_record_rate(a, opt) if mujoco_backend else None,
+        with_reference=mujoco_backend and opt is not None, **kw)
     path = run.save(final, force=a.force)
     r = run.run(0)
     print(f"{a.controller} on {a.vehicle}: {r.status} ({r.stop_reason}); "
           f"final |q - q*| = {r.metrics['final_error_norm']:.4g}; wrote {path}/")
+    if opt is not None:
+        return _render_saved(path, Path(video), opt, force=a.force)
     return 0
 
 
@@ -113,13 +206,33 @@ def _cmd_compare(a) -> int:
     from nh_mujoco.comparison import compare
     kw = _common(a)
     final = results.check_out(a.out, force=a.force)
-    cmp = compare(a.vehicle, a.controller, **kw)
+    opt = _video_options(a) if a.video else None
+    if opt is not None:
+        _preflight_video(a.vehicle, opt)
+    cmp = compare(a.vehicle, a.controller, record_states=_record_rate(a, opt), **kw)
     path = cmp.save(final, force=a.force)
     m = cmp.metrics
     print(f"{a.controller} on {a.vehicle}: ideal {m['status']['b']}, MuJoCo {m['status']['e']}; "
           f"max position deviation {m['physics_vs_ideal']['max_position_deviation']:.4g} m; wrote {path}/")
     print(cmp.budget_table())
+    if opt is not None:
+        return _render_saved(path, path / "video.mp4", opt)
     return 0
+
+
+def _cmd_render(a) -> int:
+    from pathlib import Path
+    from nh_mujoco.rendering import check_video_path, load_replay
+    opt = _video_options(a)
+    replay = load_replay(a.run_dir)        # checks the directory before any OpenGL
+    out = Path(a.out) if a.out else Path(a.run_dir) / "video.mp4"
+    check_video_path(out, force=a.force)
+    if replay.states is not None and len(replay.states.t) > 1:
+        rate = 1.0 / float(np.median(np.diff(replay.states.t)))
+        if rate < opt.fps * opt.speed * (1 - 1e-6):
+            print(f"note: the states were recorded at {rate:.4g} Hz, below fps x speed = {opt.fps * opt.speed:g} Hz: "
+                  f"some frames repeat a state", file=sys.stderr)
+    return _render_saved(a.run_dir, out, opt, force=a.force)
 
 
 def _cmd_list(a) -> int:
@@ -146,7 +259,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return {"run": _cmd_run, "compare": _cmd_compare, "list": _cmd_list}[args.command](args)
+        return {"run": _cmd_run, "compare": _cmd_compare, "render": _cmd_render,
+                "list": _cmd_list}[args.command](args)
     except errors.NhMujocoError as exc:
         msg = str(exc).replace("\n", " ")
         print(f"nh-mujoco: error: {msg}", file=sys.stderr)

@@ -1,4 +1,5 @@
-"""Run outputs: ``trajectory.csv``, ``run.json`` and ``plot.png``, written atomically.
+"""Run outputs: ``trajectory.csv``, ``run.json`` and ``plot.png`` (and, for a MuJoCo run that recorded
+them, ``states.npz`` and the ideal reference ``trajectory_ideal.csv``), written atomically.
 
 Files are written into a temporary sibling directory and renamed into place at
 the end, so a failed run never leaves a partial output directory.
@@ -108,8 +109,15 @@ def write_run(out, run, i: int = 0, *, force: bool = False) -> Path:
     try:
         r = run.run(i)
         write_trajectory_csv(tmp / "trajectory.csv", r)
+        files = ["trajectory.csv", "run.json", "plot.png"]
+        if run.reference is not None:
+            write_trajectory_csv(tmp / "trajectory_ideal.csv", run.reference.run(i))
+            files.append("trajectory_ideal.csv")
+        if run.recorder is not None:
+            run.states(i).save(tmp / "states.npz")
+            files.append("states.npz")
         record = run.record(i)
-        record["files"] = ["trajectory.csv", "run.json", "plot.png"]
+        record["files"] = files
         (tmp / "run.json").write_text(json.dumps(to_jsonable(record), indent=2, allow_nan=False) + "\n")
         plotting.plot_run(r, tmp / "plot.png", title=f"{run.config['controller']} on {run.config['vehicle']}")
         return commit_out(final, tmp)

@@ -7,7 +7,8 @@ import sys
 from pathlib import Path
 
 PKG = Path(__file__).resolve().parents[1] / "nh_mujoco"
-LAYERS = {"kinematics": 0, "controllers": 1, "ideal": 2, "servo": 3, "physics": 4}
+LAYERS = {"kinematics": 0, "controllers": 1, "ideal": 2, "servo": 3, "physics": 4, "comparison": 5, "rendering": 5,
+          "studies": 6}
 
 
 def test_kinematic_side_does_not_load_mujoco():

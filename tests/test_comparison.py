@@ -3,6 +3,7 @@ fitted lag reproduces the servo's step response, the outputs, and bad input.
 """
 
 from __future__ import annotations
+import importlib.metadata
 
 import dataclasses
 import json
@@ -236,7 +237,7 @@ def test_save_writes_comparison_json_and_pngs(cmp_discontinuous, tmp_path):
     out = cmp_discontinuous.save(tmp_path / "cmp")
     assert sorted(p.name for p in out.iterdir()) == sorted(["comparison.json", "overlay.png", "states.png",
                                                             "lag_fit.png", "trajectory_ideal.csv",
-                                                            "trajectory_physics.csv"])
+                                                            "trajectory_physics.csv", "report.md"])
     rec = json.loads((out / "comparison.json").read_text())
     assert set(rec) >= {"config", "versions", "stages", "budget", "metrics", "lag_fit", "files"}
     cfg = rec["config"]
@@ -244,7 +245,7 @@ def test_save_writes_comparison_json_and_pngs(cmp_discontinuous, tmp_path):
     assert cfg["runs"]["ideal"]["config"]["backend"] == "kinematic"
     phys = cfg["runs"]["physics"]["config"]
     assert phys["backend"] == "mujoco" and phys["physics"]["servo"]["speed"] == 2.0
-    assert rec["versions"]["mujoco"] == "4.0.1"
+    assert rec["versions"]["mujoco"] == importlib.metadata.version("mujoco")
     assert [row["key"] for row in rec["budget"]] == list(STAGE_KEYS)
     assert rec["budget"][0]["vs_previous"] is None
     assert rec["budget"][4]["vs_previous"]["max_position_deviation"] == pytest.approx(

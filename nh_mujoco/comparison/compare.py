@@ -50,7 +50,7 @@ STAGE_KEYS = ("a", "b", "c", "d", "e")
 FINE_FACTOR = 10
 """Stage (a) of a discontinuous law: the sampled loop at ``dt / FINE_FACTOR``."""
 FILES = ("comparison.json", "trajectory_ideal.csv", "trajectory_physics.csv", "overlay.png", "states.png",
-         "lag_fit.png")
+         "lag_fit.png", "report.md")
 
 
 @dataclasses.dataclass
@@ -112,6 +112,7 @@ class Comparison:
     budget: list[dict[str, Any]]
     metrics: dict[str, Any]
     lag: LagFit
+    states: Any = None     # physics.RecordedStates of the MuJoCo run (compare(record_states=...))
 
     @property
     def model(self):
@@ -119,29 +120,19 @@ class Comparison:
 
     def record(self) -> dict[str, Any]:
         """The comparison.json content."""
-        return {"config": self.config, "versions": api.versions(),
+        return {"format": api.RUN_FORMAT, "config": self.config, "versions": api.versions(),
                 "stages": [s.summary() | {"config": s.config} for s in self.stages.values()],
                 "budget": self.budget, "metrics": self.metrics, "lag_fit": self.lag.record(),
-                "files": list(FILES)}
+                "files": list(FILES) + (["states.npz"] if self.states is not None else [])}
 
     def budget_table(self) -> str:
         """The budget as a Markdown table (position deviations in m)."""
-        def cell(dev, key, fmt=".3g"):
-            return "—" if dev is None else format(dev[key], fmt)
-
-        lines = ["| stage | status | final ‖q−q*‖ | max position dev. vs previous [m] | max state dev. vs previous "
-                 "| max position dev. vs (a) [m] | compared until [s] |",
-                 "|---|---|---|---|---|---|---|"]
-        for row in self.budget:
-            prev, first = row["vs_previous"], row["vs_a"]
-            lines.append(f"| {row['label']} | {row['status']} | {row['final_error_norm']:.3g} | "
-                         f"{cell(prev, 'max_position_deviation')} | {cell(prev, 'max_state_deviation')} | "
-                         f"{cell(first, 'max_position_deviation')} | {cell(prev, 'compared_until', '.4g')} |")
-        return "\n".join(lines)
+        return budget_markdown(self.budget)
 
     def save(self, out, *, force: bool = False) -> Path:
-        """Write ``comparison.json`` and the PNGs to directory ``out`` (atomically, as ``Run.save``)."""
-        from nh_mujoco.comparison import plots
+        """Write ``comparison.json``, both trajectories, the PNGs, ``states.npz`` (when recorded) and
+        ``report.md`` to directory ``out`` (atomically, as ``Run.save``)."""
+        from nh_mujoco.comparison import plots, report
         final, tmp = results.prepare_out(out, force=force)
         try:
             text = json.dumps(results.to_jsonable(self.record()), indent=2, allow_nan=False)
@@ -151,10 +142,30 @@ class Comparison:
             plots.plot_overlay(self, tmp / "overlay.png")
             plots.plot_states(self, tmp / "states.png")
             plots.plot_lag_fit(self.lag, tmp / "lag_fit.png")
+            if self.states is not None:
+                self.states.save(tmp / "states.npz")
+            report.write_report(tmp)
             return results.commit_out(final, tmp)
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
+
+
+def budget_markdown(budget: list[dict[str, Any]]) -> str:
+    """Budget rows (``Comparison.budget`` or comparison.json's ``budget``) as a Markdown table."""
+    def cell(dev, key, fmt=".3g"):
+        return "—" if dev is None or dev.get(key) is None else format(dev[key], fmt)
+
+    lines = ["| stage | status | final ‖q−q*‖ | max position dev. vs previous [m] | max state dev. vs previous "
+             "| max position dev. vs (a) [m] | compared until [s] |",
+             "|---|---|---|---|---|---|---|"]
+    for row in budget:
+        prev, first = row["vs_previous"], row["vs_a"]
+        err = row["final_error_norm"]
+        lines.append(f"| {row['label']} | {row['status']} | {'—' if err is None else format(err, '.3g')} | "
+                     f"{cell(prev, 'max_position_deviation')} | {cell(prev, 'max_state_deviation')} | "
+                     f"{cell(first, 'max_position_deviation')} | {cell(prev, 'compared_until', '.4g')} |")
+    return "\n".join(lines)
 
 
 def _on_grid(r: RunResult, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
@@ -172,7 +183,8 @@ def _stage(key, name, label, description, r: RunResult, dt: float, n: int, confi
 
 def compare(vehicle: str, controller: str, q0: Any = None, *, q0_chained: Any = None,
             overrides: Mapping[str, Any] | None = None, friction: float | None = None,
-            t_final: float, dt: float, lag_tau: Mapping[str, float] | None = None, **options: Any) -> Comparison:
+            t_final: float, dt: float, lag_tau: Mapping[str, float] | None = None,
+            record_states: float | None = None, **options: Any) -> Comparison:
     """Run ``controller`` on ``vehicle`` from ``q0`` (physical order; or ``q0_chained``) in the five stages
     of the error budget (module docstring) and compare them.
 
@@ -180,7 +192,8 @@ def compare(vehicle: str, controller: str, q0: Any = None, *, q0_chained: Any = 
     parameters, servo limits, MJCF and physics parameters; each stage uses those that apply to it);
     ``friction``: ground mu of the MuJoCo run; ``t_final``, ``dt``: horizon and control period [s]
     (``dt`` an integer multiple of the physics timestep); ``lag_tau``: {input: tau [s]} for stage (d)
-    instead of the fitted lag; further keyword arguments are :class:`~nh_mujoco.ideal.SimOptions`
+    instead of the fitted lag; ``record_states``: record the MuJoCo run's full state at this rate [Hz]
+    or faster (``Comparison.states``, saved as ``states.npz`` for videos); further keyword arguments are :class:`~nh_mujoco.ideal.SimOptions`
     fields (``substeps``, ``tol``, ...) for every stage (``mode`` is set per stage).
 
     Raises typed errors (subclasses of ``ValueError``) for bad input before any MuJoCo run: unknown
@@ -212,7 +225,7 @@ def compare(vehicle: str, controller: str, q0: Any = None, *, q0_chained: Any = 
     run_b = api.simulate(vehicle, controller, q0, q0_chained=q0_chained, t_final=t_final, dt=dt, **ideal_kw)
     q0_phys = run_b.result.q[0, 0].copy()
     run_e = api.simulate(vehicle, controller, q0, q0_chained=q0_chained, overrides=overrides, friction=friction,
-                         backend="mujoco", t_final=t_final, dt=dt, **options)
+                         backend="mujoco", t_final=t_final, dt=dt, record_states=record_states, **options)
     # smoothness is a property of the configured law (e.g. aicardi with a goal tolerance is not smooth)
     smooth = make_controller(controller, vehicle, gains=groups["gains"], model_params=groups["model"]).smooth
     if smooth:
@@ -302,4 +315,4 @@ def compare(vehicle: str, controller: str, q0: Any = None, *, q0_chained: Any = 
         "stage_a": "continuous" if smooth else f"sampled at dt/{FINE_FACTOR}",
         "runs": {"ideal": run_b.record(), "physics": run_e.record()},
     }
-    return Comparison(config, stages, budget, metrics, lag)
+    return Comparison(config, stages, budget, metrics, lag, run_e.states(0))

@@ -21,6 +21,8 @@ from nh_mujoco.physics.models import (
     scene_path,
     vehicle_of,
 )
+from nh_mujoco.physics.record import RecordedStates, StateRecorder
 
 __all__ = ["LAYOUTS", "MODELS_DIR", "PHYSICS_PARAMETERS", "VEHICLES", "Layout", "MjcfError", "geometry", "layout",
-           "load_model", "load_spec", "parameter_names", "scene_path", "vehicle_of"]
+           "load_model", "load_spec", "parameter_names", "scene_path", "vehicle_of",
+           "RecordedStates", "StateRecorder"]

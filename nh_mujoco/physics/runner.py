@@ -41,6 +41,7 @@ from nh_mujoco.controllers.base import Controller
 from nh_mujoco.ideal.sim import (BatchResult, SimOptions, assemble_result, check_not_singular, check_q0,
                                  hold_last_command, mark_singular, singular_sets_of)
 from nh_mujoco.physics.models import LAYOUTS, load_spec, parameter_names
+from nh_mujoco.physics.record import StateRecorder
 from nh_mujoco.physics.state import VehicleState, WheelContacts, add_contact_sensors, servo_plant
 from nh_mujoco.servo import Servo, ServoLimits, make_servo
 
@@ -136,6 +137,10 @@ def steps_per_period(dt: float, timestep: float) -> int:
 def build_model(vehicle: str, physics: PhysicsOptions, model_params: Any = None) -> mujoco.MjModel:
     """The MuJoCo model of ``vehicle`` for ``physics``: ``load_spec`` with the controller's lengths,
     the friction and overrides; timestep and integrator; one contact sensor per wheel."""
+    return _build(vehicle, physics, model_params)[0]
+
+
+def _build(vehicle: str, physics: PhysicsOptions, model_params: Any = None) -> tuple[mujoco.MjModel, mujoco.MjSpec]:
     lengths = dataclasses.asdict(model_params) if model_params is not None else {}
     for key in physics.model_overrides:
         if key in lengths:
@@ -155,7 +160,7 @@ def build_model(vehicle: str, physics: PhysicsOptions, model_params: Any = None)
             f"physics timestep ({physics.timestep:g}) must be <= half the contact time constant "
             f"(solref {floor_tc:g}); MuJoCo would silently soften the contact to 2 * timestep: "
             f"lower the timestep or raise solref")
-    return model
+    return model, spec
 
 
 # --- engines: N simulations of one model -----------------------------------------------------------
@@ -306,11 +311,14 @@ def _warning_names(counts: np.ndarray) -> str:
 
 
 def simulate_physics(ctrl: Controller, q0: Any, *, options: SimOptions | None = None,
-                     physics: PhysicsOptions | None = None) -> BatchResult:
+                     physics: PhysicsOptions | None = None, recorder: StateRecorder | None = None) -> BatchResult:
     """Closed loop of ``ctrl`` on the MuJoCo model of its vehicle from ``q0`` ((n,) or (N, n), physical order).
 
     ``options``: horizon, ``dt`` (the control period), verdict tolerances (``SimOptions.substeps`` is
     not used: MuJoCo steps at ``physics.timestep``; ``mode`` must be ``sampled``).
+    ``recorder``: a :class:`~nh_mujoco.physics.record.StateRecorder` that receives the full MuJoCo
+    state (qpos, qvel) of every run from t = 0 at its rate (for replay and video); the results do not
+    depend on it.
 
     Raises typed errors (subclasses of ``ValueError``) for bad input: options out of range, ``dt`` not
     an integer multiple of the timestep, ``q0`` not finite, of the wrong shape, in a singular set, or
@@ -329,7 +337,7 @@ def simulate_physics(ctrl: Controller, q0: Any, *, options: SimOptions | None = 
     q0 = check_q0(kin, q0)
     check_not_singular(ctrl, q0)
 
-    model = build_model(kin.name, phy, ctrl.model_params)
+    model, spec = _build(kin.name, phy, ctrl.model_params)
     reader, contacts = VehicleState(model), WheelContacts(model)
     servo = make_servo(servo_plant(model), phy.servo)
     N, K, n, m = len(q0), opt.n_samples, kin.n, kin.m
@@ -370,6 +378,11 @@ def simulate_physics(ctrl: Controller, q0: Any, *, options: SimOptions | None = 
         reason[i] = f"{why} while settling the initial state on the ground"
         active[i] = False
     warn0 = engine.warnings()
+    chunks = [nstep]
+    if recorder is not None:
+        recorder.start(kin.name, spec.to_xml())
+        recorder.append(0.0, engine.get("qpos"), engine.get("qvel"))
+        chunks = recorder.chunks(nstep, phy.timestep)
     ctrl.reset(q, opt.dt)
     upright_min = math.cos(math.radians(TIP_LIMIT_DEG))
     ctrl_mj = np.zeros((N, model.nu))
@@ -394,11 +407,14 @@ def simulate_physics(ctrl: Controller, q0: Any, *, options: SimOptions | None = 
             if not active.any():
                 Q[:, k + 1:] = q[:, None]
                 break
-            engine.step(active, nstep)
+            if recorder is None:
+                engine.step(active, nstep)
+                errs = engine.sim_error()
+            else:
+                errs = _step_recorded(engine, active, chunks, recorder, t[k], phy.timestep)
             qpos, qvel = engine.get("qpos"), engine.get("qvel")
             q_next = reader.read(qpos, previous=q)
             warn = engine.warnings()
-            errs = engine.sim_error()
             new_warn = np.any(warn > warn0, axis=1)
             finite = np.all(np.isfinite(np.concatenate([qpos, qvel, q_next], axis=1)), axis=1)
             huge = ~np.all(np.abs(q_next) <= opt.blowup, axis=1)
@@ -455,6 +471,23 @@ def simulate_physics(ctrl: Controller, q0: Any, *, options: SimOptions | None = 
 
     extra, extra_metrics = _outputs(kin, contacts, applied, sat, steer_cmd, slip, normal, stop, last_cmd, nstep)
     return assemble_result(ctrl, opt, t, Q, U, stop, status, reason, extra=extra, extra_metrics=extra_metrics)
+
+
+def _step_recorded(engine: _Engine, active: np.ndarray, chunks: list[int], recorder: StateRecorder,
+                   t0: float, timestep: float) -> dict[int, str]:
+    """One control period as ``chunks`` physics steps, recording the state after each; a run with a
+    MuJoCo error is not stepped further. Returns {run: error} as ``engine.sim_error``."""
+    errs: dict[int, str] = {}
+    going = active.copy()
+    done = 0
+    for part in chunks:
+        engine.step(going, part)
+        for i, msg in engine.sim_error().items():
+            errs.setdefault(i, msg)
+            going[i] = False
+        done += part
+        recorder.append(t0 + done * timestep, engine.get("qpos"), engine.get("qvel"))
+    return errs
 
 
 def _held(first: np.ndarray, rec: np.ndarray, still: np.ndarray, done: int, K: int) -> np.ndarray:

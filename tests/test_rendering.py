@@ -1,0 +1,298 @@
+"""Headless videos (nh_mujoco.rendering, ``nh-mujoco render``, ``run/compare --video``): recorded states
+replay the measured run exactly, the mp4 decodes with the expected frames, frames are not blank,
+the ghost is drawn where the ideal vehicle is, the overhead camera's orientation, and bad input."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import imageio.v2 as imageio
+import imageio_ffmpeg
+import mujoco
+import numpy as np
+import pytest
+
+from nh_mujoco import api, cli, errors
+from nh_mujoco.controllers import make_controller
+from nh_mujoco.ideal import SimOptions
+from nh_mujoco.physics import RecordedStates, StateRecorder
+from nh_mujoco.physics.runner import PhysicsOptions, simulate_physics
+from nh_mujoco.rendering import (FrameRenderer, RenderBackendError, VideoOptions, gl, n_frames,
+                                 render_video, replay_of)
+from nh_mujoco.rendering.scene import decimate, project
+
+SMALL = ["--width", "160", "--height", "120", "--fps", "10"]
+CAR = ["--vehicle", "car", "--controller", "astolfi", "--q0-chained=1,-2,3,-4"]
+
+
+def _frames(path: Path) -> list[np.ndarray]:
+    with imageio.get_reader(path) as r:
+        return [np.asarray(f) for f in r]
+
+
+@pytest.fixture(scope="module")
+def physics_dir(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("render") / "car_run"
+    code = cli.main(["run", *CAR, "--backend", "mujoco", "--t-final", "3", "--out", str(out), "--video", *SMALL])
+    assert code == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def car_replay():
+    run = api.simulate("car", "astolfi", q0_chained=(1, -2, 3, -4), backend="mujoco", t_final=6, dt=0.01,
+                       record_states=30.0, with_reference=True)
+    return replay_of(run, ideal=run.reference, states=run.states(0))
+
+
+# --- recording --------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("engine", ["loop", "batch"])
+def test_recording_does_not_change_the_run(engine):
+    ctrl = make_controller("homogeneous_tv", "car")
+    q0 = np.array([[0.3, 0.5, 0.2, 0.36], [0.2, 0.1, 0.0, 0.1]])
+    opt, phy = SimOptions(t_final=1.0, dt=0.01), PhysicsOptions(engine=engine)
+    plain = simulate_physics(ctrl, q0, options=opt, physics=phy)
+    rec = StateRecorder(rate=240.0)     # 0.01 s periods in 3 chunks of 2/2/1 physics steps
+    recorded = simulate_physics(ctrl, q0, options=opt, physics=phy, recorder=rec)
+    assert np.array_equal(plain.q, recorded.q) and np.array_equal(plain.u, recorded.u)
+    assert rec.chunks(5, 0.002) == [2, 2, 1]
+    assert rec.qpos.shape[:2] == (2, 1 + 100 * 3)
+    assert np.all(np.diff(rec.t) > 0) and np.max(np.diff(rec.t)) <= 1 / 240 + 1e-12
+    # the recorded state is the measured one: the reader gives back the trajectory at each period
+    from nh_mujoco.physics.state import VehicleState
+    model = mujoco.MjModel.from_xml_string(rec.model_xml)
+    q_back = VehicleState(model).read(rec.qpos[0, ::3])
+    assert np.max(np.abs(q_back - recorded.q[0])) < 1e-9
+
+
+def test_states_file_round_trip_and_refusals(tmp_path):
+    rec = StateRecorder(rate=30.0)
+    simulate_physics(make_controller("astolfi", "unicycle"), [0.5, 0.5, 0.1], options=SimOptions(t_final=0.5, dt=0.01),
+                     recorder=rec)
+    path = rec.save(tmp_path / "states.npz")
+    s = RecordedStates.load(path)
+    assert s.vehicle == "unicycle" and np.array_equal(s.qpos, rec.qpos[0]) and s.versions["mujoco"] == mujoco.__version__
+    np.savez(tmp_path / "old.npz", **{k: v for k, v in np.load(path).items()} | {"format": np.int64(0)})
+    with pytest.raises(errors.OutputError, match="format 0"):
+        RecordedStates.load(tmp_path / "old.npz")
+    np.savez(tmp_path / "part.npz", t=s.t)
+    with pytest.raises(errors.OutputError, match="incomplete: missing format"):
+        RecordedStates.load(tmp_path / "part.npz")
+    (tmp_path / "junk.npz").write_text("not a zip")
+    with pytest.raises(errors.OutputError, match="not a readable states file"):
+        RecordedStates.load(tmp_path / "junk.npz")
+    with pytest.raises(errors.BadParameterError, match="rate"):
+        StateRecorder(rate=0)
+
+
+# --- videos -----------------------------------------------------------------------------------------
+
+
+def test_run_video_decodes_with_expected_frames_and_is_not_blank(physics_dir):
+    video = physics_dir / "video.mp4"
+    assert {"states.npz", "trajectory_ideal.csv", "trajectory.csv", "run.json"} <= {p.name for p in physics_dir.iterdir()}
+    n = n_frames(3.0, 10, 1.0)
+    assert n == 31
+    frames_count, secs = imageio_ffmpeg.count_frames_and_secs(str(video))
+    assert frames_count == n and secs == pytest.approx(n / 10, abs=0.05)
+    frames = _frames(video)
+    assert len(frames) == n and frames[0].shape == (120, 160, 3)
+    assert min(float(f.std()) for f in frames) > 10.0          # not blank
+    assert float(np.abs(frames[-1].astype(int) - frames[0]).mean()) > 1.0   # the vehicle moved
+    rec = json.loads((physics_dir / "run.json").read_text())
+    ideal = api.simulate("car", "astolfi", q0_chained=(1, -2, 3, -4), t_final=3, dt=0.01)
+    assert rec["format"] == api.RUN_FORMAT and rec["ideal"]["status"] == ideal.status
+    assert rec["ideal"]["final_error_norm"] == pytest.approx(ideal.metrics["final_error_norm"], rel=1e-12)
+
+
+def test_render_replays_the_saved_run(physics_dir, tmp_path):
+    out = tmp_path / "again.mp4"
+    assert cli.main(["render", str(physics_dir), "--out", str(out), *SMALL]) == 0
+    a, b = _frames(physics_dir / "video.mp4"), _frames(out)
+    assert len(a) == len(b)
+    # same states, same renderer: the decoded frames agree up to encoder noise
+    assert max(float(np.abs(x.astype(int) - y).mean()) for x, y in zip(a, b, strict=True)) < 1.0
+    # speed 2 halves the frames; overhead is a different view
+    fast = tmp_path / "fast.mp4"
+    assert cli.main(["render", str(physics_dir), "--out", str(fast), "--speed", "2", "--camera", "overhead", *SMALL]) == 0
+    assert imageio_ffmpeg.count_frames_and_secs(str(fast))[0] == n_frames(3.0, 10, 2.0) == 16
+
+
+def test_ghost_is_drawn_where_the_ideal_vehicle_is(car_replay):
+    fr = FrameRenderer(car_replay, VideoOptions(width=320, height=240, overlay=False, progress=False))
+    try:
+        t = 5.0
+        with_ghost = fr.render(t, ghost=True).copy()
+        ghost_geoms = np.array(fr.ghost.geom_xpos)[fr.model.geom_group == 2]     # the drawn geoms
+        without = fr.render(t, ghost=False).copy()
+        uv = project(fr.renderer.scene, 320, 240, ghost_geoms)
+    finally:
+        fr.close()
+    diff = np.any(with_ghost != without, axis=2)
+    assert diff.sum() > 300                          # the ghost covers a visible area
+    rows, cols = np.nonzero(diff)
+    # the changed pixels lie where the ghost's geoms project (box around them, 10 px of slack)
+    lo, hi = np.nanmin(uv, axis=0) - 10, np.nanmax(uv, axis=0) + 10
+    inside = (cols >= lo[0]) & (cols <= hi[0]) & (rows >= lo[1]) & (rows <= hi[1])
+    assert inside.mean() > 0.95
+    # the physics vehicle is elsewhere at t = 5 (0.86 m away): the ghost is not drawn over it only
+    dev = np.hypot(*(fr.trails_xy(car_replay.physics, t) - fr.trails_xy(car_replay.ideal, t)))
+    assert dev > 0.5
+
+
+def test_overhead_camera_orientation_and_goal_marker(car_replay):
+    fr = FrameRenderer(car_replay, VideoOptions(width=320, height=240, camera="overhead", overlay=False,
+                                                ghost=False, trails=False, progress=False))
+    try:
+        img = fr.render(0.0).copy()
+        uv = project(fr.renderer.scene, 320, 240, np.array([[0, 0, 0.0], [1, 0, 0], [0, 1, 0]]))
+    finally:
+        fr.close()
+    (u0, v0), (u1, v1), (u2, v2) = uv
+    assert u1 > u0 + 10 and abs(v1 - v0) < 1          # +x to the right
+    assert v2 < v0 - 10 and abs(u2 - u0) < 1          # +y up
+    r, g, b = img[int(round(v0)), int(round(u0))].astype(int)
+    assert r > 150 and g > 110 and b < 80, (r, g, b)  # the gold goal disc at the origin
+
+
+def test_trail_decimation_keeps_ends_and_spacing():
+    t = np.linspace(0, 10, 5001)
+    xy = np.stack([np.cos(t), np.sin(t)], axis=1)
+    keep = decimate(t, xy, 100)
+    assert keep[0] == 0 and keep[-1] == 5000 and len(keep) <= 102
+    steps = np.hypot(*np.diff(xy[keep], axis=0).T)
+    assert steps.max() < 1.5 * 10 / 99
+    assert list(decimate(t[:50], xy[:50], 100)) == list(range(50))
+
+
+def test_kinematic_run_video_without_states(tmp_path):
+    out = tmp_path / "ideal"
+    assert cli.main(["run", "--vehicle", "unicycle", "--controller", "astolfi", "--q0=0.5,0.5,0.3",
+                     "--t-final", "1", "--out", str(out), "--video", *SMALL]) == 0
+    assert not (out / "states.npz").exists()
+    assert imageio_ffmpeg.count_frames_and_secs(str(out / "video.mp4"))[0] == 11
+
+
+def test_compare_video_and_report(tmp_path):
+    out = tmp_path / "cmp"
+    assert cli.main(["compare", *CAR, "--t-final", "2", "--out", str(out), "--video", *SMALL]) == 0
+    report = (out / "report.md").read_text()
+    rec = json.loads((out / "comparison.json").read_text())
+    assert "states.npz" in rec["files"] and imageio_ffmpeg.count_frames_and_secs(str(out / "video.mp4"))[0] == 21
+    for needle in ("## Error budget", "## Figures", "## Full configuration", "(e) MuJoCo physics", "video.mp4",
+                   f"**{rec['metrics']['physics_vs_ideal']['max_position_deviation']:.4g} m**"):
+        assert needle in report
+    for line in report.splitlines():           # every embedded image exists
+        if line.startswith("!["):
+            assert (out / line.split("](")[1].rstrip(")")).is_file()
+    cfg = report.split("```json\n")[1].split("\n```")[0]
+    assert json.loads(cfg)["config"]["vehicle"] == "car"
+
+
+# --- bad input ----------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--camera", "drone"], "unknown camera 'drone'"),
+    (["--width", "0"], "video width must be a positive integer"),
+    (["--height", "-480"], "video height must be a positive integer"),
+    (["--fps", "0"], "video fps must be a finite number > 0"),
+    (["--fps", "-30"], "video fps must be a finite number > 0"),
+    (["--width", "641"], "must be even"),
+    (["--width", "4000"], "exceeds the off-screen buffer"),
+    (["--speed", "nan"], "video speed must be a finite number > 0"),
+])
+def test_bad_video_options_exit_2_before_running(tmp_path, capsys, args, message):
+    out = tmp_path / "never"
+    code = cli.main(["run", *CAR, "--backend", "mujoco", "--out", str(out), "--video", *args])
+    assert code == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_unwritable_video_path(tmp_path, capsys, physics_dir):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert cli.main(["render", str(physics_dir), "--out", str(blocker / "v.mp4"), *SMALL]) == 2
+    assert "is not a writable directory" in capsys.readouterr().err
+    assert cli.main(["render", str(physics_dir), "--out", str(tmp_path / "v.avi"), *SMALL]) == 2
+    assert "must end in .mp4" in capsys.readouterr().err
+    assert cli.main(["render", str(physics_dir), *SMALL]) == 2      # video.mp4 exists, no --force
+    assert "exists" in capsys.readouterr().err
+
+
+def test_incomplete_or_foreign_run_directory(tmp_path, capsys, physics_dir):
+    import shutil
+    broken = tmp_path / "broken"
+    shutil.copytree(physics_dir, broken)
+    (broken / "video.mp4").unlink()
+    (broken / "states.npz").unlink()
+    assert cli.main(["render", str(broken), *SMALL]) == 2
+    assert "states.npz" in capsys.readouterr().err
+    old = tmp_path / "old"
+    shutil.copytree(physics_dir, old)
+    (old / "video.mp4").unlink()
+    rec = json.loads((old / "run.json").read_text())
+    del rec["format"]
+    (old / "run.json").write_text(json.dumps(rec))
+    assert cli.main(["render", str(old), *SMALL]) == 2
+    assert "another nh_mujoco version" in capsys.readouterr().err
+    assert cli.main(["render", str(tmp_path / "nothing"), *SMALL]) == 2
+    assert "does not exist" in capsys.readouterr().err
+    (tmp_path / "empty").mkdir()
+    assert cli.main(["render", str(tmp_path / "empty"), *SMALL]) == 2
+    assert "not an nh-mujoco run directory" in capsys.readouterr().err
+    assert not (broken / "video.mp4").exists() and not (old / "video.mp4").exists()
+
+
+def test_failed_render_leaves_no_partial_mp4(car_replay, tmp_path, monkeypatch):
+    calls = {"n": 0}
+    real = FrameRenderer.render
+
+    def flaky(self, t, out=None, **kw):
+        calls["n"] += 1
+        if calls["n"] > 5:
+            raise KeyboardInterrupt
+        return real(self, t, out=out, **kw)
+
+    monkeypatch.setattr(FrameRenderer, "render", flaky)
+    with pytest.raises(KeyboardInterrupt):
+        render_video(car_replay, tmp_path / "v.mp4", VideoOptions(width=160, height=120, progress=False))
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_missing_gl_backend_gives_the_clear_error(physics_dir, tmp_path, capsys, monkeypatch):
+    def broken(backend):
+        raise ImportError(f"lib{backend}.so: cannot open shared object file")
+    monkeypatch.setattr(gl, "_context_class", broken)
+    monkeypatch.setattr(gl, "_working", None)
+    with pytest.raises(RenderBackendError, match="MUJOCO_GL=egl: ImportError.*MUJOCO_GL=osmesa: ImportError"):
+        gl.check()
+    out = tmp_path / "v.mp4"
+    assert cli.main(["render", str(physics_dir), "--out", str(out), *SMALL]) == 2
+    err = capsys.readouterr().err
+    assert "no off-screen OpenGL backend works" in err and "egl" in err and "osmesa" in err
+    assert not out.exists()
+    # run --video checks OpenGL before running: nothing is written
+    run_out = tmp_path / "run"
+    assert cli.main(["run", *CAR, "--backend", "mujoco", "--out", str(run_out), "--video", *SMALL]) == 2
+    assert not run_out.exists()
+
+
+def test_real_egl_failure_in_a_fresh_process(tmp_path):
+    """EGL broken for real (no such device) in a new interpreter: OSMesa is tried next; where it is
+    not installed either (as on these machines), the error names both."""
+    env = dict(os.environ, MUJOCO_GL="egl", MUJOCO_EGL_DEVICE_ID="99")
+    code = "from nh_mujoco.rendering import gl; print(gl.check())"
+    p = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    if p.returncode == 0:
+        assert p.stdout.strip() == "osmesa"
+        pytest.skip("OSMesa works on this machine: the fallback rendered")
+    assert "RenderBackendError" in p.stderr
+    assert "MUJOCO_GL=egl: RuntimeError: The MUJOCO_EGL_DEVICE_ID" in p.stderr and "MUJOCO_GL=osmesa" in p.stderr
