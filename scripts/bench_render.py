@@ -18,6 +18,7 @@ reference, video / bare (what the ghost and trails cost on top).
 from __future__ import annotations
 
 import argparse
+import resource
 import tempfile
 import time
 from pathlib import Path
@@ -62,53 +63,54 @@ def main() -> None:
     cam = fr.camera
     buf = np.empty((a.height, a.width, 3), np.uint8)
 
-    def bare() -> None:
+    def clocks() -> np.ndarray:
+        """(wall, CPU of this process incl. llvmpipe's threads + finished children such as ffmpeg) [s]"""
+        ch = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return np.array([time.perf_counter(), time.process_time() + ch.ru_utime + ch.ru_stime])
+
+    def per_frame() -> dict[str, np.ndarray]:
+        """bare / render / frames interleaved frame by frame, so load changes hit all three alike."""
+        spent = {"bare": np.zeros(2), "render": np.zeros(2), "frames": np.zeros(2)}
         for t in times:
+            c0 = clocks()
             data.qpos[:] = replay.states.qpos[fr._index(replay.states.t, float(t))]
             mujoco.mj_kinematics(m, data)
             mujoco.mj_camlight(m, data)
             bare_r.update_scene(data, camera=cam.cam)
             bare_r.render(out=buf)
-
-    def frames() -> None:
-        for t in times:
-            fr.render(float(t), out=buf)
-
-    def same_scene() -> float:
-        """Seconds inside Renderer.render() alone for the video's own scenes (built untimed)."""
-        spent = 0.0
-        for t in times:
+            c1 = clocks()
             fr.update_scene(float(t))
-            t0 = time.perf_counter()
+            c2 = clocks()
             fr.renderer.render(out=buf)
-            spent += time.perf_counter() - t0
+            c3 = clocks()
+            fr.render(float(t), out=buf)
+            c4 = clocks()
+            spent["bare"] += c1 - c0
+            spent["render"] += c3 - c2
+            spent["frames"] += c4 - c3
         return spent
 
     with tempfile.TemporaryDirectory() as tmp:
-        def video() -> None:
-            render_video(replay, Path(tmp) / "v.mp4", opt, force=True)
-
-        best = {"bare": np.inf, "render": np.inf, "frames": np.inf, "video": np.inf}
-        bare()   # warm-up (GL compile, first upload)
+        best = {k: np.full(2, np.inf) for k in ("bare", "render", "frames", "video")}
+        per_frame()   # warm-up (GL compile, first upload)
         for _ in range(a.repeat):
-            for name, fn in (("bare", bare), ("frames", frames), ("video", video)):
-                t0 = time.perf_counter()
-                fn()
-                best[name] = min(best[name], time.perf_counter() - t0)
-            best["render"] = min(best["render"], same_scene())
+            for k, v in per_frame().items():
+                best[k] = np.minimum(best[k], v)
+            c0 = clocks()
+            render_video(replay, Path(tmp) / "v.mp4", opt, force=True)
+            best["video"] = np.minimum(best["video"], clocks() - c0)
     n = len(times)
     print(f"{a.vehicle} {law}: {n} frames at {a.width}x{a.height} ({a.seconds:g} s of simulated time at 30 fps), "
-          f"best of {a.repeat}")
-    for name, sec in best.items():
-        print(f"  {name:7s} {sec:7.2f} s  {n / sec:7.1f} frames/s  {sec / n * 1e3:6.1f} ms/frame")
-    ratio = best["video"] / best["render"]
-    print(f"ratio video / bare Renderer.render() of the same frames: {ratio:.2f} "
-          f"(goal <= 1.5: {'met' if ratio <= 1.5 else 'NOT met'}): scene building + text overlay "
-          f"{(best['frames'] - best['render']) / best['render']:.2f}, encoding + writing "
-          f"{(best['video'] - best['frames']) / best['render']:.2f}")
-    print(f"ratio video / bare render of the model alone (no ghost, trails, goal): {best['video'] / best['bare']:.2f}; "
-          f"the ghost and trails make each Renderer.render() {best['render'] / best['bare']:.2f}x the model's")
-
+          f"best of {a.repeat}; wall and CPU (this process with OpenGL's threads, plus ffmpeg)")
+    for name, (wall, cpu) in best.items():
+        print(f"  {name:7s} wall {wall:7.2f} s ({n / wall:6.1f} frames/s, {wall / n * 1e3:6.1f} ms/frame)   "
+              f"CPU {cpu:7.2f} s ({cpu / n * 1e3:6.1f} ms/frame)")
+    for i, clock in enumerate(("wall", "CPU")):
+        v, r, f, b = best["video"][i], best["render"][i], best["frames"][i], best["bare"][i]
+        print(f"{clock:4s}: video / bare Renderer.render() of the same frames = {v / r:.2f} "
+              f"(goal <= 1.5: {'met' if v / r <= 1.5 else 'NOT met'}; scene building + text overlay "
+              f"{(f - r) / r:.2f}, encoding + writing {(v - f) / r:.2f}); video / render of the model alone "
+              f"= {v / b:.2f} (ghost and trails make a render {r / b:.2f}x the model's)")
 
 if __name__ == "__main__":
     main()

@@ -296,3 +296,39 @@ def test_real_egl_failure_in_a_fresh_process(tmp_path):
         pytest.skip("OSMesa works on this machine: the fallback rendered")
     assert "RenderBackendError" in p.stderr
     assert "MUJOCO_GL=egl: RuntimeError: The MUJOCO_EGL_DEVICE_ID" in p.stderr and "MUJOCO_GL=osmesa" in p.stderr
+
+
+def test_tracking_camera_keeps_tractor_and_trailer_in_view():
+    run = api.simulate("car_trailer", "sstsmc", q0=(-1.0, 0.5, -0.3, 0.1, -0.2), gains={"boundary_layer": 0.5},
+                       backend="mujoco", t_final=8, dt=0.01, record_states=10.0, with_reference=True)
+    replay = replay_of(run, ideal=run.reference, states=run.states(0))
+    W, H = 320, 240
+    fr = FrameRenderer(replay, VideoOptions(width=W, height=H, fps=10, progress=False))
+    try:
+        drawn = fr.model.geom_group == 2
+        worst = np.inf
+        for t in fr.frame_times()[::4]:
+            fr.render(float(t))
+            uv = project(fr.renderer.scene, W, H, np.array(fr.data.geom_xpos)[drawn])
+            worst = min(worst, np.min(uv[:, 0]), np.min(W - uv[:, 0]), np.min(uv[:, 1]), np.min(H - uv[:, 1]))
+    finally:
+        fr.close()
+    assert worst > 5.0      # every drawn geom centre of tractor and trailer at least 5 px inside the frame
+
+
+def test_text_overlay_is_written_in_the_top_left(car_replay):
+    fr = FrameRenderer(car_replay, VideoOptions(width=320, height=240, progress=False))
+    try:
+        with_text = fr.render(2.0).copy()
+        lines = fr.text(2.0)
+        fr.opt = VideoOptions(width=320, height=240, overlay=False, progress=False)
+        without = fr.render(2.0).copy()
+    finally:
+        fr.close()
+    diff = np.any(with_text != without, axis=2)
+    assert diff[:40, :160].mean() > 0.5 and diff[90:180, 200:].mean() == 0.0   # panel only
+    assert lines[0].startswith("astolfi on car") and "t =   2.00 s" in lines[0]
+    assert lines[1] == "MuJoCo: running (verdict: not_converged)"
+    dev = float(lines[3].split(": ")[1].split(" m")[0])
+    assert dev == pytest.approx(np.hypot(*(fr.trails_xy(car_replay.physics, 2.0) - fr.trails_xy(car_replay.ideal, 2.0))),
+                                abs=5e-4)

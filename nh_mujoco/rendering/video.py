@@ -39,6 +39,9 @@ from nh_mujoco.rendering.gl import make_renderer
 
 RUN_FORMAT = 1
 """Output-directory format this version reads (``format`` in run.json / comparison.json)."""
+X264_PRESET = "veryfast"
+"""x264 speed preset: encoding ~3x cheaper than the default "medium" for these simple scenes (files
+~20 % larger); the encoder runs in its own process, beside the renderer."""
 QUALITY_SLICES, QUALITY_STACKS = 16, 8
 """Tessellation of round geoms in a fast (``shadows=False``) video."""
 MAX_SIZE = (1280, 720)
@@ -460,7 +463,7 @@ def render_video(replay: Replay, path: os.PathLike | str, options: VideoOptions 
     try:
         writer = imageio.get_writer(tmp, format="FFMPEG", mode="I", fps=opt.fps, codec="libx264",
                                     quality=opt.quality, pixelformat="yuv420p", macro_block_size=2,
-                                    ffmpeg_log_level="error")
+                                    ffmpeg_log_level="error", output_params=["-preset", X264_PRESET])
         try:
             buf = np.empty((opt.height, opt.width, 3), dtype=np.uint8)
             for t in tqdm(times, desc=f"render {final.name}", unit="frame", disable=not opt.progress,
