@@ -332,3 +332,22 @@ def test_text_overlay_is_written_in_the_top_left(car_replay):
     dev = float(lines[3].split(": ")[1].split(" m")[0])
     assert dev == pytest.approx(np.hypot(*(fr.trails_xy(car_replay.physics, 2.0) - fr.trails_xy(car_replay.ideal, 2.0))),
                                 abs=5e-4)
+
+
+def test_a_stopped_run_holds_its_last_valid_state(car_replay):
+    import dataclasses
+    s = car_replay.states
+    qpos = s.qpos.copy()
+    qpos[-30:] = np.nan                       # a diverged tail (MuJoCo would have reset it)
+    t_stop = float(s.t[-31])
+    replay = dataclasses.replace(car_replay, states=dataclasses.replace(s, qpos=qpos),
+                                 t_stop={**car_replay.t_stop, "MuJoCo": t_stop})
+    fr = FrameRenderer(replay, VideoOptions(width=160, height=120, overlay=False, trails=False, ghost=False,
+                                            progress=False))
+    try:
+        at_stop = fr.render(t_stop).copy()
+        end = fr.render(replay.duration).copy()
+    finally:
+        fr.close()
+    assert np.array_equal(at_stop, end) and float(end.std()) > 10.0
+    assert car_replay.model.vis.quality.numslices == 28       # render settings did not leak into the replay

@@ -18,6 +18,7 @@ renamed into place when complete: an error or interrupt never leaves a half-writ
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import json
 import math
@@ -279,7 +280,7 @@ class FrameRenderer:
     def __init__(self, replay: Replay, options: VideoOptions):
         options.validate()
         self.replay, self.opt = replay, options
-        m = replay.model
+        m = copy.copy(replay.model)     # the render settings below must not leak into the replay
         if not options.shadows:
             # coarser tessellation of the wheels (default 28 x 16): frame time 150 -> 60 ms on llvmpipe
             m.vis.quality.numslices = min(int(m.vis.quality.numslices), QUALITY_SLICES)
@@ -295,6 +296,10 @@ class FrameRenderer:
         flags[mujoco.mjtRndFlag.mjRND_SHADOW] = options.shadows
         flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = options.shadows
         self.drawn_ghost = options.ghost and replay.ideal is not None and replay.states is not None
+        if replay.states is not None:   # index of the last finite recorded state at or before each one
+            ok = np.all(np.isfinite(replay.states.qpos), axis=1)
+            ok[0] = True
+            self._last_valid = np.maximum.accumulate(np.where(ok, np.arange(len(ok)), 0))
         self._ideal_qpos = None
         if replay.ideal is not None:
             self._ideal_qpos = self.reader.initial_qpos(replay.ideal.q, m.qpos0)
@@ -334,7 +339,9 @@ class FrameRenderer:
     def _set_pose(self, t: float) -> None:
         rp, m = self.replay, self.model
         if rp.states is not None:
-            self.data.qpos[:] = rp.states.qpos[self._index(rp.states.t, t)]
+            # after a stop the vehicle holds its last valid state (a diverged step's state is not shown)
+            j = self._index(rp.states.t, min(t, rp.t_stop.get("MuJoCo", t)))
+            self.data.qpos[:] = rp.states.qpos[self._last_valid[j]]
         else:
             self.data.qpos[:] = self._ideal_qpos[self._index(rp.ideal.t, t)]
         mujoco.mj_kinematics(m, self.data)
