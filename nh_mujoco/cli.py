@@ -1,4 +1,4 @@
-"""``nh-mujoco`` command line: ``run``, ``compare``, ``render`` and ``list``.
+"""``nh-mujoco`` command line: ``run``, ``compare``, ``render``, ``list``, ``sweep`` and ``sweep-report``.
 
 Bad input exits with code 2 and one line naming the bad value and what is
 allowed; no output directory is left behind.
@@ -102,6 +102,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_video_arguments(v)
     lst = sub.add_parser("list", help="vehicles and controllers with their parameters")
     lst.add_argument("--json", action="store_true", help="machine-readable output")
+    from nh_mujoco.studies import cli as studies_cli   # light: argparse only until a command runs
+    studies_cli.add_parsers(sub)
     return p
 
 
@@ -259,12 +261,16 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return {"run": _cmd_run, "compare": _cmd_compare, "render": _cmd_render,
-                "list": _cmd_list}[args.command](args)
+        from nh_mujoco.studies import cli as studies_cli
+        return {"run": _cmd_run, "compare": _cmd_compare, "render": _cmd_render, "list": _cmd_list,
+                "sweep": studies_cli.cmd_sweep, "sweep-report": studies_cli.cmd_sweep_report}[args.command](args)
     except errors.NhMujocoError as exc:
         msg = str(exc).replace("\n", " ")
         print(f"nh-mujoco: error: {msg}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("nh-mujoco: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -1,0 +1,193 @@
+"""The results of a sweep: a Parquet dataset of part files, one per finished chunk, written atomically.
+
+    results/
+      study.json             the expanded study (source text, axes, cases, run-ids), versions, command
+      parts/part-<ns>-<pid>-<n>.parquet   one per finished chunk (pyarrow, zstd)
+      .sweep.lock            while a sweep writes (pid and host)
+
+A part file is written to a hidden temporary name in ``parts/`` (same file system), flushed and
+fsynced, then renamed into place: a kill at any moment leaves either the whole part or none (a
+leftover ``.tmp-*`` file is ignored by readers and removed by the next sweep).  Reading concatenates
+the parts as they are and removes nothing: a run-id that appears twice is a bug (two sweeps writing at
+once, which the lock prevents), so :meth:`ResultStore.read` keeps it and :meth:`ResultStore.duplicates`
+reports it; ``sweep-report`` refuses such a dataset.  ``pandas.read_parquet("results/parts")`` or
+``pyarrow.dataset.dataset("results/parts")`` read the same rows.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import os
+import socket
+import time
+import uuid
+from pathlib import Path
+from typing import Any
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from nh_mujoco import errors
+
+PARTS = "parts"
+STUDY_FILE = "study.json"
+LOCK_FILE = ".sweep.lock"
+_counter = itertools.count()
+
+
+class ResultStore:
+    """The Parquet dataset of one sweep, in directory ``root``."""
+
+    def __init__(self, root: str | os.PathLike):
+        self.root = Path(root)
+        self.parts_dir = self.root / PARTS
+
+    # -- files -------------------------------------------------------------------------------------------
+    def part_files(self) -> list[Path]:
+        if not self.parts_dir.is_dir():
+            return []
+        return sorted(p for p in self.parts_dir.iterdir() if p.suffix == ".parquet" and not p.name.startswith("."))
+
+    def clean_tmp(self) -> int:
+        """Remove temporary files left by a killed writer; their number."""
+        n = 0
+        if self.parts_dir.is_dir():
+            for p in self.parts_dir.glob(".tmp-*"):
+                p.unlink(missing_ok=True)
+                n += 1
+        return n
+
+    def write_part(self, rows: list[dict[str, Any]]) -> Path:
+        """Write ``rows`` as one new part file, atomically (tmp + fsync + rename); its path."""
+        if not rows:
+            raise ValueError("write_part needs at least one row")
+        self.parts_dir.mkdir(parents=True, exist_ok=True)
+        # every key of every row (pyarrow's from_pylist would take the columns of the first row only)
+        names = list(dict.fromkeys(k for r in rows for k in r))
+        table = pa.table({k: pa.array([r.get(k) for r in rows]) for k in names})
+        name = f"part-{time.time_ns():020d}-{os.getpid()}-{next(_counter):06d}.parquet"
+        tmp = self.parts_dir / f".tmp-{uuid.uuid4().hex}.parquet"
+        try:
+            with open(tmp, "wb") as fh:
+                pq.write_table(table, fh, compression="zstd")
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, self.parts_dir / name)
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
+        _fsync_dir(self.parts_dir)
+        return self.parts_dir / name
+
+    # -- reading ----------------------------------------------------------------------------------------
+    def run_ids(self) -> list[str]:
+        """Run-ids of every row, in part order (only the ``run_id`` column is read)."""
+        out: list[str] = []
+        for p in self.part_files():
+            out.extend(pq.read_table(p, columns=["run_id"]).column("run_id").to_pylist())
+        return out
+
+    def read_table(self) -> pa.Table:
+        """All rows (columns unified across parts: a column a part lacks is null there)."""
+        tables = [pq.read_table(p) for p in self.part_files()]
+        if not tables:
+            return pa.table({"run_id": pa.array([], pa.string())})
+        return pa.concat_tables(tables, promote_options="permissive")
+
+    def read(self):
+        """All rows as a pandas DataFrame (no de-duplication, see the module docstring)."""
+        return self.read_table().to_pandas()
+
+    def duplicates(self) -> dict[str, int]:
+        """{run_id: count} of run-ids that appear more than once (should be empty)."""
+        counts: dict[str, int] = {}
+        for rid in self.run_ids():
+            counts[rid] = counts.get(rid, 0) + 1
+        return {k: v for k, v in counts.items() if v > 1}
+
+    # -- study record and lock --------------------------------------------------------------------------
+    def read_study(self) -> dict[str, Any] | None:
+        path = self.root / STUDY_FILE
+        if not path.is_file():
+            return None
+        try:
+            return json.loads(path.read_text())
+        except (OSError, ValueError) as exc:
+            raise errors.OutputError(f"{str(path)!r} cannot be read: {exc}") from None
+
+    def write_study(self, record: dict[str, Any]) -> None:
+        self.root.mkdir(parents=True, exist_ok=True)
+        tmp = self.root / f".tmp-{uuid.uuid4().hex}.json"
+        tmp.write_text(json.dumps(record, indent=1, allow_nan=False) + "\n")
+        os.replace(tmp, self.root / STUDY_FILE)
+
+    def lock(self) -> Lock:
+        return Lock(self.root / LOCK_FILE)
+
+
+class Lock:
+    """An exclusive lock file (pid, host); a stale lock of a dead process on this host is taken over."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.held = False
+
+    def acquire(self) -> None:
+        me = {"pid": os.getpid(), "host": socket.gethostname()}
+        for _ in range(2):
+            try:
+                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            except FileExistsError:
+                try:
+                    other = json.loads(self.path.read_text())
+                except (OSError, ValueError):
+                    other = {}
+                if other.get("host") == me["host"] and not _alive(other.get("pid")):
+                    self.path.unlink(missing_ok=True)   # the writer was killed: stale
+                    continue
+                raise errors.OutputError(
+                    f"{str(self.path.parent)!r} is being written by another sweep (pid {other.get('pid')} on "
+                    f"{other.get('host')}); wait for it, or remove {str(self.path)!r} if that process is gone") from None
+            with os.fdopen(fd, "w") as fh:
+                fh.write(json.dumps(me))
+            self.held = True
+            return
+        raise errors.OutputError(f"cannot take the lock {str(self.path)!r}")   # pragma: no cover
+
+    def release(self) -> None:
+        if self.held:
+            self.path.unlink(missing_ok=True)
+            self.held = False
+
+    def __enter__(self) -> Lock:
+        self.acquire()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.release()
+
+
+def _alive(pid: Any) -> bool:
+    if not isinstance(pid, int) or pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _fsync_dir(path: Path) -> None:
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)

@@ -1,0 +1,298 @@
+"""Run a study: skip the run-ids already in the results, execute the rest in chunks on Dask (or in this
+process), and write one Parquet part per chunk as soon as it finishes.
+
+    from nh_mujoco.studies import spec, sweep
+    summary = sweep.run_sweep(spec.load_study("studies/friction.toml"), "results/friction", workers=2)
+
+Execution (``dask.distributed``): a ``LocalCluster(n_workers=N, threads_per_worker=1)`` by default
+(N = the machine's cores), or an existing cluster (``scheduler="tcp://HOST:PORT"``; its workers must
+have nh_mujoco installed, they import it to run the chunks) — the same code path: one
+``client.submit(execute_chunk, ..., retries=2)`` per chunk, results taken with ``as_completed``.
+``workers=0`` runs the chunks in this process, one after the other (no Dask; for debugging and the
+benchmark).  Only this process writes: workers return rows, so the results need no shared file system.
+
+Chunks: runs that differ only in their initial state (and have no sensor noise) are grouped and
+chunked together, so a worker runs them as one ``mujoco.batch``; the other runs are ordered so that
+runs sharing an ideal reference are neighbours (a worker computes it once) and chunked in that order.
+The chunk size (``chunk_size``, default ``clamp(ceil(pending / (4 workers)), 1, 32)``; batchable runs at
+least :data:`MIN_BATCH` together) trades
+part-file count and batch efficiency against load balance; it never changes a row (see
+:mod:`nh_mujoco.studies.execute`).
+
+Resume, retries, failures: a run-id already in the results is skipped (``resume=True``), so an
+interrupted sweep resumed writes each missing run exactly once.  A run that raises is a row with
+status ``error`` (a result, not retried on resume).  A task that fails for infrastructure reasons is
+retried twice by Dask (``retries=2``), and a task whose worker dies is rescheduled by the scheduler on
+another worker (``distributed.scheduler.allowed-failures``, default 3 deaths); if it still fails its
+runs get no row — they stay pending for ``--resume`` and the sweep reports them and exits 1.
+One sweep at a time may write a results directory (lock file).
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import datetime
+import logging
+import math
+import os
+import shutil
+import sys
+import time
+import uuid
+from pathlib import Path
+
+from nh_mujoco import api, errors
+from nh_mujoco.studies import spec
+from nh_mujoco.studies.execute import execute_chunk
+from nh_mujoco.studies.store import ResultStore
+
+MAX_AUTO_CHUNK = 32
+MIN_BATCH = 4
+"""Batchable runs are chunked at least this many together (if there are as many)."""
+
+
+@dataclasses.dataclass
+class SweepSummary:
+    """What a sweep did."""
+
+    study: str
+    out: Path
+    total: int                 # runs of the study
+    already_done: int          # skipped: their run-id was in the results
+    submitted: int             # runs this sweep tried
+    written: int               # rows written by this sweep
+    statuses: dict[str, int]   # of the rows written by this sweep
+    failed: list[str]          # infrastructure failures (chunks without rows), one message each
+    interrupted: bool
+    elapsed: float
+
+    @property
+    def remaining(self) -> int:
+        return self.total - self.already_done - self.written
+
+
+def default_workers() -> int:
+    """The machine's cores available to this process."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:   # pragma: no cover (not Linux)
+        return os.cpu_count() or 1
+
+
+WORKER_CONFIG = {"distributed.worker.profile.enabled": False,
+                 "distributed.admin.system-monitor.gil.enabled": False}
+"""Dask settings of the local cluster: the workers' statistical profiler samples every thread's stack
+every 10 ms, which slows this pure-Python closed loop (measured by ``scripts/bench_sweep.py``); for an
+existing cluster, set them in its Dask configuration."""
+
+
+def local_cluster(n_workers: int):
+    """``LocalCluster(n_workers, threads_per_worker=1)`` (processes) with :data:`WORKER_CONFIG`."""
+    import dask
+    from distributed import LocalCluster
+    with dask.config.set(WORKER_CONFIG):
+        return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, dashboard_address=":0",
+                            silence_logs=logging.ERROR)
+
+
+def auto_chunk_size(pending: int, workers: int) -> int:
+    return max(1, min(MAX_AUTO_CHUNK, math.ceil(pending / (4 * max(workers, 1)))))
+
+
+def make_chunks(runs: list[spec.RunSpec], size: int, batch: bool = True,
+                min_batch: int = 1) -> list[list[spec.RunSpec]]:
+    """Chunks of ``size`` runs (batchable groups, same :func:`~nh_mujoco.studies.spec.batch_key`: of
+    ``max(size, min_batch)``), each group chunked on its own; the rest ordered by ideal reference, then
+    by run index."""
+    groups: collections.OrderedDict[str, list] = collections.OrderedDict()
+    rest: list[spec.RunSpec] = []
+    for r in runs:
+        key = spec.batch_key(r.config) if batch else None
+        if key is None:
+            rest.append(r)
+        else:
+            groups.setdefault(key, []).append(r)
+    chunks: list[list[spec.RunSpec]] = []
+    for g in groups.values():
+        if len(g) == 1:
+            rest.append(g[0])
+            continue
+        step = max(size, min(len(g), min_batch))   # a batch of a few runs is much cheaper than singles
+        chunks.extend(g[i:i + step] for i in range(0, len(g), step))
+    rest.sort(key=lambda r: (spec.ideal_key(r.config), r.index))
+    chunks.extend(rest[i:i + size] for i in range(0, len(rest), size))
+    return chunks
+
+
+def prepare_out(study: spec.Study, out: str | os.PathLike, *, resume: bool) -> ResultStore:
+    """Check ``out`` for this study (typed OutputError naming the problem) and return its store."""
+    root = Path(out)
+    if root.exists() and not root.is_dir():
+        raise errors.OutputError(f"--out {str(root)!r} exists and is not a directory")
+    store = ResultStore(root)
+    existing = store.read_study()
+    if existing is None:
+        if root.is_dir() and any(root.iterdir()):
+            raise errors.OutputError(f"--out {str(root)!r} is not empty and holds no sweep results ({'study.json'} "
+                                     f"missing); choose an empty or new directory")
+    else:
+        if not resume:
+            done = len(store.run_ids())
+            raise errors.OutputError(f"--out {str(root)!r} already holds results of study {existing.get('name')!r} "
+                                     f"({done} of {existing.get('n_runs')} runs); pass --resume to continue it, or "
+                                     f"choose another --out")
+        old, new = set(existing.get("run_ids", [])), {r.run_id for r in study.runs}
+        if old != new:
+            raise errors.OutputError(
+                f"--out {str(root)!r} holds results of a different study expansion ({existing.get('name')!r}: "
+                f"{len(old - new)} run(s) only in the results, {len(new - old)} only in {study.path}); "
+                f"--resume needs the same study: restore the file or choose another --out")
+    anc = root.absolute()
+    while not anc.exists():
+        anc = anc.parent
+    if not os.access(anc, os.W_OK | os.X_OK):
+        raise errors.OutputError(f"--out {str(root)!r} cannot be written: {str(anc)!r} is not writable")
+    return store
+
+
+def run_sweep(study: spec.Study, out: str | os.PathLike, *, workers: int | None = None,
+              scheduler: str | None = None, resume: bool = False, chunk_size: int | None = None,
+              batch: bool = True, max_runs: int | None = None, progress: bool = True,
+              command: str | None = None) -> SweepSummary:
+    """Run the pending runs of ``study`` into the results directory ``out``.
+
+    ``workers``: LocalCluster size (default: the machine's cores; 0: in this process, no Dask);
+    ``scheduler``: address of an existing Dask scheduler instead (``workers`` must then be None);
+    ``resume``: continue the results in ``out`` (else ``out`` must be new or empty);
+    ``chunk_size``: runs per task (default: automatic); ``batch``: MuJoCo batches for runs that differ
+    only in q0; ``max_runs``: run at most this many pending runs, then stop (the rest stays pending);
+    ``progress``: tqdm bar on stderr (done / total, rate, ETA); ``command``: recorded in study.json.
+    """
+    if scheduler is not None and workers is not None:
+        raise errors.BadParameterError("give --workers (a local cluster) or --scheduler (an existing one), not both")
+    for name, val, low in (("workers", workers, 0), ("chunk_size", chunk_size, 1), ("max_runs", max_runs, 1)):
+        if val is not None and not (isinstance(val, int) and not isinstance(val, bool) and val >= low):
+            raise errors.BadParameterError(f"{name} must be an integer >= {low}, got {val!r}")
+    t_start = time.perf_counter()
+    store = prepare_out(study, out, resume=resume)
+    created = not store.root.exists()
+    store.root.mkdir(parents=True, exist_ok=True)
+    try:
+        return _sweep(study, store, t_start, workers=workers, scheduler=scheduler, chunk_size=chunk_size,
+                      batch=batch, max_runs=max_runs, progress=progress, command=command)
+    except BaseException:
+        if created and not store.part_files():   # e.g. no scheduler at that address: leave nothing behind
+            shutil.rmtree(store.root, ignore_errors=True)
+        raise
+
+
+def _sweep(study, store, t_start, *, workers, scheduler, chunk_size, batch, max_runs, progress,
+           command) -> SweepSummary:
+    with store.lock():
+        store.clean_tmp()
+        record = study.record()
+        previous = store.read_study() or {}
+        now = datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
+        record.update({"versions": api.versions(), "command": previous.get("command") or command,
+                       "created": previous.get("created", now),
+                       "sessions": previous.get("sessions", []) + [{"started": now, "command": command,
+                                                                    "workers": workers, "scheduler": scheduler}]})
+        store.write_study(record)
+        dup = store.duplicates()
+        if dup:
+            raise errors.OutputError(f"--out {str(store.root)!r} holds run-id(s) twice: "
+                                     f"{', '.join(sorted(dup)[:5])}: not a dataset this sweep wrote; use another --out")
+        done = set(store.run_ids())
+        pending = [r for r in study.runs if r.run_id not in done]
+        already = len(study.runs) - len(pending)
+        if max_runs is not None:
+            pending = pending[:max_runs]
+        summary = SweepSummary(study.name, store.root, len(study.runs), already, len(pending), 0,
+                               collections.Counter(), [], False, 0.0)
+        if pending:
+            _execute(study, store, pending, summary, workers=workers, scheduler=scheduler,
+                     chunk_size=chunk_size, batch=batch, progress=progress)
+        summary.statuses = dict(summary.statuses)
+        summary.elapsed = time.perf_counter() - t_start
+        return summary
+
+
+def _bar(study: spec.Study, summary: SweepSummary, progress: bool):
+    from tqdm import tqdm
+    return tqdm(total=summary.total, initial=summary.already_done, unit="run", desc=study.name,
+                disable=not progress, file=sys.stderr, dynamic_ncols=True, smoothing=0.05)
+
+
+def _record(store: ResultStore, rows: list[dict], summary: SweepSummary, bar) -> None:
+    store.write_part(rows)
+    summary.written += len(rows)
+    summary.statuses.update(r["status"] for r in rows)
+    bar.update(len(rows))
+
+
+def _execute(study, store, pending, summary, *, workers, scheduler, chunk_size, batch, progress) -> None:
+    n_workers = default_workers() if workers is None and scheduler is None else workers
+    if workers == 0:
+        size = chunk_size or auto_chunk_size(len(pending), 1)
+        chunks = make_chunks(pending, size, batch, 1 if chunk_size else MIN_BATCH)
+        bar = _bar(study, summary, progress)
+        try:
+            for chunk in chunks:
+                rows = execute_chunk([r.payload(study.name) for r in chunk], batch)
+                _record(store, rows, summary, bar)
+        except KeyboardInterrupt:
+            summary.interrupted = True
+        finally:
+            bar.close()
+        return
+
+    from distributed import Client, as_completed
+    cluster = None
+    try:
+        if scheduler is not None:
+            try:
+                client = Client(scheduler, timeout="10s")
+            except (OSError, TimeoutError) as exc:
+                raise errors.BadParameterError(f"--scheduler {scheduler!r}: cannot connect: {exc}") from None
+            n_workers = max(len(client.scheduler_info().get("workers", {})), 1)
+        else:
+            cluster = local_cluster(n_workers)
+            client = Client(cluster)
+    except KeyboardInterrupt:
+        if cluster is not None:
+            cluster.close()
+        summary.interrupted = True
+        return
+    size = chunk_size or auto_chunk_size(len(pending), n_workers)
+    chunks = make_chunks(pending, size, batch, 1 if chunk_size else MIN_BATCH)
+    token = uuid.uuid4().hex[:8]
+    bar = _bar(study, summary, progress)
+    futures = []
+    try:
+        for i, chunk in enumerate(chunks):
+            futures.append(client.submit(execute_chunk, [r.payload(study.name) for r in chunk], batch,
+                                         key=f"nh-sweep-{study.name}-{token}-{i:06d}", retries=2, pure=False))
+        owner = {f.key: chunk for f, chunk in zip(futures, chunks)}
+        for fut in as_completed(futures):
+            try:
+                rows = fut.result()
+            except Exception as exc:   # the task failed after its retries, or its workers kept dying
+                chunk = owner[fut.key]
+                summary.failed.append(f"{len(chunk)} run(s) ({chunk[0].run_id}, ...): "
+                                      f"{' '.join(f'{type(exc).__name__}: {exc}'.split())}")
+                continue
+            finally:
+                fut.release()
+            _record(store, rows, summary, bar)
+    except KeyboardInterrupt:
+        summary.interrupted = True
+    finally:
+        bar.close()
+        try:
+            client.cancel([f for f in futures if not f.done()])
+        except Exception:
+            pass
+        client.close()
+        if cluster is not None:
+            cluster.close()

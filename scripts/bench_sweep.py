@@ -1,0 +1,112 @@
+"""Throughput of ``nh-mujoco sweep``, from one run: runs/s executed sequentially in this process, on a
+Dask LocalCluster (1 and 2 workers, one run per task), and batched in the worker (runs that differ only
+in q0 as one ``mujoco.batch``), and the overhead of Dask per run.
+
+    python scripts/bench_sweep.py                     # 16 runs of 5 s, car homogeneous_tv
+    python scripts/bench_sweep.py --runs 32 --t-final 10
+
+Every mode runs the same study (``--runs`` initial states sampled in a chained box, no noise) into a
+fresh results directory, with the ideal-reference cache cleared first (in this process and in every
+worker), so each mode does the same work: the MuJoCo runs, their ideal references, the rows, the part
+files.  Cluster start-up (processes, imports in the workers) is timed separately and excluded from the
+rates; it is paid once per sweep.  The machine is shared: the script prints the load average too.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+from pathlib import Path
+
+STUDY = """
+[study]
+name = "bench"
+[base]
+vehicle = "car"
+controller = "homogeneous_tv"
+t_final = {t_final}
+dt = 0.01
+[initial]
+coords = "chained"
+sample = {{n = {n}, seed = 7, region = {{x1 = [-1.0, 1.0], x2 = [-0.5, 0.5], x3 = [-0.5, 0.5], x4 = [-1.0, 1.0]}}}}
+"""
+
+
+def _load() -> str:
+    try:
+        return "load average {:.2f} {:.2f} {:.2f}".format(*os.getloadavg())
+    except OSError:   # pragma: no cover
+        return "load average unknown"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--runs", type=int, default=16, help="runs of the study (default 16)")
+    ap.add_argument("--t-final", type=float, default=5.0, help="horizon of each run [s] (default 5)")
+    ap.add_argument("--profiler", action="store_true", help="keep Dask's default worker profiler (10 ms stack "
+                                                            "sampling), which the sweep turns off")
+    args = ap.parse_args()
+
+    from distributed import Client, LocalCluster
+
+    from nh_mujoco.studies import execute, spec, sweep
+
+    study = spec.parse_study(STUDY.format(t_final=args.t_final, n=args.runs), source_name="bench.toml")
+    n = len(study.runs)
+    tmp = Path(tempfile.mkdtemp(prefix="bench_sweep_"))
+    results: dict[str, float] = {}
+    print(f"{n} runs of car homogeneous_tv, {args.t_final:g} s at dt = 0.01; {os.cpu_count()} CPUs; {_load()}")
+
+    def timed(label: str, **kw) -> float:
+        execute.clear_cache()
+        t0 = time.perf_counter()
+        res = sweep.run_sweep(study, tmp / label, progress=False, **kw)
+        dt = time.perf_counter() - t0
+        assert res.written == n and not res.failed, res
+        results[label] = dt
+        print(f"  {label:34s} {dt:8.2f} s   {n / dt:7.2f} runs/s   {1e3 * dt / n:8.1f} ms/run")
+        return dt
+
+    # warm this process (imports, first compile) so that the sequential rows are steady state
+    execute.execute_chunk([study.runs[0].payload("warm")])
+    print("in this process (no Dask):")
+    seq = timed("sequential, one run at a time", workers=0, chunk_size=1, batch=False)
+    seq_b = timed("sequential, one batch of all runs", workers=0, chunk_size=n, batch=True)
+
+    for workers in (1, 2):
+        t0 = time.perf_counter()
+        cluster = sweep.local_cluster(workers) if not args.profiler else LocalCluster(
+            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0")
+        client = Client(cluster)
+        client.wait_for_workers(workers)
+        client.run(execute.execute_chunk, [study.runs[0].payload("warm")])   # imports, first compile
+        start = time.perf_counter() - t0
+        print(f"Dask LocalCluster, {workers} worker(s){' with the profiler on' if args.profiler else ''} "
+              f"(start-up and warm-up {start:.1f} s, not in the rates):")
+
+        def dask(label: str, client=client, address=cluster.scheduler_address, **kw) -> float:
+            client.run(execute.clear_cache)
+            return timed(label, scheduler=address, **kw)
+
+        d1 = dask(f"{workers}w: one run per task", chunk_size=1, batch=False)
+        if workers == 1:
+            t0 = time.perf_counter()
+            futs = [client.submit(int, i, pure=False) for i in range(200)]
+            client.gather(futs)
+            noop = (time.perf_counter() - t0) / 200
+            print(f"  Dask overhead per run: {d1 / seq:.3f} x the sequential time "
+                  f"({1e3 * (d1 - seq) / n:+.1f} ms per run); a no-op task round trip costs {1e3 * noop:.1f} ms")
+        else:
+            size = -(-n // workers)
+            db = dask(f"{workers}w: batched in worker ({size} per task)", chunk_size=size, batch=True)
+            print(f"  speed-up over sequential: {seq / d1:.2f} x one run per task, {seq / db:.2f} x batched "
+                  f"(sequential batched: {seq / seq_b:.2f} x)")
+        client.close()
+        cluster.close()
+    print(_load())
+
+
+if __name__ == "__main__":
+    main()
