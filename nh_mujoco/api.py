@@ -32,6 +32,9 @@ RUN_FORMAT = 1
 """Layout version of run directories (``format`` in run.json and comparison.json); readers such as
 ``nh-mujoco render`` refuse another version with a message."""
 
+TRUE_PREFIX = "true_"
+"""``--set true_l=1.1``: the MJCF vehicle's true length l when it differs from the law's (``l``)."""
+
 # PhysicsOptions fields settable by --set (the servo limits and MJCF parameters are settable too)
 PHYSICS_SCALARS = ("timestep", "integrator", "latency", "seed", "settle_time", "engine", "threads")
 
@@ -51,7 +54,9 @@ def split_overrides(controller: str, vehicle: str, overrides: Mapping[str, Any],
                     backend: str = "kinematic") -> dict[str, dict]:
     """Sort ``name=value`` overrides by name into ``gains``, ``model`` (kinematic parameters) and, for
     the MuJoCo backend, ``servo`` (ServoLimits), ``mjcf`` (load_spec parameters) and ``physics``
-    (PhysicsOptions scalars).  A name belongs to exactly one group; unknown names list the allowed."""
+    (PhysicsOptions scalars) and ``true_model`` (``true_<length>``: the MJCF's true length where it
+    differs from the law's model parameter, a model-parameter error).  A name belongs to exactly one
+    group; unknown names list the allowed."""
     cls = controller_class(controller, vehicle)
     groups: dict[str, set[str]] = {
         "gains": {f.name for f in dataclasses.fields(cls.Gains)},
@@ -63,6 +68,7 @@ def split_overrides(controller: str, vehicle: str, overrides: Mapping[str, Any],
         groups["servo"] = {f.name for f in dataclasses.fields(ServoLimits)}
         groups["mjcf"] = set(parameter_names(vehicle)) - groups["model"] - {"friction"}
         groups["physics"] = set(PHYSICS_SCALARS)
+        groups["true_model"] = {TRUE_PREFIX + name for name in groups["model"]}
     out: dict[str, dict] = {g: {} for g in groups}
     allowed = set().union(*groups.values())
     for key, val in overrides.items():
@@ -222,8 +228,10 @@ def physics_options(vehicle: str, groups: Mapping[str, Mapping[str, Any]], *, fr
         mjcf[k] = v
     if friction is not None:
         friction = coerce_like(1.0, friction, name="friction", owner="physics")
+    true_lengths = {k[len(TRUE_PREFIX):]: coerce_like(1.0, v, name=k, owner="physics")
+                    for k, v in groups.get("true_model", {}).items()}
     phy = dataclasses.replace(base, servo=servo, model_overrides=mjcf, friction=friction,
-                              noise_std=dict(noise_std or {}), **scalars)
+                              noise_std=dict(noise_std or {}), true_lengths=true_lengths, **scalars)
     phy.validate(get_model(vehicle).state_names)
     return phy
 

@@ -425,3 +425,27 @@ def test_no_law_reaches_practical_at_the_default_limits(vehicle, laws, tmp_path,
                 assert "cannot be realised in MuJoCo" in str(exc)
                 continue
             assert phys.run(0).status not in ("converged", "practical"), (law, c.label)
+
+
+def test_true_lengths_make_a_model_parameter_error():
+    """true_l: the MJCF car has wheelbase 1.2 while the law believes l = 1 (PhysicsOptions.true_lengths)."""
+    import nh_mujoco
+    from nh_mujoco.physics.models import geometry
+    from nh_mujoco.physics.runner import PhysicsOptions, build_model
+    from nh_mujoco.kinematics import get_model
+    model = build_model("car", PhysicsOptions(true_lengths={"l": 1.2}), get_model("car").params())
+    assert geometry(model)["l"] == pytest.approx(1.2, abs=1e-9)
+    kw = dict(q0_chained=[0.3, 0.4, 0.2, 0.5], backend="mujoco", t_final=3, dt=0.01)
+    exact = nh_mujoco.simulate("car", "homogeneous_tv", **kw)
+    same = nh_mujoco.simulate("car", "homogeneous_tv", overrides={"true_l": "1.0"}, **kw)
+    wrong = nh_mujoco.simulate("car", "homogeneous_tv", overrides={"true_l": "1.2"}, **kw)
+    assert np.array_equal(exact.result.q, same.result.q)
+    assert np.abs(wrong.result.q - exact.result.q).max() > 1e-3
+    assert wrong.record()["config"]["physics"]["true_lengths"] == {"l": 1.2}
+    with pytest.raises(errors.UnknownNameError, match="true_l"):
+        nh_mujoco.simulate("car", "homogeneous_tv", overrides={"true_l": "1.2"}, q0_chained=[0.3, 0.4, 0.2, 0.5],
+                           t_final=1, dt=0.01)          # kinematic backend: no MJCF to differ
+    with pytest.raises(errors.BadParameterError, match="true length l must be a finite number > 0"):
+        build_model("car", PhysicsOptions(true_lengths={"l": -1.0}), get_model("car").params())
+    with pytest.raises(errors.UnknownNameError, match="length of the car model"):
+        build_model("car", PhysicsOptions(true_lengths={"d": 1.0}), get_model("car").params())

@@ -595,3 +595,22 @@ def test_sweep_cli_conventions(tiny_ref, tmp_path, capsys):
     rc = studies_cli.main(["sweep", str(bad), "--out", str(tmp_path / "f")])
     err = capsys.readouterr().err
     assert rc == 2 and err.count("\n") == 1 and "'fricton'" in err and err.startswith("nh-mujoco: error:")
+
+
+def test_model_parameter_error_key_true_length():
+    """true_l: the law believes l = 1, the MJCF car has the swept wheelbase; the ideal reference is the
+    law's own model, so the deviation from it grows with the error."""
+    from nh_mujoco.studies.execute import execute_chunk
+    s = parse(TINY.replace("friction = [0.1, 1.0]", "true_l = [1.0, 1.3]").replace(
+        "points = [[0.3, 0.4, 0.2, 0.5], [0.2, 0.1, 0.1, 0.3]]", "points = [[0.3, 0.4, 0.2, 0.5]]").replace(
+        "t_final = 2.0", "t_final = 6.0"))
+    assert [r.config["params"]["true_l"] for r in s.runs] == [1.0, 1.3]
+    rows = execute_chunk([r.payload(s.name) for r in s.runs])
+    assert all(r["status"] != "error" for r in rows), rows
+    exact, wrong = rows
+    # the servo limits dominate the early peak (0.385 m either way); the wrong wheelbase adds to the
+    # rest: RMS position and peak heading deviation grow
+    assert wrong["rms_position_deviation"] > 1.1 * exact["rms_position_deviation"] > 0
+    assert wrong["max_heading_deviation"] > 1.1 * exact["max_heading_deviation"]
+    with pytest.raises(errors.UnknownNameError, match="true_q"):
+        parse(TINY.replace("friction = [0.1, 1.0]", "true_q = [1.0]"))

@@ -68,6 +68,10 @@ class PhysicsOptions:
       friction: ground friction mu (floor), None = the model's 1.0.
       model_overrides: further ``load_spec`` parameters (``wheel_kv``, ``solref``, ...; see
         ``nh_mujoco.physics.parameter_names``). Lengths come from the controller's model parameters.
+      true_lengths: {model parameter: length [m]} of the MJCF vehicle where it differs from what the
+        controller believes (a model-parameter error: e.g. ``{"l": 1.1}`` runs a law designed for
+        l = 1 on a car of wheelbase 1.1). The measured state and the servo layer (Ackermann angles,
+        electronic differential) use the true MJCF geometry; the controller keeps its own.
       servo: limits and settings of the servo layer.
       latency: delay of the measured state fed to the controller and the servo, in control periods
         (>= 0; before t = latency * dt they see the initial state).
@@ -86,6 +90,7 @@ class PhysicsOptions:
     integrator: str = "implicitfast"
     friction: float | None = None
     model_overrides: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+    true_lengths: Mapping[str, float] = dataclasses.field(default_factory=dict)
     servo: ServoLimits = dataclasses.field(default_factory=ServoLimits)
     latency: int = 0
     noise_std: Mapping[str, float] = dataclasses.field(default_factory=dict)
@@ -149,6 +154,12 @@ def _build(vehicle: str, physics: PhysicsOptions, model_params: Any = None) -> t
                 f"parameters, so that the law and the MJCF agree")
         if key not in parameter_names(vehicle):
             raise errors.unknown_name(f"parameter of MuJoCo model {vehicle}", key, parameter_names(vehicle))
+    for key, val in physics.true_lengths.items():
+        if key not in lengths:
+            raise errors.unknown_name(f"length of the {vehicle} model (true_lengths)", key, tuple(lengths))
+        if not (isinstance(val, (int, float)) and not isinstance(val, bool) and math.isfinite(val) and val > 0):
+            raise errors.BadParameterError(f"true length {key} must be a finite number > 0 [m], got {val!r}")
+    lengths.update({k: float(v) for k, v in physics.true_lengths.items()})
     spec = load_spec(vehicle, friction=physics.friction, **lengths, **physics.model_overrides)
     spec.option.timestep = physics.timestep
     spec.option.integrator = INTEGRATORS[physics.integrator]

@@ -51,8 +51,8 @@ Run keys, their routing and the run-id: :mod:`nh_mujoco.studies.spec`.  Runs = c
 states x grid x zip groups x samples x seeds, each with the run config ``{vehicle, controller, q0,
 q0_chained, params}``; run-id = the first 16 hex digits of the SHA-256 of its canonical JSON.  Two runs
 with the same config are refused (a study lists every run once).  A key that is both set and swept, or
-swept twice, is refused.  Not offered: a mismatch between the law's believed lengths and the MJCF's
-(the api builds the MJCF from the law's model parameters, so they always agree).
+swept twice, is refused.  A model-parameter error is the key ``true_<length>`` (``true_l = 1.1``:
+the MJCF's wheelbase differs from the law's ``l``; ``PhysicsOptions.true_lengths``).
 
 **Seeds.** ``seed`` (a physics option; the ``seeds`` axis sets it) seeds the sensor noise of a run:
 its stream is ``numpy.random.default_rng([seed, 0])`` because runs with noise are run one at a time,

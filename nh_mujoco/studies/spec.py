@@ -18,9 +18,9 @@ A *run key* is one of (for the run's vehicle and law; ``nh-mujoco list`` prints 
   ``substeps``, ``tol``, ``practical_radius``, ``final_window``, ``blowup`` (not ``mode``: MuJoCo runs
   are sampled-data);
 * ``noise.<state>``: standard deviation of the seeded sensor noise on that measured state;
-* controller gains, kinematic model parameters (lengths: they set the law's model *and* the MJCF, which
-  always agree; a deliberate mismatch between the law's believed length and the MJCF's true length is
-  not supported by :func:`nh_mujoco.api.simulate`, so no key offers it), servo limits
+* controller gains, kinematic model parameters (lengths: they set the law's model *and* the MJCF),
+  ``true_<length>`` (the MJCF's true length where it differs from the law's: a model-parameter
+  error, ``PhysicsOptions.true_lengths``), servo limits
   (:class:`~nh_mujoco.servo.ServoLimits` fields), MJCF parameters
   (:func:`nh_mujoco.physics.parameter_names`: ``wheel_kv``, ``steer_kp``, ``solref``, ...) and the
   physics options ``timestep``, ``integrator``, ``latency`` (control periods), ``seed`` (noise seed),
@@ -156,6 +156,9 @@ def namespace(vehicle: str, controller: str) -> Namespace:
         "servo": {f.name: getattr(ServoLimits(), f.name) for f in dataclasses.fields(ServoLimits)},
         "mjcf": {k: None for k in parameter_names(vehicle) if k not in model_names and k != "friction"},
         "physics": {k: getattr(PhysicsOptions(), k) for k in PHYSICS_KEYS},
+        # a model-parameter error: the MJCF's true length differs from the law's (api.TRUE_PREFIX)
+        "true_model": {api.TRUE_PREFIX + f.name: getattr(model.params_cls(), f.name)
+                       for f in dataclasses.fields(model.params_cls)},
     }
     seen: dict[str, str] = {}
     for group, names in groups.items():
@@ -773,7 +776,8 @@ def _check_cached(key: str) -> None:
     steps_per_period(opt.dt, phy.timestep)
     _check_model(r["vehicle"], canonical_json({"mjcf": r["groups"]["mjcf"], "friction": r["friction"],
                                                "model": mp, "timestep": phy.timestep,
-                                               "integrator": phy.integrator}))
+                                               "integrator": phy.integrator,
+                                               "true_lengths": dict(phy.true_lengths)}))
 
 
 @functools.lru_cache(maxsize=1024)
@@ -784,7 +788,7 @@ def _check_model(vehicle: str, key: str) -> None:
     from nh_mujoco.physics.runner import PhysicsOptions, build_model
     k = json.loads(key)
     phy = dc.replace(PhysicsOptions(), model_overrides=k["mjcf"], friction=k["friction"], timestep=k["timestep"],
-                     integrator=k["integrator"])
+                     integrator=k["integrator"], true_lengths=k.get("true_lengths", {}))
     build_model(vehicle, phy, get_model(vehicle).params(**k["model"]))
 
 
