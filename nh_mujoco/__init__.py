@@ -12,9 +12,12 @@ import sys as _sys
 __version__ = "0.1.0"
 
 # MuJoCo reads MUJOCO_GL once, when it is first imported: off-screen EGL unless the user chose a
-# backend (headless machines have no display for GLFW). nh_mujoco.rendering falls back to OSMesa.
-if _sys.platform.startswith("linux"):
-    _os.environ.setdefault("MUJOCO_GL", "egl")
+# backend (headless machines have no display for GLFW) -- only where libEGL exists, since dm_control
+# insists on the backend MUJOCO_GL names. nh_mujoco.rendering falls back to OSMesa per renderer.
+if _sys.platform.startswith("linux") and "MUJOCO_GL" not in _os.environ:
+    import ctypes.util as _cu
+    if _cu.find_library("EGL"):
+        _os.environ["MUJOCO_GL"] = "egl"
 
 
 def simulate(*args, **kwargs):

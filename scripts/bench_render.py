@@ -99,6 +99,8 @@ def main() -> None:
             c0 = clocks()
             render_video(replay, Path(tmp) / "v.mp4", opt, force=True)
             best["video"] = np.minimum(best["video"], clocks() - c0)
+    fr.close()
+    bare_r.close()
     n = len(times)
     print(f"{a.vehicle} {law}: {n} frames at {a.width}x{a.height} ({a.seconds:g} s of simulated time at 30 fps), "
           f"best of {a.repeat}; wall and CPU (this process with OpenGL's threads, plus ffmpeg)")

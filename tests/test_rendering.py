@@ -21,7 +21,7 @@ from nh_mujoco.controllers import make_controller
 from nh_mujoco.ideal import SimOptions
 from nh_mujoco.physics import RecordedStates, StateRecorder
 from nh_mujoco.physics.runner import PhysicsOptions, simulate_physics
-from nh_mujoco.rendering import (FrameRenderer, RenderBackendError, VideoOptions, gl, n_frames,
+from nh_mujoco.rendering import (FrameRenderer, RenderBackendError, VideoOptions, gl, load_replay, n_frames,
                                  render_video, replay_of)
 from nh_mujoco.rendering.scene import decimate, project
 
@@ -104,14 +104,29 @@ def test_run_video_decodes_with_expected_frames_and_is_not_blank(physics_dir):
     frames = _frames(video)
     assert len(frames) == n and frames[0].shape == (120, 160, 3)
     assert min(float(f.std()) for f in frames) > 10.0          # not blank
-    assert float(np.abs(frames[-1].astype(int) - frames[0]).mean()) > 1.0   # the vehicle moved
+    # the vehicle moved (judged without the text overlay, which changes by itself)
+    fr = FrameRenderer(load_replay(physics_dir), VideoOptions(width=160, height=120, overlay=False, progress=False))
+    try:
+        first, last = fr.render(0.0).copy(), fr.render(3.0).copy()
+    finally:
+        fr.close()
+    assert float(np.abs(last.astype(int) - first).mean()) > 1.0
     rec = json.loads((physics_dir / "run.json").read_text())
     ideal = api.simulate("car", "astolfi", q0_chained=(1, -2, 3, -4), t_final=3, dt=0.01)
     assert rec["format"] == api.RUN_FORMAT and rec["ideal"]["status"] == ideal.status
     assert rec["ideal"]["final_error_norm"] == pytest.approx(ideal.metrics["final_error_norm"], rel=1e-12)
 
 
-def test_render_replays_the_saved_run(physics_dir, tmp_path):
+def test_render_replays_the_saved_run(physics_dir, tmp_path, monkeypatch):
+    import nh_mujoco.ideal.sim
+    import nh_mujoco.physics.runner
+
+    def no_run(*args, **kwargs):
+        raise AssertionError("render must replay the recorded run, not run a controller")
+    for mod, name in ((api, "simulate"), (nh_mujoco.physics.runner, "simulate_physics"),
+                      (nh_mujoco.ideal.sim, "simulate"), (nh_mujoco.ideal.sim, "_run_sampled")):
+        if hasattr(mod, name):
+            monkeypatch.setattr(mod, name, no_run)
     out = tmp_path / "again.mp4"
     assert cli.main(["render", str(physics_dir), "--out", str(out), *SMALL]) == 0
     a, b = _frames(physics_dir / "video.mp4"), _frames(out)
@@ -204,6 +219,7 @@ def test_compare_video_and_report(tmp_path):
     (["--height", "-480"], "video height must be a positive integer"),
     (["--fps", "0"], "video fps must be a finite number > 0"),
     (["--fps", "-30"], "video fps must be a finite number > 0"),
+    (["--fps", "1e-9"], "video fps must be in [1, 240]"),
     (["--width", "641"], "must be even"),
     (["--width", "4000"], "exceeds the off-screen buffer"),
     (["--speed", "nan"], "video speed must be a finite number > 0"),
@@ -338,16 +354,28 @@ def test_a_stopped_run_holds_its_last_valid_state(car_replay):
     import dataclasses
     s = car_replay.states
     qpos = s.qpos.copy()
-    qpos[-30:] = np.nan                       # a diverged tail (MuJoCo would have reset it)
     t_stop = float(s.t[-31])
+    qpos[-30:] = 1e3                          # after the stop: a diverged (or reset) state is not shown
+    qpos[-40:-35] = np.nan                    # before it: a non-finite state shows the last finite one
     replay = dataclasses.replace(car_replay, states=dataclasses.replace(s, qpos=qpos),
                                  t_stop={**car_replay.t_stop, "MuJoCo": t_stop})
     fr = FrameRenderer(replay, VideoOptions(width=160, height=120, overlay=False, trails=False, ghost=False,
-                                            progress=False))
+                                            camera="overhead", progress=False))   # fixed camera: no smoothing
     try:
         at_stop = fr.render(t_stop).copy()
         end = fr.render(replay.duration).copy()
+        last_finite = fr.render(float(s.t[-41])).copy()
+        in_nan = fr.render(float(s.t[-37])).copy()
     finally:
         fr.close()
     assert np.array_equal(at_stop, end) and float(end.std()) > 10.0
+    assert np.array_equal(last_finite, in_nan)
     assert car_replay.model.vis.quality.numslices == 28       # render settings did not leak into the replay
+
+
+def test_an_encoder_failure_is_an_error_not_an_empty_video(tmp_path):
+    from nh_mujoco.rendering.video import _check_written
+    empty = tmp_path / "e.mp4"
+    empty.write_bytes(b"")
+    with pytest.raises(errors.OutputError, match="0 of 5 frames decode"):
+        _check_written(empty, 5, tmp_path / "v.mp4")

@@ -614,3 +614,31 @@ def test_model_parameter_error_key_true_length():
     assert wrong["max_heading_deviation"] > 1.1 * exact["max_heading_deviation"]
     with pytest.raises(errors.UnknownNameError, match="true_q"):
         parse(TINY.replace("friction = [0.1, 1.0]", "true_q = [1.0]"))
+
+
+def test_review_fixes_report_guard_incomplete_banner_nonfinite_scheduler(tiny_ref, tmp_path, capsys):
+    import shutil
+    from nh_mujoco import cli
+    res = tmp_path / "res"
+    shutil.copytree(tiny_ref["out"], res)
+    # a report into (or around) the results would destroy them
+    for out in (res, res / "parts", tmp_path):
+        assert cli.main(["sweep-report", str(res), "--out", str(out), "--force"]) == 2
+        assert "results" in capsys.readouterr().err
+    assert (res / "study.json").is_file() and any((res / "parts").iterdir())
+    # an incomplete sweep says so, at the top of the report and on stderr
+    study = json.loads((res / "study.json").read_text())
+    study["run_ids"] = list(study["run_ids"]) + ["0" * 16]
+    (res / "study.json").write_text(json.dumps(study))
+    assert cli.main(["sweep-report", str(res), "--out", str(tmp_path / "rep")]) == 0
+    assert "incomplete: 1 of" in capsys.readouterr().err
+    assert "**INCOMPLETE: 1 of" in (tmp_path / "rep" / "report.md").read_text().split("\n## ")[0]
+    assert json.loads((tmp_path / "rep" / "summary.json").read_text())["missing_runs"] == 1
+    # nan in a grid is a typed error naming the key
+    with pytest.raises(errors.NonFiniteError, match=r"\[grid\] friction must list finite values"):
+        parse(TINY.replace("friction = [0.1, 1.0]", "friction = [nan, 1.0]"))
+    # a bad scheduler address is exit 2 with a message
+    study_file = write(tmp_path, TINY)
+    assert cli.main(["sweep", str(study_file), "--out", str(tmp_path / "x"), "--scheduler", "bogus://x",
+                     "--no-progress"]) == 2
+    assert "--scheduler 'bogus://x'" in capsys.readouterr().err

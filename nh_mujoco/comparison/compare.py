@@ -144,7 +144,7 @@ class Comparison:
             plots.plot_lag_fit(self.lag, tmp / "lag_fit.png")
             if self.states is not None:
                 self.states.save(tmp / "states.npz")
-            report.write_report(tmp)
+            report.write_report(tmp, name=str(out))
             return results.commit_out(final, tmp)
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)

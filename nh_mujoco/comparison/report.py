@@ -28,8 +28,10 @@ def _fmt(x: Any, fmt: str = ".4g") -> str:
     return str(x)
 
 
-def write_report(directory: Path | str) -> Path:
-    """Write ``directory/report.md`` from the directory's comparison.json and files."""
+def write_report(directory: Path | str, name: str | None = None) -> Path:
+    """Write ``directory/report.md`` from the directory's comparison.json and files; ``name``: the
+    directory as the report names it (default: ``directory``; the final path when written in a
+    temporary directory)."""
     from nh_mujoco.comparison.compare import budget_markdown
     d = Path(directory)
     try:
@@ -60,7 +62,7 @@ def write_report(directory: Path | str) -> Path:
                   "ghost and a blue trail, the MuJoCo path red, the goal gold.", "",
                   '<video src="video.mp4" controls width="640"></video>', "", "[video.mp4](video.mp4)", ""]
     elif (d / "states.npz").is_file():
-        lines += ["No video yet: `nh-mujoco render " + str(d.name) + "` renders one from the recorded states.", ""]
+        lines += ["No video yet: `nh-mujoco render " + str(name or d) + "` renders one from the recorded states.", ""]
     else:
         lines += ["No video: the MuJoCo states were not recorded (run `nh-mujoco compare ... --video`).", ""]
     lines += ["## Error budget", "",

@@ -116,7 +116,8 @@ def vehicle_points(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
 class TrackingCamera:
     """A free camera following the centre of the vehicle's bodies (tractor and trailer) at a fixed
     azimuth and elevation, far enough that the whole vehicle stays in view; its motion is smoothed
-    with a first-order filter of time constant ``smoothing`` [s] (no jitter from wheel bounce)."""
+    with a first-order filter of time constant ``smoothing`` [s] (no jitter from wheel bounce). The
+    filter makes a frame depend on the frames before it: a video renders its frames in time order."""
 
     def __init__(self, model: mujoco.MjModel, span: float, aspect: float, smoothing: float = 0.3):
         self.cam = mujoco.MjvCamera()

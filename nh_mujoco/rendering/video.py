@@ -45,6 +45,8 @@ X264_PRESET = "veryfast"
 ~20 % larger); the encoder runs in its own process, beside the renderer."""
 QUALITY_SLICES, QUALITY_STACKS = 16, 8
 """Tessellation of round geoms in a fast (``shadows=False``) video."""
+FPS_RANGE = (1.0, 240.0)
+"""Frame rates the encoder is asked for [1/s]."""
 MAX_SIZE = (1280, 720)
 """Largest frame (width, height): the models' off-screen buffer (common/floor.xml)."""
 
@@ -96,6 +98,8 @@ class VideoOptions:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0):
                 raise errors.BadParameterError(f"video {name} must be a finite number > 0, got {v!r}")
+        if not FPS_RANGE[0] <= self.fps <= FPS_RANGE[1]:
+            raise errors.BadParameterError(f"video fps must be in [{FPS_RANGE[0]:g}, {FPS_RANGE[1]:g}], got {self.fps!r}")
         if self.camera not in sc.CAMERAS:
             raise errors.unknown_name("camera", self.camera, sc.CAMERAS)
         if not (isinstance(self.quality, int) and 0 <= self.quality <= 10):
@@ -460,14 +464,18 @@ def render_video(replay: Replay, path: os.PathLike | str, options: VideoOptions 
     opt = VideoOptions() if options is None else options
     opt.validate()
     final = check_video_path(path, force=force)
-    fr = FrameRenderer(replay, opt)
-    times = fr.frame_times()
-    final.absolute().parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{final.stem}.", suffix=".mp4", dir=final.absolute().parent)
+    try:
+        final.absolute().parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{final.stem}.", suffix=".mp4", dir=final.absolute().parent)
+    except OSError as exc:
+        raise errors.OutputError(f"video {str(final)!r} cannot be written: {exc.strerror or exc}") from None
     os.close(fd)
     tmp = Path(tmp_name)
     start = time.perf_counter()
+    fr = None
     try:
+        fr = FrameRenderer(replay, opt)
+        times = fr.frame_times()
         writer = imageio.get_writer(tmp, format="FFMPEG", mode="I", fps=opt.fps, codec="libx264",
                                     quality=opt.quality, pixelformat="yuv420p", macro_block_size=2,
                                     ffmpeg_log_level="error", output_params=["-preset", X264_PRESET])
@@ -478,16 +486,30 @@ def render_video(replay: Replay, path: os.PathLike | str, options: VideoOptions 
                 writer.append_data(fr.render(float(t), out=buf))
         finally:
             writer.close()
+        _check_written(tmp, len(times), final)
         os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, final)
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
     finally:
-        fr.close()
+        if fr is not None:
+            fr.close()
     return {"path": str(final), "frames": len(times), "fps": opt.fps,
             "duration": len(times) / opt.fps, "seconds": time.perf_counter() - start,
             "options": dataclasses.asdict(opt)}
+
+
+def _check_written(tmp: Path, frames: int, final: Path) -> None:
+    """The encoder's file decodes with the frames written (ffmpeg can fail without an exception)."""
+    import imageio_ffmpeg
+    try:
+        n, _ = imageio_ffmpeg.count_frames_and_secs(str(tmp)) if tmp.stat().st_size > 0 else (0, 0.0)
+    except (OSError, RuntimeError):
+        n = 0
+    if n != frames:
+        raise errors.OutputError(f"the encoder did not write video {str(final)!r}: {n} of {frames} frames decode "
+                                 f"(ffmpeg failed; see its message above)")
 
 
 def _umask() -> int:

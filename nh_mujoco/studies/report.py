@@ -35,6 +35,7 @@ import json
 import math
 import re
 import shutil
+import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -669,7 +670,15 @@ def load(results_dir: str | Path) -> tuple[dict[str, Any], pd.DataFrame]:
     df = store.read()
     if df.empty:
         raise errors.BadParameterError(f"{str(store.root)!r} holds no rows yet: run the sweep first")
+    if "run_index" in df.columns:     # the study's order, whatever order the runs finished in
+        df = df.sort_values("run_index", kind="stable").reset_index(drop=True)
     return study, df
+
+
+def missing_runs(study: Mapping[str, Any], df: pd.DataFrame) -> int:
+    """Runs of the study (study.json ``run_ids``) that have no row yet (an interrupted sweep)."""
+    expected = set(study.get("run_ids") or [])
+    return len(expected - set(df["run_id"])) if expected else 0
 
 
 def write_report(results_dir: str | Path, out: str | Path, *, heatmap: Sequence[str] | None = None,
@@ -678,6 +687,14 @@ def write_report(results_dir: str | Path, out: str | Path, *, heatmap: Sequence[
     """Write the report of ``results_dir`` into directory ``out`` (atomically; ``force`` replaces it)."""
     final = results.check_out(out, force=force)
     study, df = load(results_dir)
+    res, rep = Path(results_dir).resolve(), final.resolve()
+    if rep == res or res in rep.parents or rep in res.parents:
+        raise errors.OutputError(f"--out {str(out)!r} would replace or sit inside the results {str(results_dir)!r} "
+                                 f"(or contain them): choose a report directory outside it")
+    missing = missing_runs(study, df)
+    if missing:
+        print(f"nh-mujoco: warning: the sweep is incomplete: {missing} of {len(study['run_ids'])} runs have no row "
+              f"(resume it with --resume); the report covers the {len(df)} that do", file=sys.stderr)
     an = analyse(df, study, heatmap=heatmap, threshold=threshold, bins=bins)
     sweep_cmd = study.get("command") or f"nh-mujoco sweep {study.get('path')} --out {results_dir}"
     report_cmd = command or f"nh-mujoco sweep-report {results_dir} --out {out}"
@@ -701,9 +718,15 @@ def write_report(results_dir: str | Path, out: str | Path, *, heatmap: Sequence[
         copied = size < RESULTS_COPY_LIMIT
         if copied:
             pq.write_table(store.read_table(), tmp / "results.parquet", compression="zstd")
-        (tmp / "report.md").write_text(markdown(an, commands=commands, images=images,
-                                                results_note=_results_note(copied, size)))
+        text = markdown(an, commands=commands, images=images, results_note=_results_note(copied, size))
+        if missing:
+            head, rest = text.split("\n", 1)
+            text = (f"{head}\n\n**INCOMPLETE: {missing} of {len(study['run_ids'])} runs of this study have no row** "
+                    f"(an interrupted sweep; `nh-mujoco sweep ... --resume` runs them). Boundaries below are "
+                    f"of the {len(df)} runs that finished and may move.\n{rest}")
+        (tmp / "report.md").write_text(text)
         summary = {"study": study.get("name"), "commands": commands[:2], "threshold": an.threshold,
+                   "missing_runs": missing,
                    "axes": an.axes, "heatmap": list(an.heatmap) if an.heatmap else None,
                    "n_runs": int(len(df)), "statuses": {k: int(v) for k, v in df["status"].value_counts().items()},
                    "boundaries": [b.record() for b in an.boundaries],

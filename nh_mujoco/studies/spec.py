@@ -619,6 +619,10 @@ class _Parser:
     def _values(self, vals: Any, where: str) -> list:
         if not (isinstance(vals, list) and vals):
             raise errors.BadParameterError(f"{self.where(where)} must be a non-empty list of values, got {vals!r}")
+        flat = [x for v in vals for x in (v if isinstance(v, list) else [v])]
+        bad = [x for x in flat if isinstance(x, float) and not math.isfinite(x)]
+        if bad:
+            raise errors.NonFiniteError(f"{self.where(where)} must list finite values, got {bad[0]!r} in {vals!r}")
         if len({canonical_json(v) for v in vals}) != len(vals):
             raise errors.BadParameterError(f"{self.where(where)} lists a value twice: {vals!r}")
         return vals

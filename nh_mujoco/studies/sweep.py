@@ -253,8 +253,9 @@ def _execute(study, store, pending, summary, *, workers, scheduler, chunk_size, 
         if scheduler is not None:
             try:
                 client = Client(scheduler, timeout="10s")
-            except (OSError, TimeoutError) as exc:
-                raise errors.BadParameterError(f"--scheduler {scheduler!r}: cannot connect: {exc}") from None
+            except (OSError, TimeoutError, ValueError) as exc:   # ValueError: an unknown address scheme
+                raise errors.BadParameterError(f"--scheduler {scheduler!r}: cannot connect: {exc} "
+                                               f"(expected an address such as tcp://HOST:8786)") from None
             n_workers = max(len(client.scheduler_info().get("workers", {})), 1)
         else:
             cluster = local_cluster(n_workers)
@@ -264,6 +265,10 @@ def _execute(study, store, pending, summary, *, workers, scheduler, chunk_size, 
             cluster.close()
         summary.interrupted = True
         return
+    except BaseException:
+        if cluster is not None:
+            cluster.close()
+        raise
     size = chunk_size or auto_chunk_size(len(pending), n_workers)
     chunks = make_chunks(pending, size, batch, 1 if chunk_size else MIN_BATCH)
     token = uuid.uuid4().hex[:8]
