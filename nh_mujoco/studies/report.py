@@ -719,6 +719,12 @@ def write_report(results_dir: str | Path, out: str | Path, *, heatmap: Sequence[
         if copied:
             pq.write_table(store.read_table(), tmp / "results.parquet", compression="zstd")
         text = markdown(an, commands=commands, images=images, results_note=_results_note(copied, size))
+        n_versions = int(df["versions_json"].nunique()) if "versions_json" in df.columns else 1
+        if n_versions > 1:
+            head, rest = text.split("\n", 1)
+            text = (f"{head}\n\n**The rows come from {n_versions} different sets of versions** (a sweep resumed "
+                    f"after an upgrade?); `versions_json` of each row in the results names them.\n{rest}")
+            print(f"nh-mujoco: warning: the rows come from {n_versions} different sets of versions", file=sys.stderr)
         if missing:
             head, rest = text.split("\n", 1)
             text = (f"{head}\n\n**INCOMPLETE: {missing} of {len(study['run_ids'])} runs of this study have no row** "

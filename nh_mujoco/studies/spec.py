@@ -708,7 +708,9 @@ class _Parser:
                     if rid in seen:
                         raise errors.BadParameterError(
                             f"{self.src}: runs {seen[rid]} and {index} have the same configuration "
-                            f"({_describe(config)}); every run must differ")
+                            f"({_describe(config)}); every run must differ (a [sample] of integers or "
+                            f"choice draws with replacement and can repeat a value: list the values in "
+                            f"[grid] instead, or sample a continuous distribution)")
                     seen[rid] = index
                     labels = {"case": c["name"], "ic": ic_i, "ic_label": ic_label, "sample": sample,
                               "axes": {k: params[k] for k in values}}
