@@ -38,6 +38,14 @@ def to_jsonable(obj: Any) -> Any:
     return obj
 
 
+def unwritable_ancestor(path: Path) -> Path | None:
+    """The nearest existing ancestor of ``path`` when it is not a writable directory (None: writable)."""
+    anc = Path(path).absolute().parent
+    while not anc.exists():
+        anc = anc.parent
+    return None if anc.is_dir() and os.access(anc, os.W_OK | os.X_OK) else anc
+
+
 def check_out(out: os.PathLike | str, *, force: bool = False) -> Path:
     """Check, without creating anything, that run outputs can be written to ``out``.
 
@@ -51,10 +59,8 @@ def check_out(out: os.PathLike | str, *, force: bool = False) -> Path:
     if final.is_dir() and any(final.iterdir()) and not force:
         raise errors.OutputError(f"--out {str(final)!r} exists and is not empty; "
                                  f"choose another directory or pass --force")
-    anc = final.absolute().parent
-    while not anc.exists():
-        anc = anc.parent
-    if not anc.is_dir() or not os.access(anc, os.W_OK | os.X_OK):
+    anc = unwritable_ancestor(final)
+    if anc is not None:
         raise errors.OutputError(f"--out {str(final)!r} cannot be written: {str(anc)!r} is not a "
                                  f"writable directory")
     return final

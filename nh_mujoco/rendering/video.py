@@ -270,10 +270,9 @@ def check_video_path(path: os.PathLike | str, *, force: bool = False) -> Path:
     if p.exists() and (p.is_dir() or not force):
         raise errors.OutputError(f"video {str(p)!r} exists{' and is a directory' if p.is_dir() else ''}; "
                                  f"choose another path or pass --force")
-    anc = p.absolute().parent
-    while not anc.exists():
-        anc = anc.parent
-    if not anc.is_dir() or not os.access(anc, os.W_OK | os.X_OK):
+    from nh_mujoco.results import unwritable_ancestor
+    anc = unwritable_ancestor(p)
+    if anc is not None:
         raise errors.OutputError(f"video {str(p)!r} cannot be written: {str(anc)!r} is not a writable directory")
     return p
 
