@@ -295,6 +295,14 @@ class FrameRenderer:
         self.ghost = mujoco.MjData(m)
         self.option = mujoco.MjvOption()
         self.renderer = make_renderer(m, options.height, options.width)
+        try:
+            self._setup(replay, options)
+        except BaseException:
+            self.renderer.close()     # the GL context is not left behind
+            raise
+
+    def _setup(self, replay: Replay, options: VideoOptions) -> None:
+        m = self.model
         flags = self.renderer.scene.flags
         flags[mujoco.mjtRndFlag.mjRND_SHADOW] = options.shadows
         flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = options.shadows
