@@ -421,9 +421,9 @@ def simulate_physics(ctrl: Controller, q0: Any, *, options: SimOptions | None = 
             if recorder is None:
                 engine.step(active, nstep)
                 errs = engine.sim_error()
-            else:
-                errs = _step_recorded(engine, active, chunks, recorder, t[k], phy.timestep)
-            qpos, qvel = engine.get("qpos"), engine.get("qvel")
+                qpos, qvel = engine.get("qpos"), engine.get("qvel")
+            else:   # the state after the last chunk is the state after the period
+                errs, qpos, qvel = _step_recorded(engine, active, chunks, recorder, t[k], phy.timestep)
             q_next = reader.read(qpos, previous=q)
             warn = engine.warnings()
             new_warn = np.any(warn > warn0, axis=1)
@@ -485,9 +485,10 @@ def simulate_physics(ctrl: Controller, q0: Any, *, options: SimOptions | None = 
 
 
 def _step_recorded(engine: _Engine, active: np.ndarray, chunks: list[int], recorder: StateRecorder,
-                   t0: float, timestep: float) -> dict[int, str]:
+                   t0: float, timestep: float) -> tuple[dict[int, str], np.ndarray, np.ndarray]:
     """One control period as ``chunks`` physics steps, recording the state after each; a run with a
-    MuJoCo error is not stepped further. Returns {run: error} as ``engine.sim_error``."""
+    MuJoCo error is not stepped further. Returns {run: error} (as ``engine.sim_error``) and the final
+    qpos, qvel (N, nq), (N, nv)."""
     errs: dict[int, str] = {}
     going = active.copy()
     done = 0
@@ -497,8 +498,9 @@ def _step_recorded(engine: _Engine, active: np.ndarray, chunks: list[int], recor
             errs.setdefault(i, msg)
             going[i] = False
         done += part
-        recorder.append(t0 + done * timestep, engine.get("qpos"), engine.get("qvel"))
-    return errs
+        qpos, qvel = engine.get("qpos"), engine.get("qvel")
+        recorder.append(t0 + done * timestep, qpos, qvel)
+    return errs, qpos, qvel
 
 
 def _held(first: np.ndarray, rec: np.ndarray, still: np.ndarray, done: int, K: int) -> np.ndarray:

@@ -599,24 +599,18 @@ def markdown(an: Analysis, *, commands: Sequence[str], images: Sequence[tuple[st
                      f"{med['max_position_deviation']} | {med['saturation_any']} | {med['slip_max']} |")
     lines.append("")
     # boundaries
+    def per_case(bounds, item) -> list[str]:
+        out = []
+        for case in an.cases:
+            out += [f"**{case}**", ""] + [item(bd) for bd in bounds if bd.case == case] + [""]
+        return out
+
     lines += ["## Where each law stops working", ""]
-    for case in an.cases:
-        lines.append(f"**{case}**")
-        lines.append("")
-        for b in an.boundaries:
-            if b.case == case:
-                lines.append(f"- `{b.axis}`: {b.text()}")
-        lines.append("")
+    lines += per_case(an.boundaries, lambda bd: f"- `{bd.axis}`: {bd.text()}")
     if an.conditional:
         a, b = an.heatmap
         lines += [f"### Along each heatmap axis at every level of the other (`{a}` × `{b}`)", ""]
-        for case in an.cases:
-            lines.append(f"**{case}**")
-            lines.append("")
-            for bd in an.conditional:
-                if bd.case == case:
-                    lines.append(f"- `{bd.axis}` at {bd.condition}: {bd.text()}")
-            lines.append("")
+        lines += per_case(an.conditional, lambda bd: f"- `{bd.axis}` at {bd.condition}: {bd.text()}")
     # per-level tables
     lines += ["## Success per level", ""]
     for axis in an.axes:
