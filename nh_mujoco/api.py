@@ -207,9 +207,9 @@ def simulate(vehicle: str, controller: str, q0: Any = None, *, q0_chained: Any =
 
 def physics_options(vehicle: str, groups: Mapping[str, Mapping[str, Any]], *, friction=None, noise_std=None):
     """:class:`~nh_mujoco.physics.runner.PhysicsOptions` from sorted ``--set`` groups (values coerced)."""
+    from nh_mujoco.kinematics.base import coerce_like
     from nh_mujoco.physics.runner import PhysicsOptions
     from nh_mujoco.servo import ServoLimits
-    from nh_mujoco.kinematics.base import coerce_like
     servo = make_params(ServoLimits, groups.get("servo", {}), owner="servo layer")
     base = PhysicsOptions()
     scalars = {k: coerce_like(getattr(base, k), v, name=k, owner="physics")

@@ -102,7 +102,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_video_arguments(v)
     lst = sub.add_parser("list", help="vehicles and controllers with their parameters")
     lst.add_argument("--json", action="store_true", help="machine-readable output")
-    from nh_mujoco.studies import cli as studies_cli   # light: argparse only until a command runs
+    from nh_mujoco.studies import cli as studies_cli  # light: argparse only until a command runs
     studies_cli.add_parsers(sub)
     return p
 
@@ -157,6 +157,7 @@ def _record_rate(a, opt) -> float | None:
 def _render_saved(run_dir, video, opt, *, force: bool = False) -> int:
     """Render the video of a saved directory; a failure keeps the saved results and says how to retry."""
     from pathlib import Path
+
     from nh_mujoco.rendering import load_replay, render_video
     try:
         info = render_video(load_replay(run_dir), video, opt, force=force)
@@ -175,6 +176,7 @@ def _render_saved(run_dir, video, opt, *, force: bool = False) -> int:
 
 def _cmd_run(a) -> int:
     from pathlib import Path
+
     from nh_mujoco import api, results
     from nh_mujoco.rendering import check_video_path
     kw = _common(a)
@@ -224,6 +226,7 @@ def _cmd_compare(a) -> int:
 
 def _cmd_render(a) -> int:
     from pathlib import Path
+
     from nh_mujoco.rendering import check_video_path, load_replay
     opt = _video_options(a)
     replay = load_replay(a.run_dir)        # checks the directory before any OpenGL

@@ -34,7 +34,7 @@ class ThesisIC:
             return np.asarray(self.printed, dtype=float)
         if self.form == "thesis":
             q = np.empty(m.n)
-            for name, val in zip(self.order, self.printed):
+            for name, val in zip(self.order, self.printed, strict=False):
                 q[m.index(name)] = val
             return q
         p = m.params() if model_params is None else model_params

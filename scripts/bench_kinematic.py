@@ -17,8 +17,8 @@ import numpy as np
 
 from nh_mujoco.controllers import make_controller
 from nh_mujoco.ideal import simulate
-from nh_mujoco.kinematics.chained import get_chained
 from nh_mujoco.kinematics import get_model
+from nh_mujoco.kinematics.chained import get_chained
 
 # one law per vehicle, and the chained-coordinate box the initial conditions are drawn from
 CASES = (

@@ -30,8 +30,20 @@ from nh_mujoco.ideal import SimOptions
 from nh_mujoco.physics.runner import PhysicsOptions
 from nh_mujoco.results import commit_out, prepare_out, to_jsonable
 from nh_mujoco.thesis_cases import CLAIMS, HORIZON
-from nh_mujoco.thesis_figures import (DT, FAILS, FIG_DPI, FIG_SIZE_PX, HOLDS, NA, VEHICLE_HORIZON, CaseCache,
-                                      caption_text, figure_row, plot_figure, select)
+from nh_mujoco.thesis_figures import (
+    DT,
+    FAILS,
+    FIG_DPI,
+    FIG_SIZE_PX,
+    HOLDS,
+    NA,
+    VEHICLE_HORIZON,
+    CaseCache,
+    caption_text,
+    figure_row,
+    plot_figure,
+    select,
+)
 
 GENERATOR = "scripts/reproduce_thesis.py"
 DEFAULT_OUT = "reports/thesis"

@@ -136,10 +136,10 @@ def format_table(results: list[CaseResult]) -> str:
         rows.append([r.case.name, r.ideal_status] + [f"{d:.4f}" for d in r.dev]
                     + [f"{100 * r.rel_change(i):.2f} %" for i in range(1, len(hs))]
                     + [f"{e:.2e}" for e in r.step_error[1:]]
-                    + ["/".join(f"{s}@{t:g}" if t < r.case.t_final else s for s, t in zip(r.status, r.t_stop)),
+                    + ["/".join(f"{s}@{t:g}" if t < r.case.t_final else s for s, t in zip(r.status, r.t_stop, strict=False)),
                        "/".join(f"{e:.3g}" for e in r.final_error), f"{sum(r.seconds):.1f}"])
     widths = [max(len(row[c]) for row in rows) for c in range(len(head))]
-    lines = ["  ".join(cell.ljust(w) for cell, w in zip(row, widths)) for row in rows]
+    lines = ["  ".join(cell.ljust(w) for cell, w in zip(row, widths, strict=False)) for row in rows]
     lines.insert(1, "  ".join("-" * w for w in widths))
     return "\n".join(lines)
 

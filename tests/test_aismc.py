@@ -98,7 +98,7 @@ def test_printed_s0_derivative_is_wrong_and_corrected_one_holds(vehicle, nominal
     v = rng.uniform(-1.0, 1.0, size=100)
     dq = c.model.f(q, c.plant_input(q, v), c.model_params)
     idx = [c.model.index(nm) for nm in c.chain]
-    s0_dot = sum(cj * dq[:, i] for cj, i in zip(c.coeffs, idx))
+    s0_dot = sum(cj * dq[:, i] for cj, i in zip(c.coeffs, idx, strict=False))
     d = sum(c.coeffs[j] * q[:, idx[j + 1]] for j in range(len(idx) - 1))   # corrected: x3 + 2 x1 / x3 + 3 x4 + 3 x1
     np.testing.assert_allclose(s0_dot, d + sum_cF(c, q) + v, rtol=1e-12, atol=1e-12)
     printed = nominal_drift(c.to_thesis(q)) + sum_cF(c, q) + v
@@ -119,13 +119,13 @@ def test_law_against_a_plain_transcription(vehicle):
         for r in range(5):
             X = [q[r, c.model.index(nm)] for nm in c.chain]
             a, k = c.coeffs, c.gains.k
-            s0 = sum(aj * xj for aj, xj in zip(a, X))
+            s0 = sum(aj * xj for aj, xj in zip(a, X, strict=False))
             s = s0 + xi[r, 0]
             v0 = -sum(a[j] * X[j + 1] for j in range(len(X) - 1)) - k * np.sign(s0)
-            vs = -sum(a[j] * xi[r, 1 + i] * b(t) for i, (j, b) in enumerate(zip(c.adapted, c.basis))) - k * np.sign(s)
+            vs = -sum(a[j] * xi[r, 1 + i] * b(t) for i, (j, b) in enumerate(zip(c.adapted, c.basis, strict=False))) - k * np.sign(s)
             assert v[r] == pytest.approx(v0 + vs, abs=1e-12)
             assert rate[r, 0] == pytest.approx(k * np.sign(s0), abs=1e-12)
-            for i, (j, b) in enumerate(zip(c.adapted, c.basis)):
+            for i, (j, b) in enumerate(zip(c.adapted, c.basis, strict=False)):
                 leak = c.gains.leakage()[i] * xi[r, 1 + i] if adaptive == "leakage" else 0.0
                 assert rate[r, 1 + i] == pytest.approx(a[j] * s * b(t) - leak, abs=1e-12)
 

@@ -12,8 +12,7 @@ import numpy as np
 import pytest
 
 from nh_mujoco import errors
-from nh_mujoco.controllers import make_controller
-from nh_mujoco.controllers import ch3
+from nh_mujoco.controllers import ch3, make_controller
 from nh_mujoco.ideal import simulate
 
 Q0_EX31 = [1.0, 2.0]                                    # (x1, x2)(0), Figs. 3.5-3.13

@@ -49,7 +49,7 @@ def test_rigid_body_derivation_errata():
     # the printed loop (4.29) does not give (4.23): a cross term 4 theta_tilde x1 z2 remains
     X1, Z1, Z2, TT = sp.symbols("X1 Z1 Z2 TT")
     rhs = ch4.rigid_z_loop_thesis
-    vdot = sum(s * r for s, r in zip((X1, Z1, Z2, TT), _sym_rows(rhs, (X1, Z1, Z2, TT))))
+    vdot = sum(s * r for s, r in zip((X1, Z1, Z2, TT), _sym_rows(rhs, (X1, Z1, Z2, TT)), strict=False))
     assert sp.nsimplify(sp.expand(vdot - (-X1**2 - Z1**2 - Z2**2 - TT**2) - 4 * TT * X1 * Z2)) == 0
 
 
@@ -80,7 +80,7 @@ def test_endi_derivation_is_consistent():
                        .subs(rel)) == 0                                                        # (4.56)
     assert sp.simplify((d(Z4) - (-Z4 - Z3 + 4 * tt * X1)).subs(vd, vd_459).subs(rel)) == 0   # (4.62)
     syms = sp.symbols("a b c e g TT")
-    vdot = sum(s * r for s, r in zip(syms, _sym_rows(ch4.endi_z_loop_thesis, syms)))
+    vdot = sum(s * r for s, r in zip(syms, _sym_rows(ch4.endi_z_loop_thesis, syms), strict=False))
     assert sp.nsimplify(sp.expand(vdot + sum(s**2 for s in syms))) == 0                      # (4.69)
 
 

@@ -86,7 +86,8 @@ def _chained_rate(cf, model, q, u, p, h: float = 1e-20) -> np.ndarray:
 def _chained_rate_fd6(cf, model, q, u, p, h: float = 1e-3) -> np.ndarray:
     """Same derivative by a 6th-order central difference (truncation O(h^6)); cross-check only."""
     qdot = model.f(q, u, p)
-    T = lambda s: cf.to_chained(q + s * qdot, p)
+    def T(s):
+        return cf.to_chained(q + s * qdot, p)
     return (45.0 * (T(h) - T(-h)) - 9.0 * (T(2 * h) - T(-2 * h)) + (T(3 * h) - T(-3 * h))) / (60.0 * h)
 
 
@@ -256,7 +257,7 @@ def test_firetruck_coefficients_equal_thesis_verbatim():
           - sin(z5 - z4 + z6) * sec(z5) * sec(z4) ** 2 * tan(z3) * tan(z4))
     a4 = -cos(z5 - z4 + z6) * sec(z4) * sec(z5) - sin(z5 - z4 + z6) * sec(z5) * sec(z4) * tan(z5)
     p = model.params()
-    for k, (mine, printed) in enumerate(zip(firetruck_input_coefficients(q, p), (a1, a2, a3, a4)), 1):
+    for k, (mine, printed) in enumerate(zip(firetruck_input_coefficients(q, p), (a1, a2, a3, a4), strict=False), 1):
         assert _scaled_err(mine, printed).max() < 1e-12, f"a{k}"
     # and (6.36)'s v2 = a1 v1 + a2 u2, v3 = a3 v1 + a4 u3, v1 = cos(z4) u1 are what the map returns
     v1 = cos(z4) * u[:, 0]

@@ -3,9 +3,9 @@ fitted lag reproduces the servo's step response, the outputs, and bad input.
 """
 
 from __future__ import annotations
-import importlib.metadata
 
 import dataclasses
+import importlib.metadata
 import json
 import math
 
@@ -15,8 +15,7 @@ import pytest
 
 import nh_mujoco
 from nh_mujoco import errors
-from nh_mujoco.comparison import STAGE_KEYS, ServoAdapter, compare, deviation, fit_lag, lagged_model
-from nh_mujoco.comparison import plots
+from nh_mujoco.comparison import STAGE_KEYS, ServoAdapter, compare, deviation, fit_lag, lagged_model, plots
 from nh_mujoco.comparison.lag import fit_tau, lagged_means
 from nh_mujoco.comparison.stages import lag_substeps
 from nh_mujoco.controllers import make_controller
@@ -79,7 +78,7 @@ def test_stage_c_default_limits_act_and_bound_the_applied_command(vehicle):
     v = r.u[:-1, m.input_index("v")]
     assert np.max(np.abs(v)) <= lim.speed * (1 + 1e-12)
     assert np.max(np.abs(np.diff(np.concatenate([[0.0], v])))) <= lim.acceleration * 0.01 * (1 + 1e-9)
-    for state, rng in zip(m.steering_states, ("steer_range", "tiller_range")):
+    for state, rng in zip(m.steering_states, ("steer_range", "tiller_range"), strict=False):
         assert np.max(np.abs(m.get(r.q, state))) <= getattr(lim, rng) + 1e-9
         assert np.max(np.abs(r.u[:-1, m.input_index(f"{state}_rate")])) <= \
             getattr(lim, rng.replace("range", "rate")) * (1 + 1e-9)

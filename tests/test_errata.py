@@ -77,7 +77,7 @@ def test_C1_step_1_chain_is_x_i_dot_equals_x_i_minus_1():
         v = np.column_stack([np.ones(5), RNG.normal(size=(5, cf.n - 1))])[:, : 1 + len(cf.chains)]
         xd = cf.rhs(x, v)
         for chain in cf.chains:
-            for a, b in zip(chain[:-1], chain[1:]):
+            for a, b in zip(chain[:-1], chain[1:], strict=False):
                 assert np.array_equal(xd[:, b], x[:, a])       # x_b' = x_{b-1}, not x_b
                 assert not np.allclose(xd[:, b], x[:, b])
 

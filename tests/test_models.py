@@ -18,8 +18,17 @@ import pytest
 
 from nh_mujoco import errors
 from nh_mujoco.kinematics import get_model
-from nh_mujoco.physics import (LAYOUTS, MODELS_DIR, VEHICLES, MjcfError, geometry, load_model, load_spec,
-                               parameter_names, vehicle_of)
+from nh_mujoco.physics import (
+    LAYOUTS,
+    MODELS_DIR,
+    VEHICLES,
+    MjcfError,
+    geometry,
+    load_model,
+    load_spec,
+    parameter_names,
+    vehicle_of,
+)
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -77,7 +86,7 @@ def turning_ctrl(model: mujoco.MjModel, vehicle: str, v: float, phi: float) -> t
     steer = drive_ctrl(model, vehicle, 0.0, {"steer_fl": math.atan(l * t / (l - half * t)),
                                              "steer_fr": math.atan(l * t / (l + half * t))})
     wheels = np.zeros(model.nu)
-    for name, side in zip(LAYOUTS[vehicle].drive, (-1.0, 1.0)):
+    for name, side in zip(LAYOUTS[vehicle].drive, (-1.0, 1.0), strict=False):
         wheels[model.actuator(name).id] = v * (1 + side * kappa * g["track"] / 2) / g["wheel_radius"]
     return wheels, steer
 

@@ -430,9 +430,9 @@ def test_no_law_reaches_practical_at_the_default_limits(vehicle, laws, tmp_path,
 def test_true_lengths_make_a_model_parameter_error():
     """true_l: the MJCF car has wheelbase 1.2 while the law believes l = 1 (PhysicsOptions.true_lengths)."""
     import nh_mujoco
+    from nh_mujoco.kinematics import get_model
     from nh_mujoco.physics.models import geometry
     from nh_mujoco.physics.runner import PhysicsOptions, build_model
-    from nh_mujoco.kinematics import get_model
     model = build_model("car", PhysicsOptions(true_lengths={"l": 1.2}), get_model("car").params())
     assert geometry(model)["l"] == pytest.approx(1.2, abs=1e-9)
     kw = dict(q0_chained=[0.3, 0.4, 0.2, 0.5], backend="mujoco", t_final=3, dt=0.01)

@@ -21,8 +21,16 @@ from nh_mujoco.controllers import make_controller
 from nh_mujoco.ideal import SimOptions
 from nh_mujoco.physics import RecordedStates, StateRecorder
 from nh_mujoco.physics.runner import PhysicsOptions, simulate_physics
-from nh_mujoco.rendering import (FrameRenderer, RenderBackendError, VideoOptions, gl, load_replay, n_frames,
-                                 render_video, replay_of)
+from nh_mujoco.rendering import (
+    FrameRenderer,
+    RenderBackendError,
+    VideoOptions,
+    gl,
+    load_replay,
+    n_frames,
+    render_video,
+    replay_of,
+)
 from nh_mujoco.rendering.scene import decimate, project
 
 SMALL = ["--width", "160", "--height", "120", "--fps", "10"]

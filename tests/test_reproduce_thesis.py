@@ -17,9 +17,23 @@ from PIL import Image
 from nh_mujoco import api
 from nh_mujoco.controllers.base import controller_class
 from nh_mujoco.thesis_cases import HORIZON
-from nh_mujoco.thesis_figures import (FAILS, FIG_SIZE_PX, FIGURES, HOLDS, JUDGED, NA, QUANTITIES, VEHICLE_HORIZON,
-                                      CaseCache, expected_numbers, figure, figure_row, judge, plot_figure,
-                                      quantity_series)
+from nh_mujoco.thesis_figures import (
+    FAILS,
+    FIG_SIZE_PX,
+    FIGURES,
+    HOLDS,
+    JUDGED,
+    NA,
+    QUANTITIES,
+    VEHICLE_HORIZON,
+    CaseCache,
+    expected_numbers,
+    figure,
+    figure_row,
+    judge,
+    plot_figure,
+    quantity_series,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "scripts" / "reproduce_thesis.py"

@@ -15,9 +15,18 @@ import pytest
 from nh_mujoco import errors
 from nh_mujoco.physics import load_model
 from nh_mujoco.physics.state import servo_plant
-from nh_mujoco.servo import (AckermannServo, DiffDriveServo, FiretruckServo, ServoLimits, ServoPlant,
-                             ackermann_angles, bicycle_angle, diff_drive_wheel_speeds, differential_wheel_speeds,
-                             make_servo)
+from nh_mujoco.servo import (
+    AckermannServo,
+    DiffDriveServo,
+    FiretruckServo,
+    ServoLimits,
+    ServoPlant,
+    ackermann_angles,
+    bicycle_angle,
+    diff_drive_wheel_speeds,
+    differential_wheel_speeds,
+    make_servo,
+)
 
 DT = 0.01
 PLANTS = {v: servo_plant(load_model(v)) for v in ("unicycle", "car", "car_trailer", "firetruck")}

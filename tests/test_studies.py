@@ -618,6 +618,7 @@ def test_model_parameter_error_key_true_length():
 
 def test_review_fixes_report_guard_incomplete_banner_nonfinite_scheduler(tiny_ref, tmp_path, capsys):
     import shutil
+
     from nh_mujoco import cli
     res = tmp_path / "res"
     shutil.copytree(tiny_ref["out"], res)

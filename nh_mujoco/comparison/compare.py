@@ -34,13 +34,13 @@ from typing import Any, Mapping
 import numpy as np
 
 from nh_mujoco import api, errors, results
+from nh_mujoco.comparison.lag import LagFit, fit_lag
+from nh_mujoco.comparison.stages import ServoAdapter, lag_substeps, lagged_model
 from nh_mujoco.controllers import make_controller
 from nh_mujoco.controllers.base import controller_class
 from nh_mujoco.ideal import RunResult, SimOptions
 from nh_mujoco.ideal import simulate as simulate_ideal
 from nh_mujoco.kinematics import get_model, wrap_angle
-from nh_mujoco.comparison.lag import LagFit, fit_lag
-from nh_mujoco.comparison.stages import ServoAdapter, lag_substeps, lagged_model
 from nh_mujoco.physics.models import LAYOUTS
 from nh_mujoco.physics.runner import build_model, steps_per_period
 from nh_mujoco.physics.state import servo_plant

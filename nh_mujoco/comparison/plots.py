@@ -59,7 +59,7 @@ def plot_states(c, path: Path) -> None:
     cols = 3
     rows = int(np.ceil(len(names) / cols))
     fig, axes = plt.subplots(rows, cols, figsize=(15, 3.3 * rows), constrained_layout=True, squeeze=False)
-    for ax, name in zip(axes.flat, names):
+    for ax, name in zip(axes.flat, names, strict=False):
         is_state = name in m.state_names
         for key in ("b", "c", "d", "e"):
             s = c.stages[key]
@@ -93,7 +93,7 @@ def plot_lag_fit(lag, path: Path) -> None:
     """Per input: the servo's applied command, the MuJoCo response and the fitted first-order lag."""
     fits = list(lag.inputs.values())
     fig, axes = plt.subplots(1, len(fits), figsize=(5 * len(fits), 4), constrained_layout=True, squeeze=False)
-    for ax, f in zip(axes.flat, fits):
+    for ax, f in zip(axes.flat, fits, strict=False):
         ax.step(f.t, f.applied, where="post", color="0.5", lw=1.0, label="applied command (servo layer)")
         ax.plot(f.t + 0.5 * lag.dt, f.measured, color="tab:red", lw=1.5, label="MuJoCo, measured (period mean)")
         ax.plot(f.t + 0.5 * lag.dt, f.model, color="tab:blue", lw=1.0, ls="--",

@@ -72,9 +72,9 @@ import dataclasses
 
 import numpy as np
 
+from nh_mujoco import errors
 from nh_mujoco.controllers.base import Controller, register
 from nh_mujoco.kinematics import get_model
-from nh_mujoco import errors
 from nh_mujoco.kinematics.base import require_positive, wrap_angle
 
 UNICYCLE = get_model("unicycle")

@@ -269,7 +269,7 @@ class AismcController(Controller):
         s0, _, v0 = self._v0(q)
         s = s0 + xi[:, 0]
         vs = -self.gains.k * np.sign(s)
-        for i, (j, phi) in enumerate(zip(self.adapted, self.basis)):
+        for i, (j, phi) in enumerate(zip(self.adapted, self.basis, strict=False)):
             vs = vs - self.coeffs[j] * xi[:, 1 + i] * phi(t)
         return v0 + vs
 
@@ -300,7 +300,7 @@ class AismcController(Controller):
         rate = np.empty_like(xi)
         rate[:, 0] = -d - v0
         leak = self.gains.leakage()
-        for i, (j, phi) in enumerate(zip(self.adapted, self.basis)):
+        for i, (j, phi) in enumerate(zip(self.adapted, self.basis, strict=False)):
             rate[:, 1 + i] = self.coeffs[j] * s * phi(t)
             if self.gains.adaptive == "leakage":
                 rate[:, 1 + i] = rate[:, 1 + i] - leak[i] * xi[:, 1 + i]
@@ -336,7 +336,7 @@ class AismcController(Controller):
         cfg = super().config()
         cfg["adaptive_law"] = {"leakage": "w_hat' = c s phi - k_i w_hat",
                                "pure": "w_hat' = c s phi"}[self.gains.adaptive]
-        cfg["basis"] = {nm: b.label for nm, b in zip(self.xi_names[1:], self.basis)}
+        cfg["basis"] = {nm: b.label for nm, b in zip(self.xi_names[1:], self.basis, strict=False)}
         cfg["chain"] = list(self.chain)
         cfg["coeffs"] = list(self.coeffs)
         return cfg

@@ -134,7 +134,7 @@ class AstolfiGains(ChainedGains):
         if not self.x1_min >= 0:
             raise errors.BadParameterError(f"parameter 'x1_min' of {self.owner} must be >= 0, got {self.x1_min!r}")
         self.check_lengths("poles")
-        for nm, poles in zip(self.chain_fields("poles"), self.per_chain("poles")):
+        for nm, poles in zip(self.chain_fields("poles"), self.per_chain("poles"), strict=False):
             p = np.asarray(poles)
             if not np.all(p < 0):
                 raise errors.BadParameterError(f"parameter {nm!r} of {self.owner} must be negative, got {poles!r}")
@@ -196,7 +196,7 @@ class AstolfiController(ChainedLaw):
     def __init__(self, gains=None, model_params=None):
         super().__init__(gains, model_params)
         self.K = [sigma_process_gains(len(chain), self.gains.k, poles)
-                  for chain, poles in zip(self.form.chains, self.gains.per_chain("poles"))]
+                  for chain, poles in zip(self.form.chains, self.gains.per_chain("poles"), strict=False)]
         self._kick_end = np.zeros(0)
 
     def initial_state(self, q0: np.ndarray) -> np.ndarray:
@@ -229,7 +229,7 @@ class AstolfiController(ChainedLaw):
         x1s = np.where(hold, 1.0, x1)
         v = np.zeros((len(x), 1 + len(self.form.chains)))
         v[:, 0] = np.where(kick, g.kick_speed * xi[:, 0], -g.k * x1)
-        for c, (cols, K) in enumerate(zip(self.chain_columns(x), self.K)):
+        for c, (cols, K) in enumerate(zip(self.chain_columns(x), self.K, strict=False)):
             vc = np.zeros(len(x))
             for j, col in enumerate(cols):
                 vc = vc - K[j] * divide_by_power(col, x1s, j)        # xi_j = x_{h+j} / x1^j
@@ -258,7 +258,7 @@ def homogeneous_norm(cols: list[np.ndarray], weights: list[int]) -> np.ndarray:
     """``rho = (sum_i |x_i|^(p / r_i))^(1/p)``, ``p = lcm(r)``: homogeneous of degree 1 for the dilation
     ``x_i -> lambda^(r_i) x_i``.  Computed scaled by its largest term (no under/overflow); 0 only at 0."""
     p = int(np.lcm.reduce(np.asarray(weights)))
-    sizes = [np.abs(c) ** (1.0 / r) for c, r in zip(cols, weights)]
+    sizes = [np.abs(c) ** (1.0 / r) for c, r in zip(cols, weights, strict=False)]
     m = sizes[0]
     for sz in sizes[1:]:
         m = np.maximum(m, sz)
@@ -353,7 +353,7 @@ class HomogeneousTvController(ChainedLaw):
         v1 = -g.k1 * x[:, 0] + g.k_h * excite * np.sin(g.omega * t)
         a1 = np.abs(v1)
         v2 = np.zeros(len(x))
-        for j, (kj, col) in enumerate(zip(g.path, cols)):
+        for j, (kj, col) in enumerate(zip(g.path, cols, strict=False)):
             scaled = divide_by_power(col, rho, j + 1)     # x_{2+j} / rho^(j+1): degree (j+1) - (j+1) = 0
             v2 = v2 - kj * (a1 if j % 2 == 0 else v1) * scaled
         return np.stack([v1, v2], axis=-1)

@@ -71,7 +71,6 @@ from nh_mujoco import errors
 from nh_mujoco.controllers.base import Controller, register, sig
 from nh_mujoco.kinematics.base import require_positive
 
-
 # --- Example 3.1: sliding-mode laws ---------------------------------------------------------------
 
 @dataclasses.dataclass(frozen=True)

@@ -53,7 +53,7 @@ class ChainedGains:
 
     def check_lengths(self, prefix: str) -> None:
         """Each ``<prefix>`` tuple has one value per state of its chain."""
-        for nm, length in zip(self.chain_fields(prefix), self.chain_lengths):
+        for nm, length in zip(self.chain_fields(prefix), self.chain_lengths, strict=False):
             val = getattr(self, nm)
             if len(val) != length:
                 raise errors.BadParameterError(

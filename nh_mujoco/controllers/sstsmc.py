@@ -107,7 +107,7 @@ class SstsmcGains(ChainedGains):
             raise errors.BadParameterError(
                 f"parameter 'boundary_layer' of {self.owner} must be >= 0, got {self.boundary_layer!r}")
         self.check_lengths("surface")
-        for nm, coeffs in zip(self.chain_fields("surface"), self.per_chain("surface")):
+        for nm, coeffs in zip(self.chain_fields("surface"), self.per_chain("surface"), strict=False):
             require_hurwitz(self.owner, nm, coeffs)
 
 
@@ -180,7 +180,7 @@ class SstsmcController(ChainedLaw):
     def sliding(self, x: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
         """Per chain ``(s, d)``: ``s = sum_j c_j x_{h+j}`` and its drift ``d = sum_{j>=1} c_j x_{h+j-1}`` (v1 = 1)."""
         out = []
-        for cols, c in zip(self.chain_columns(x), self.surfaces):
+        for cols, c in zip(self.chain_columns(x), self.surfaces, strict=False):
             s = c[0] * cols[0]
             d = np.zeros(len(x))
             for j in range(1, len(cols)):
@@ -197,7 +197,7 @@ class SstsmcController(ChainedLaw):
         relay = (np.sign(x[:, 0]) if g.boundary_layer == 0
                  else np.clip(x[:, 0] / max(g.boundary_layer, 1e-300), -1.0, 1.0))
         v[:, 0] = np.where(step4, -g.k_return * relay, 1.0)                       # (6.13), step 4
-        for c, ((s, d), coef) in enumerate(zip(self.sliding(x), self.surfaces)):
+        for c, ((s, d), coef) in enumerate(zip(self.sliding(x), self.surfaces, strict=False)):
             v_eq = -d / coef[0]                                                     # (6.15)
             v_s = (-g.k1 * sig(s, (g.rho - 1.0) / g.rho) + xi[:, c]) / coef[0]       # (6.16)
             v[:, c + 1] = np.where(step4, 0.0, v_eq + v_s)                          # (6.14), step 4

@@ -66,7 +66,7 @@ class ChainedForm:
         out[:, 0] = v[:, 0]
         for k, chain in enumerate(self.chains):
             out[:, chain[0]] = v[:, k + 1]
-            for a, b in zip(chain[:-1], chain[1:]):
+            for a, b in zip(chain[:-1], chain[1:], strict=False):
                 out[:, b] = x[:, a] * v[:, 0]
         return out
 

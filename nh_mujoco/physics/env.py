@@ -110,7 +110,7 @@ class VehiclePhysics(dm_mujoco.Physics):
     def wheel_slip(self) -> dict[str, float]:
         """Slip speed of every wheel's contact point [m/s] (last physics step), by wheel name."""
         slip, _ = self.contacts.read(np.array(self.data.sensordata)[None])
-        return {w: float(s) for w, s in zip(self.contacts.wheels, slip[0])}
+        return {w: float(s) for w, s in zip(self.contacts.wheels, slip[0], strict=False)}
 
     def uprightness(self) -> float:
         return float(self.vehicle_state.uprightness(self._qpos())[0])

@@ -38,8 +38,16 @@ import numpy as np
 
 from nh_mujoco import errors
 from nh_mujoco.controllers.base import Controller
-from nh_mujoco.ideal.sim import (BatchResult, SimOptions, assemble_result, check_not_singular, check_q0,
-                                 hold_last_command, mark_singular, singular_sets_of)
+from nh_mujoco.ideal.sim import (
+    BatchResult,
+    SimOptions,
+    assemble_result,
+    check_not_singular,
+    check_q0,
+    hold_last_command,
+    mark_singular,
+    singular_sets_of,
+)
 from nh_mujoco.physics.models import LAYOUTS, load_spec, parameter_names
 from nh_mujoco.physics.record import StateRecorder
 from nh_mujoco.physics.state import VehicleState, WheelContacts, add_contact_sensors, servo_plant
@@ -282,7 +290,7 @@ def settle(engine: _Engine, reader: VehicleState, servo: Servo, q0: np.ndarray,
     model = engine.model
     raw = servo.hold(q0, clip=False)
     low, high = np.array(servo.plant.ctrl_low), np.array(servo.plant.ctrl_high)
-    for i, c in zip(*np.nonzero((raw < low) | (raw > high))):
+    for i, c in zip(*np.nonzero((raw < low) | (raw > high)), strict=False):
         raise errors.BadParameterError(
             f"q0 = {q0[i].tolist()} cannot be realised in MuJoCo: it needs {servo.plant.actuators[c]} at "
             f"{raw[i, c]:.6g} rad, outside its servo's ctrlrange [{low[c]:g}, {high[c]:g}]")

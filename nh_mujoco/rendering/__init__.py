@@ -8,8 +8,17 @@ from __future__ import annotations
 
 from nh_mujoco.rendering.gl import BACKENDS, RenderBackendError, make_renderer
 from nh_mujoco.rendering.scene import CAMERAS
-from nh_mujoco.rendering.video import (RUN_FORMAT, FrameRenderer, Replay, VideoOptions, check_video_path, load_replay,
-                                       n_frames, render_video, replay_of)
+from nh_mujoco.rendering.video import (
+                                       RUN_FORMAT,
+                                       FrameRenderer,
+                                       Replay,
+                                       VideoOptions,
+                                       check_video_path,
+                                       load_replay,
+                                       n_frames,
+                                       render_video,
+                                       replay_of,
+)
 
 __all__ = ["BACKENDS", "CAMERAS", "RUN_FORMAT", "FrameRenderer", "RenderBackendError", "Replay", "VideoOptions",
            "check_video_path", "load_replay", "make_renderer", "n_frames", "render_video", "replay_of"]

@@ -91,7 +91,7 @@ class Servo:
         """{limit: (N,) bool}: where each limit acted in the last period ({} before reset)."""
         if self._flags is None:
             return {}
-        return dict(zip(self.all_limits, self._flags))
+        return dict(zip(self.all_limits, self._flags, strict=False))
 
     @property
     def flags_array(self) -> np.ndarray | None:
@@ -103,7 +103,7 @@ class Servo:
         """{limit: (N,) int}: in how many periods each limit acted since reset ({} before reset)."""
         if self._counts is None:
             return {}
-        return dict(zip(self.all_limits, self._counts))
+        return dict(zip(self.all_limits, self._counts, strict=False))
 
     @property
     def steering_command(self) -> dict[str, np.ndarray]:

@@ -158,7 +158,7 @@ def _ideal_runs(group: list[Mapping[str, Any]]) -> list[RunResult | BaseExceptio
             _IDEAL.move_to_end(k)
             out[k] = _IDEAL[k]
     missing: collections.OrderedDict[str, Mapping] = collections.OrderedDict()
-    for k, p in zip(keys, group):
+    for k, p in zip(keys, group, strict=False):
         if k not in out:
             missing.setdefault(k, p)
     by_setting: collections.OrderedDict[str, list] = collections.OrderedDict()
@@ -224,7 +224,7 @@ def base_row(p: Mapping[str, Any]) -> dict[str, Any]:
         row[_column(key)] = json.dumps(val) if isinstance(val, list) else val
     model = get_model(cfg["vehicle"])
     q0 = np.asarray(lab["q0_physical"], dtype=float)
-    for name, v in zip(model.state_names, q0):
+    for name, v in zip(model.state_names, q0, strict=False):
         row[f"q0.{name}"] = float(v)
     if cfg["q0_chained"] is not None:
         for i, v in enumerate(cfg["q0_chained"]):

@@ -226,7 +226,7 @@ class Boundary:
                         f"**works for {self.axis} ≥ {rs[i].level.label}** (every level from there up: "
                         f"{span(rs[i:])} succeed)")
             text = f"{works_at}, fails at {rs[i - 1].level.label} ({cnt(rs[i - 1])})"
-            again = [r.level.label for r, w in zip(rs[:i - 1], works[:i - 1]) if w]
+            again = [r.level.label for r, w in zip(rs[:i - 1], works[:i - 1], strict=False) if w]
         elif works[0]:
             i = 0
             while i < len(rs) - 1 and works[i + 1]:
@@ -236,9 +236,9 @@ class Boundary:
                         f"**works for {self.axis} ≤ {rs[i].level.label}** (every level from there down: "
                         f"{span(rs[:i + 1])} succeed)")
             text = f"{works_at}, fails at {rs[i + 1].level.label} ({cnt(rs[i + 1])})"
-            again = [r.level.label for r, w in zip(rs[i + 2:], works[i + 2:]) if w]
+            again = [r.level.label for r, w in zip(rs[i + 2:], works[i + 2:], strict=False) if w]
         else:
-            band = [r.level.label for r, w in zip(rs, works) if w]
+            band = [r.level.label for r, w in zip(rs, works, strict=False) if w]
             return f"**works only at {self.axis} in {', '.join(band)}**, fails at both ends"
         if again:
             text += f"; not monotone: it also works at {', '.join(again)}"
@@ -422,7 +422,7 @@ def plot_heatmap(an: Analysis, path: Path) -> None:
     fig, axs = plt.subplots(1, len(panels), figsize=(max(4.8, 1.0 + 0.9 * len(an.levels[a].levels)) * len(panels),
                                                      max(3.6, 1.4 + 0.45 * len(an.levels[b].levels))),
                             squeeze=False, layout="constrained")
-    for ax, case in zip(axs[0], panels):
+    for ax, case in zip(axs[0], panels, strict=False):
         la, lb = an.levels[a], an.levels[b]
         mat = np.full((len(lb.levels), len(la.levels)), np.nan)
         txt = [["" for _ in la.levels] for _ in lb.levels]
@@ -468,7 +468,7 @@ def plot_vs_axis(an: Analysis, axis: str, path: Path) -> None:
     succ = df["status"].isin(SUCCESS)
     xs_of = {lev.index: (lev.value if lv.numeric else lev.index) for lev in lv.levels}
     n_cases = len(an.cases)
-    for ax, (metric, label) in zip(axs, metrics):
+    for ax, (metric, label) in zip(axs, metrics, strict=False):
         if metric not in df.columns:
             ax.set_visible(False)
             continue
@@ -524,7 +524,7 @@ def plot_deviations(an: Analysis, path: Path) -> None:
     fig, axs = plt.subplots(1, 2, figsize=(12, 4.2))
     fig.subplots_adjust(left=0.07, right=0.98, bottom=0.13, top=0.9, wspace=0.2)
     for ax, (metric, label) in zip(axs, [("max_position_deviation", "max position deviation vs ideal [m]"),
-                                         ("max_heading_deviation", "max heading deviation vs ideal [rad]")]):
+                                         ("max_heading_deviation", "max heading deviation vs ideal [rad]")], strict=False):
         if metric not in df.columns or df[metric].dropna().empty:
             ax.set_visible(False)
             continue

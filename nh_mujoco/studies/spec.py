@@ -469,7 +469,7 @@ class _Parser:
         elif kind == "grid":
             grid = table["grid"]
             axes = self._coord_table(grid, names, f"{where} grid", pair=False)
-            ics = [(tuple(vals), "grid " + ", ".join(f"{n}={v:g}" for n, v in zip(names, vals)))
+            ics = [(tuple(vals), "grid " + ", ".join(f"{n}={v:g}" for n, v in zip(names, vals, strict=False)))
                    for vals in itertools.product(*axes)]
         else:
             samp = table["sample"]

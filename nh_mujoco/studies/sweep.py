@@ -278,7 +278,7 @@ def _execute(study, store, pending, summary, *, workers, scheduler, chunk_size, 
         for i, chunk in enumerate(chunks):
             futures.append(client.submit(execute_chunk, [r.payload(study.name) for r in chunk], batch,
                                          key=f"nh-sweep-{study.name}-{token}-{i:06d}", retries=2, pure=False))
-        owner = {f.key: chunk for f, chunk in zip(futures, chunks)}
+        owner = {f.key: chunk for f, chunk in zip(futures, chunks, strict=False)}
         for fut in as_completed(futures):
             try:
                 rows = fut.result()
