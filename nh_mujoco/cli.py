@@ -47,20 +47,25 @@ def _overrides(pairs: list[str], flag: str = "--set") -> dict[str, str]:
 
 
 def _add_run_arguments(r: argparse.ArgumentParser, *, backend: bool) -> None:
-    r.add_argument("--vehicle", required=True, help="vehicle or plant (see `nh-mujoco list`)")
-    r.add_argument("--controller", required=True, help="control law (see `nh-mujoco list`)")
-    g = r.add_mutually_exclusive_group(required=True)
+    r.add_argument("--config", metavar="RECORD",
+                   help="replay a recorded run: RUN/run.json, OUT/comparison.json, or a sweep's results directory "
+                        "with --run-id; --set NAME=VALUE changes it")
+    r.add_argument("--run-id", help="with --config RESULTS_DIR: the sweep row to replay")
+    r.add_argument("--vehicle", help="vehicle or plant (see `nh-mujoco list`)")
+    r.add_argument("--controller", help="control law (see `nh-mujoco list`)")
+    g = r.add_mutually_exclusive_group()
     g.add_argument("--q0", help="initial state in the vehicle's state order, e.g. --q0=-1,1,2")
     g.add_argument("--q0-chained", help="initial state in chained coordinates x1,...,xn")
     r.add_argument("--set", action="append", metavar="NAME=VALUE",
-                   help="controller gain, model parameter, servo limit or physics option (repeatable)")
-    r.add_argument("--t-final", default="20", help="horizon [s] (default 20)")
-    r.add_argument("--dt", default="0.01", help="control period [s] (default 0.01)")
-    r.add_argument("--substeps", default="4", help="RK4 plant steps per control period (default 4)")
-    r.add_argument("--tol", default="0.01", help="convergence tolerance on |q - q*| (default 0.01)")
+                   help="a run key: controller gain, model parameter, servo limit, MJCF or physics parameter "
+                        "(repeatable; `nh-mujoco list` prints them)")
+    r.add_argument("--t-final", help="horizon [s] (default 20)")
+    r.add_argument("--dt", help="control period [s] (default 0.01)")
+    r.add_argument("--substeps", help="RK4 plant steps per control period (default 4)")
+    r.add_argument("--tol", help="convergence tolerance on |q - q*| (default 0.01)")
     if backend:
-        r.add_argument("--mode", default="sampled", help="sampled (default) or continuous (smooth laws)")
-        r.add_argument("--backend", default="kinematic", help="kinematic (ideal model, default) or mujoco (physics)")
+        r.add_argument("--mode", help="sampled (default) or continuous (smooth laws)")
+        r.add_argument("--backend", help="kinematic (ideal model, default) or mujoco (physics)")
         r.add_argument("--noise", action="append", metavar="STATE=STD",
                        help="seeded Gaussian sensor noise on a measured state (mujoco backend; repeatable)")
     r.add_argument("--friction", help="ground friction mu (MuJoCo; default: the model's 1.0)")
@@ -107,17 +112,59 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _common(a) -> dict:
-    substeps = _number(a.substeps, "--substeps")
-    if not math.isfinite(substeps) or substeps != int(substeps):
-        raise errors.BadParameterError(f"--substeps must be an integer >= 1, got {a.substeps!r}")
-    return dict(
-        q0=None if a.q0 is None else _floats(a.q0, "--q0"),
-        q0_chained=None if a.q0_chained is None else _floats(a.q0_chained, "--q0-chained"),
-        overrides=_overrides(a.set),
-        friction=None if a.friction is None else _number(a.friction, "--friction"),
-        t_final=_number(a.t_final, "--t-final"), dt=_number(a.dt, "--dt"), substeps=int(substeps),
-        tol=_number(a.tol, "--tol"))
+_RUN_FLAGS = {"vehicle": "--vehicle", "controller": "--controller", "q0": "--q0", "q0_chained": "--q0-chained",
+              "t_final": "--t-final", "dt": "--dt", "substeps": "--substeps", "tol": "--tol", "mode": "--mode",
+              "backend": "--backend", "noise": "--noise", "friction": "--friction"}
+
+
+def _run_config(a, *, backend: str | None = None):
+    """The RunConfig of the command: from the flags, or replayed from ``--config`` (changed by ``--set``)."""
+    from nh_mujoco import api
+    settings = _overrides(a.set)
+    if a.config is not None:
+        given = [flag for name, flag in _RUN_FLAGS.items() if getattr(a, name, None) is not None]
+        if given:
+            raise errors.BadParameterError(f"--config replays a recorded run; {', '.join(given)} cannot be given "
+                                           f"with it (change a run key with --set NAME=VALUE)")
+        config = api.load_config(a.config, run_id=a.run_id, backend=backend)
+        return config.replace(**settings) if settings else config
+    if a.run_id is not None:
+        raise errors.BadParameterError("--run-id needs --config RESULTS_DIR (a sweep's results directory)")
+    missing = [flag for flag in ("--vehicle", "--controller") if getattr(a, flag[2:]) is None]
+    if a.q0 is None and a.q0_chained is None:
+        missing.append("one of --q0 / --q0-chained")
+    if missing:
+        raise errors.BadParameterError(f"the following arguments are required: {', '.join(missing)} "
+                                       f"(or --config RECORD to replay a recorded run)")
+    for name in ("t_final", "dt", "tol"):
+        if getattr(a, name) is not None:
+            settings[name] = _number(getattr(a, name), _RUN_FLAGS[name])
+    if a.substeps is not None:
+        substeps = _number(a.substeps, "--substeps")
+        if not math.isfinite(substeps) or substeps != int(substeps):
+            raise errors.BadParameterError(f"--substeps must be an integer >= 1, got {a.substeps!r}")
+        settings["substeps"] = int(substeps)
+    if getattr(a, "mode", None) is not None:
+        settings["mode"] = a.mode
+    backend = backend or getattr(a, "backend", None) or "kinematic"
+    noise = {k: _number(v, f"--noise {k}") for k, v in _overrides(getattr(a, "noise", None), "--noise").items()}
+    return api.RunConfig.build(
+        a.vehicle, a.controller, q0=None if a.q0 is None else _floats(a.q0, "--q0"),
+        q0_chained=None if a.q0_chained is None else _floats(a.q0_chained, "--q0-chained"), backend=backend,
+        settings=settings, friction=None if a.friction is None else _number(a.friction, "--friction"),
+        noise_std=noise)
+
+
+def _compare_kwargs(config) -> dict:
+    """Transitional: compare's keyword arguments from a RunConfig."""
+    keys, settings = config.keys(), config.settings()
+    opts = {k: v for k, v in settings.items() if keys[k].part == "options" and k != "mode"}
+    over = {k: v for k, v in settings.items() if keys[k].part not in ("options", "true_model", "noise")
+            and k != "friction" and v is not None}
+    over.update({"true_" + k: v for k, v in config.physics.true_lengths.items()})
+    q0 = config.q0[0].tolist() if config.q0_chained is None else None
+    xc = None if config.q0_chained is None else config.q0_chained[0].tolist()
+    return dict(q0=q0, q0_chained=xc, overrides=over, friction=config.physics.friction, **opts)
 
 
 def _integer(text: str, flag: str) -> int:
@@ -166,7 +213,8 @@ def _render_saved(run_dir, video, opt, *, force: bool = False) -> int:
         print(f"nh-mujoco: error: the results are saved in {run_dir}/, but the video failed: {msg}; "
               f"render it again with: nh-mujoco render {run_dir}", file=sys.stderr)
         return 2
-    if (Path(run_dir) / "comparison.json").is_file() and Path(video).resolve() == (Path(run_dir) / "video.mp4").resolve():
+    default_video = (Path(run_dir) / "video.mp4").resolve()
+    if (Path(run_dir) / "comparison.json").is_file() and Path(video).resolve() == default_video:
         from nh_mujoco.comparison.report import write_report
         write_report(run_dir)
     print(f"wrote {info['path']}: {info['frames']} frames, {info['duration']:.2f} s at {info['fps']:g} fps "
@@ -179,26 +227,24 @@ def _cmd_run(a) -> int:
 
     from nh_mujoco import api, results
     from nh_mujoco.rendering import check_video_path
-    kw = _common(a)
+    config = _run_config(a)
     # check the output location (and the video's) before spending time on the run
     final = results.check_out(a.out, force=a.force)
     opt = video = None
     if a.video is not None:
         opt = _video_options(a)
         video = check_video_path(a.video, force=a.force) if a.video else final / "video.mp4"
-        _preflight_video(a.vehicle, opt)
-    mujoco_backend = a.backend == "mujoco"
+        _preflight_video(config.vehicle, opt)
+    mujoco_backend = config.backend == "mujoco"
     if a.record_states and not mujoco_backend:
         raise errors.BadParameterError("--record-states needs --backend mujoco (an ideal run's trajectory is its "
                                        "whole state)")
-    run = api.simulate(
-        a.vehicle, a.controller, backend=a.backend, mode=a.mode,
-        noise_std={k: _number(v, f"--noise {k}") for k, v in _overrides(a.noise, "--noise").items()},
-        record_states=_record_rate(a, opt) if mujoco_backend else None,
-        with_reference=mujoco_backend and opt is not None, **kw)
+    if mujoco_backend:
+        config = config.with_recording(_record_rate(a, opt), with_reference=opt is not None)
+    run = api.simulate(config)
     path = run.save(final, force=a.force)
     r = run.run(0)
-    print(f"{a.controller} on {a.vehicle}: {r.status} ({r.stop_reason}); "
+    print(f"{config.controller} on {config.vehicle}: {r.status} ({r.stop_reason}); "
           f"final |q - q*| = {r.metrics['final_error_norm']:.4g}; wrote {path}/")
     if opt is not None:
         return _render_saved(path, Path(video), opt, force=a.force)
@@ -208,12 +254,13 @@ def _cmd_run(a) -> int:
 def _cmd_compare(a) -> int:
     from nh_mujoco import results
     from nh_mujoco.comparison import compare
-    kw = _common(a)
+    config = _run_config(a, backend="mujoco")
+    kw = _compare_kwargs(config)
     final = results.check_out(a.out, force=a.force)
     opt = _video_options(a) if a.video else None
     if opt is not None:
-        _preflight_video(a.vehicle, opt)
-    cmp = compare(a.vehicle, a.controller, record_states=_record_rate(a, opt), **kw)
+        _preflight_video(config.vehicle, opt)
+    cmp = compare(config.vehicle, config.controller, record_states=_record_rate(a, opt), **kw)
     path = cmp.save(final, force=a.force)
     m = cmp.metrics
     print(f"{a.controller} on {a.vehicle}: ideal {m['status']['b']}, MuJoCo {m['status']['e']}; "
@@ -257,7 +304,25 @@ def _cmd_list(a) -> int:
         for veh, c in per.items():
             params = ", ".join(f"{k}={val}" for k, val in c["parameters"].items()) or "-"
             print(f"      {veh}: {params}")
+    _print_run_keys(cat["run_keys"])
     return 0
+
+
+def _print_run_keys(per_vehicle: dict) -> None:
+    """The run keys besides gains and model parameters (``--set NAME=VALUE``, study keys), each with
+    the MuJoCo vehicles that have it when not all do."""
+    rows: dict[str, dict] = {}
+    owners: dict[str, list[str]] = {}
+    for vehicle, keys in per_vehicle.items():
+        for r in keys:
+            rows.setdefault(r["name"], r)
+            owners.setdefault(r["name"], []).append(vehicle)
+    print("run keys (--set NAME=VALUE; study keys), besides the gains and model parameters above:")
+    for name, r in rows.items():
+        default = "model file" if r["default"] is None else r["default"]
+        unit = f" [{r['unit']}]" if r["unit"] else ""
+        where = "" if len(owners[name]) == len(per_vehicle) else f" ({', '.join(owners[name])})"
+        print(f"  {r['part']:10s} {name:20s} = {default}{unit}{where}: {r['doc']}")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -109,7 +109,7 @@ def write_trajectory_csv(path: Path, run_result) -> None:
 
 
 def write_run(out, run, i: int = 0, *, force: bool = False) -> Path:
-    """Write run ``i`` of ``run`` (an :class:`nh_mujoco.api.Run`) to directory ``out``."""
+    """Write run ``i`` of ``run`` (a :class:`nh_mujoco.runs.Run`) to directory ``out``."""
     from nh_mujoco import plotting
     final, tmp = prepare_out(out, force=force)
     try:
@@ -125,7 +125,7 @@ def write_run(out, run, i: int = 0, *, force: bool = False) -> Path:
         record = run.record(i)
         record["files"] = files
         (tmp / "run.json").write_text(json.dumps(to_jsonable(record), indent=2, allow_nan=False) + "\n")
-        plotting.plot_run(r, tmp / "plot.png", title=f"{run.config['controller']} on {run.config['vehicle']}")
+        plotting.plot_run(r, tmp / "plot.png", title=f"{run.config.controller} on {run.config.vehicle}")
         return commit_out(final, tmp)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)

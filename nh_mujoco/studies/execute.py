@@ -255,12 +255,8 @@ def _num(v: Any) -> float:
 
 
 def _resolved(run: api.Run, i: int) -> dict[str, Any]:
-    """The config part of run ``i``'s run.json record (:meth:`nh_mujoco.api.Run.record`)."""
-    cfg = dict(run.config)
-    cfg["q0"] = run.result.q[i, 0].tolist()
-    if cfg.get("q0_chained") is not None:
-        cfg["q0_chained"] = np.atleast_2d(cfg["q0_chained"])[i].tolist()
-    return cfg
+    """The config part of run ``i``'s run.json record (:meth:`nh_mujoco.runs.Run.record`)."""
+    return run.config.record(i)
 
 
 def _row(p: Mapping[str, Any], run: api.Run, i: int, ideal: RunResult, wall: float) -> dict[str, Any]:
@@ -280,7 +276,7 @@ def _row(p: Mapping[str, Any], run: api.Run, i: int, ideal: RunResult, wall: flo
     sat = res.metrics.get("saturation_fraction", {})
     row["saturation_max"] = float(max(sat.values())) if sat else 0.0
     cfg = run.config
-    nstep = max(int(round(cfg["options"]["dt"] / cfg["physics"]["timestep"])), 1)
+    nstep = max(int(round(cfg.options.dt / cfg.physics.timestep)), 1)
     stepped = int(res.metrics["physics_steps"]) // nstep
     flags = [v for k, v in res.extra.items() if k.startswith("sat_")]
     if flags and stepped > 0:

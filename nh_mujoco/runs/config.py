@@ -1,0 +1,363 @@
+"""RunConfig: one frozen, typed, validated description of a run (or of a batch of runs from N initial
+states), built once from CLI flags, a study row, Python keywords or a recorded run.json.
+
+    from nh_mujoco.runs import RunConfig, simulate
+    cfg = RunConfig.build("car", "sstsmc", q0_chained=[0.3, 0.4, 0.2, 0.5], backend="mujoco",
+                          settings={"k_return": 1.0, "speed": 1.5, "latency": 2, "noise.theta": 0.002},
+                          t_final=10)
+    run = simulate(cfg)                       # nh_mujoco.runs.Run
+    cfg.run_id(), cfg.settings()["speed"]     # '3f0c…', 1.5
+    again = RunConfig.from_record(run.record()["config"]).replace(speed=1.0)
+
+It composes the option objects each layer owns (the law's ``Gains``, the kinematic model's
+parameters, :class:`~nh_mujoco.ideal.SimOptions` and, for MuJoCo, :class:`~nh_mujoco.physics.runner.PhysicsOptions`
+with its :class:`~nh_mujoco.servo.ServoLimits`, MJCF parameters, noise and seed); those layers keep
+taking their own objects and never import this module.  Every ``name = value`` is a run key of
+:mod:`nh_mujoco.runs.keys`; values are coerced to the key's type (strings from ``--set`` too) and
+checked with the owning layer's messages.
+
+The **run-id** of a run is the first 16 hex digits of the SHA-256 of the canonical JSON (sorted keys,
+no spaces, floats as shortest round-trip repr) of its resolved config: every key with its value,
+package defaults included, so that a run-id names a result whatever spelled the run; the keys that
+choose how a run executes (``engine``, ``threads``) and what it records (``record_states``,
+``with_reference``) are left out, since they do not change the result.  Run-ids hash the config, not
+the code: rows and run.json files record the versions.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from nh_mujoco import errors
+from nh_mujoco.controllers.base import Controller, controller_class
+from nh_mujoco.ideal import SimOptions
+from nh_mujoco.ideal.sim import check_q0
+from nh_mujoco.kinematics import get_model
+from nh_mujoco.kinematics.base import coerce_like, make_params
+from nh_mujoco.kinematics.chained import get_chained
+from nh_mujoco.runs.keys import (
+    EXECUTION_KEYS,
+    NOISE_PREFIX,
+    PHYSICS_SCALARS,
+    TRUE_PREFIX,
+    RunKey,
+    run_keys,
+)
+
+BACKENDS = ("kinematic", "mujoco")
+
+
+def canonical_json(obj: Any) -> str:
+    """Sorted keys, no whitespace, floats as shortest round-trip repr; NaN/inf refused."""
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), ensure_ascii=True, allow_nan=False)
+
+
+def hash_id(obj: Any) -> str:
+    """First 16 hex digits of the SHA-256 of ``canonical_json(obj)``."""
+    return hashlib.sha256(canonical_json(obj).encode()).hexdigest()[:16]
+
+
+def to_plain(obj: Any) -> Any:
+    """A dataclass (nested, with mapping fields) or tuple as plain dicts and lists, for JSON."""
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: to_plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, Mapping):
+        return {str(k): to_plain(v) for k, v in obj.items()}
+    if isinstance(obj, (tuple, list)):
+        return [to_plain(v) for v in obj]
+    return obj
+
+
+@dataclasses.dataclass(frozen=True)
+class Recording:
+    """What a run records besides its trajectory (never changes the result).
+
+    ``record_states``: record the full MuJoCo state at this rate [Hz] or faster (``states.npz``, what
+    ``nh-mujoco render`` replays); ``with_reference``: also run the ideal kinematic loop of the same
+    law, gains and q0 (the ghost of a video)."""
+
+    record_states: float | None = None
+    with_reference: bool = False
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class RunConfig:
+    """One run (or a batch of runs that differ only in their initial state), resolved and validated.
+
+    Build it with :meth:`build` (or :meth:`from_record`), never field by field: the constructor does
+    not validate.  ``q0`` holds the physical initial states ``(N, n)``; ``q0_chained`` the chained
+    coordinates they were given in, or None; ``batch`` whether a batch ``(N, n)`` was given.
+    """
+
+    vehicle: str
+    controller: str
+    backend: str
+    gains: Any
+    model_params: Any
+    options: SimOptions
+    q0: np.ndarray
+    q0_chained: np.ndarray | None
+    batch: bool
+    physics: Any = None                 # PhysicsOptions for backend "mujoco"
+    recording: Recording = Recording()
+
+    # --- construction -------------------------------------------------------------------------
+
+    @classmethod
+    def build(cls, vehicle: str, controller: str, *, q0: Any = None, q0_chained: Any = None,
+              backend: str = "kinematic", settings: Mapping[str, Any] | None = None,
+              gains: Mapping[str, Any] | None = None, model_params: Mapping[str, Any] | None = None,
+              friction: Any = None, noise_std: Mapping[str, Any] | None = None,
+              record_states: float | None = None, with_reference: bool = False, **options: Any) -> RunConfig:
+        """Validate and resolve a run.
+
+        ``settings``: run keys (``nh-mujoco list`` prints them; values may be strings, as ``--set``
+        gives them); ``gains`` / ``model_params`` / ``friction`` / ``noise_std`` give parts of them by
+        their part; further keyword arguments are :class:`~nh_mujoco.ideal.SimOptions` fields.  Bad
+        input raises a typed error (:mod:`nh_mujoco.errors`) naming the value and what is allowed."""
+        get_model(vehicle)
+        law = controller_class(controller, vehicle)
+        if backend not in BACKENDS:
+            raise errors.unknown_name("backend", backend, BACKENDS)
+        mujoco = backend == "mujoco"
+        if not mujoco and (friction is not None or noise_std):
+            raise errors.BadParameterError("friction and noise need --backend mujoco (the kinematic model has neither)")
+        if not mujoco and (record_states is not None or with_reference):
+            raise errors.BadParameterError("record_states and with_reference need backend 'mujoco' (an ideal run's "
+                                           "trajectory is its whole state)")
+        keys = run_keys(vehicle, controller, backend)
+        merged = dict(settings or {})
+        SimOptions.from_kwargs(**options)        # unknown option names: today's message
+        by_part = {"gains": gains or {}, "model": model_params or {}, "noise": noise_std or {}, "options": options,
+                   "physics": {} if friction is None else {"friction": friction}}
+        what = f"parameter of {controller} on {vehicle}"
+        for part, values in by_part.items():
+            for field, value in values.items():
+                name = _name_in(keys, part, field, what)
+                if name in merged:
+                    raise errors.BadParameterError(f"run key {name!r} is given twice (as a setting and as an "
+                                                   f"argument)")
+                merged[name] = value
+        parts = _split(keys, merged, what)
+        gains_obj = make_params(law.Gains, parts["gains"], owner=f"controller {controller} on {vehicle}")
+        params = get_model(vehicle).params(**parts["model"])
+        opt = _sim_options(parts["options"])
+        q0_arr, xc, batch = _initial_states(vehicle, params, q0, q0_chained)
+        physics = physics_options(vehicle, parts, params) if mujoco else None
+        if physics is not None:
+            from nh_mujoco.physics.runner import steps_per_period
+            steps_per_period(opt.dt, physics.timestep)
+        law(gains=gains_obj, model_params=params)      # a law refuses its gains here (e.g. not Hurwitz)
+        return cls(vehicle, controller, backend, gains_obj, params, opt, q0_arr, xc, batch, physics,
+                   Recording(record_states, bool(with_reference)))
+
+    @classmethod
+    def from_record(cls, record: Mapping[str, Any], **recording: Any) -> RunConfig:
+        """The config of a recorded run: the ``config`` of run.json (formats 1 and 2), of a
+        comparison's runs, or a sweep row's ``resolved_json``."""
+        try:
+            vehicle, controller = record["vehicle"], record["controller"]
+            backend = record.get("backend", "kinematic")
+            settings = _record_settings(record, run_keys(vehicle, controller, backend), backend)
+            rec = record.get("recording") or {}
+            kw = {"record_states": rec.get("record_states"), "with_reference": rec.get("with_reference", False)}
+            kw.update(recording)
+            if record.get("q0_chained") is not None:
+                return cls.build(vehicle, controller, q0_chained=record["q0_chained"], backend=backend,
+                                 settings=settings, **kw)
+            return cls.build(vehicle, controller, q0=record["q0"], backend=backend, settings=settings, **kw)
+        except (KeyError, TypeError, AttributeError) as exc:
+            raise errors.BadParameterError(f"not a run config record: missing or malformed {exc}") from None
+
+    def replace(self, **settings: Any) -> RunConfig:
+        """This config with some run keys changed (validated as :meth:`build`)."""
+        return self._rebuild({**self.settings(), **settings})
+
+    def with_recording(self, record_states: float | None = None, with_reference: bool = False) -> RunConfig:
+        return dataclasses.replace(self, recording=Recording(record_states, with_reference))
+
+    def _rebuild(self, settings: Mapping[str, Any]) -> RunConfig:
+        rec = dataclasses.asdict(self.recording)
+        if self.q0_chained is not None:
+            xc = self.q0_chained if self.batch else self.q0_chained[0]
+            return RunConfig.build(self.vehicle, self.controller, q0_chained=xc, backend=self.backend,
+                                   settings=settings, **rec)
+        return RunConfig.build(self.vehicle, self.controller, q0=self.q0 if self.batch else self.q0[0],
+                               backend=self.backend, settings=settings, **rec)
+
+    # --- views ----------------------------------------------------------------------------------
+
+    @property
+    def n_runs(self) -> int:
+        return len(self.q0)
+
+    @property
+    def law(self) -> type[Controller]:
+        return controller_class(self.controller, self.vehicle)
+
+    def make_controller(self) -> Controller:
+        """A fresh instance of the configured law."""
+        return self.law(gains=self.gains, model_params=self.model_params)
+
+    def keys(self) -> dict[str, RunKey]:
+        return run_keys(self.vehicle, self.controller, self.backend)
+
+    def settings(self) -> dict[str, Any]:
+        """Every run key of this run with its resolved value (JSON types; MJCF parameters the run
+        does not set are left out: they keep the model file's value)."""
+        values: dict[str, Mapping[str, Any]] = {"gains": to_plain(self.gains), "model": to_plain(self.model_params),
+                                                "options": to_plain(self.options)}
+        phy = self.physics
+        if phy is not None:
+            values.update({"physics": {k: to_plain(getattr(phy, k)) for k in PHYSICS_SCALARS},
+                           "servo": to_plain(phy.servo), "mjcf": to_plain(phy.model_overrides),
+                           "noise": {s: float(phy.noise_std.get(s, 0.0)) for s in get_model(self.vehicle).state_names},
+                           "true_model": {**to_plain(self.model_params), **phy.true_lengths}})
+        return {name: values[key.part][key.field] for name, key in self.keys().items()
+                if key.part in values and key.field in values[key.part]}
+
+    def row(self, i: int) -> RunConfig:
+        """The single run ``i`` of a batch."""
+        xc = None if self.q0_chained is None else self.q0_chained[i:i + 1]
+        return dataclasses.replace(self, q0=self.q0[i:i + 1], q0_chained=xc, batch=False)
+
+    def record(self, i: int | None = None) -> dict[str, Any]:
+        """The run.json ``config`` (of run ``i`` of a batch; ``None``: all initial states)."""
+        model = get_model(self.vehicle)
+        if i is None:
+            q0: Any = self.q0.tolist() if self.batch else self.q0[0].tolist()
+            xc: Any = None if self.q0_chained is None else (
+                self.q0_chained.tolist() if self.batch else self.q0_chained[0].tolist())
+        else:
+            q0 = self.q0[i].tolist()
+            xc = None if self.q0_chained is None else self.q0_chained[i].tolist()
+        physics = None if self.physics is None else to_plain(self.physics)
+        return {"vehicle": self.vehicle, "controller": self.controller, "controller_title": self.law.title,
+                "backend": self.backend, "gains": to_plain(self.gains), "model_params": to_plain(self.model_params),
+                "q0": q0, "q0_chained": xc, "options": to_plain(self.options), "physics": physics,
+                "seed": None if self.physics is None else self.physics.seed,
+                "state_names": list(model.state_names), "input_names": list(model.input_names),
+                "recording": to_plain(self.recording)}
+
+    def identity(self, i: int = 0) -> dict[str, Any]:
+        """What the run-id of run ``i`` hashes: the resolved config without what never changes results."""
+        rec = self.record(i)
+        for key in ("controller_title", "state_names", "input_names", "seed", "recording"):
+            rec.pop(key)
+        if rec["physics"] is not None:
+            for key in EXECUTION_KEYS:
+                rec["physics"].pop(key)
+            if rec["physics"]["friction"] is None:        # the model's own: the same run as friction = 1
+                rec["physics"]["friction"] = self.keys()["friction"].default
+        return rec
+
+    def run_id(self, i: int = 0) -> str:
+        """Run-id of run ``i`` (module docstring)."""
+        return hash_id(self.identity(i))
+
+
+# --- helpers of build ---------------------------------------------------------------------------------
+
+
+def _name_in(keys: Mapping[str, RunKey], part: str, field: str, what: str) -> str:
+    for name, key in keys.items():
+        if key.part == part and key.field == field:
+            return name
+    raise errors.unknown_name(what, field, keys)
+
+
+def _split(keys: Mapping[str, RunKey], settings: Mapping[str, Any], what: str) -> dict[str, dict[str, Any]]:
+    parts: dict[str, dict[str, Any]] = {p: {} for p in ("options", "gains", "model", "physics", "noise", "servo",
+                                                           "mjcf", "true_model")}
+    for name, value in settings.items():
+        if name not in keys:
+            raise errors.unknown_name(what, name, keys)
+        key = keys[name]
+        if isinstance(value, bool) and key.type in ("int", "float"):
+            raise errors.BadParameterError(f"parameter {name!r} must be a number, got {value!r}")
+        parts[key.part][key.field] = value
+    return parts
+
+
+def _sim_options(values: Mapping[str, Any]) -> SimOptions:
+    base = SimOptions()
+    opt = dataclasses.replace(base, **{k: coerce_like(getattr(base, k), v, name=k, owner="simulation options")
+                                       for k, v in values.items()})
+    opt.validate()
+    return opt
+
+
+def _initial_states(vehicle: str, params: Any, q0: Any, q0_chained: Any) -> tuple[np.ndarray, np.ndarray | None, bool]:
+    if (q0 is None) == (q0_chained is None):
+        raise errors.BadParameterError("give exactly one of q0 and q0_chained")
+    model = get_model(vehicle)
+    if q0_chained is None:
+        return check_q0(model, q0), None, np.ndim(q0) == 2
+    cf = get_chained(vehicle)
+    try:
+        xc = np.atleast_2d(np.asarray(q0_chained, dtype=float))
+    except (TypeError, ValueError):
+        raise errors.BadParameterError(f"q0_chained must be numbers, got {q0_chained!r}") from None
+    if xc.ndim != 2 or xc.shape[1] != cf.n:
+        raise errors.BadShapeError(f"q0_chained for {vehicle} must have {cf.n} values "
+                                   f"(x1..x{cf.n}), got shape {np.shape(q0_chained)}")
+    if not np.all(np.isfinite(xc)):
+        raise errors.NonFiniteError(f"q0_chained must be finite, got {xc.tolist()}")
+    return check_q0(model, cf.from_chained(xc, params)), xc, np.ndim(q0_chained) == 2
+
+
+def _mjcf_value(vehicle: str, name: str, value: Any) -> Any:
+    """An MJCF parameter: a number or a list (``solref=0.02,1``); load_spec checks the ranges."""
+    if not isinstance(value, str):
+        return list(value) if isinstance(value, tuple) else value
+    try:
+        items = [float(x) for x in value.split(",")]
+    except ValueError:
+        raise errors.BadParameterError(
+            f"parameter {name!r} of the {vehicle} model must be a number or comma-separated numbers, "
+            f"got {value!r}") from None
+    return items[0] if len(items) == 1 else items
+
+
+def physics_options(vehicle: str, parts: Mapping[str, Mapping[str, Any]], params: Any) -> Any:
+    """:class:`~nh_mujoco.physics.runner.PhysicsOptions` from the MuJoCo parts of a run's keys
+    (``physics``, ``servo``, ``mjcf``, ``noise``, ``true_model``), coerced and validated."""
+    from nh_mujoco.physics.runner import PhysicsOptions
+    from nh_mujoco.servo import ServoLimits
+    base = PhysicsOptions()
+    servo = make_params(ServoLimits, parts["servo"], owner="servo layer")
+    scalars = dict(parts["physics"])
+    friction = scalars.pop("friction", None)
+    if friction is not None:
+        friction = coerce_like(1.0, friction, name="friction", owner="physics")
+    scalars = {k: coerce_like(getattr(base, k), v, name=k, owner="physics") for k, v in scalars.items()}
+    # canonical: no zero-noise entries, no true length equal to the law's (each the same run as without)
+    noise = {k: coerce_like(0.0, v, name=NOISE_PREFIX + k, owner="physics") for k, v in parts["noise"].items()}
+    noise = {k: v for k, v in noise.items() if v != 0.0}
+    true_lengths = {k: coerce_like(1.0, v, name=TRUE_PREFIX + k, owner="physics")
+                    for k, v in parts["true_model"].items()}
+    true_lengths = {k: v for k, v in true_lengths.items() if v != getattr(params, k)}
+    mjcf = {k: _mjcf_value(vehicle, k, v) for k, v in parts["mjcf"].items()}
+    phy = dataclasses.replace(base, servo=servo, model_overrides=mjcf, friction=friction, noise_std=noise,
+                              true_lengths=true_lengths, **scalars)
+    phy.validate(get_model(vehicle).state_names)
+    return phy
+
+
+def _record_settings(record: Mapping[str, Any], keys: Mapping[str, RunKey], backend: str) -> dict[str, Any]:
+    """Run keys of a recorded config (run.json formats 1 and 2)."""
+    values: dict[str, Mapping[str, Any]] = {"gains": record.get("gains", {}), "model": record.get("model_params", {}),
+                                            "options": record.get("options", {})}
+    phy = record.get("physics")
+    if backend == "mujoco" and phy:
+        values.update({"physics": {k: phy[k] for k in PHYSICS_SCALARS if k in phy and phy[k] is not None},
+                       "servo": phy.get("servo", {}), "mjcf": phy.get("model_overrides", {}),
+                       "noise": phy.get("noise_std", {}), "true_model": phy.get("true_lengths", {})})
+    return {name: values[key.part][key.field] for name, key in keys.items()
+            if key.part in values and key.field in values[key.part]}
