@@ -46,7 +46,7 @@ from nh_mujoco.ideal import SimOptions
 from nh_mujoco.physics import runner
 from nh_mujoco.physics import state as state_mod
 from nh_mujoco.servo import servos as servo_mod
-from nh_mujoco.thesis_cases import ICS
+from nh_mujoco.thesis import ICS
 
 GOAL_SINGLE, GOAL_BATCH = 1.5, 1.15
 

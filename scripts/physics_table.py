@@ -3,7 +3,7 @@
 
     python scripts/physics_table.py [--out docs/physics_results.md] [--t-final 30] [--dt 0.01]
 
-For each (law, IC) of ``nh_mujoco.thesis_cases.cases()`` on the four vehicles the law runs on the ideal
+For each (law, IC) of ``nh_mujoco.thesis.cases()`` on the four vehicles the law runs on the ideal
 kinematic model (``nh_mujoco.ideal.simulate``) and on MuJoCo through the servo layer at the default
 ``ServoLimits`` (``nh_mujoco.physics.runner.simulate_physics``), same horizon and control period.
 Per row: both verdicts, the final error norm, the largest position deviation from the ideal run at
@@ -40,7 +40,7 @@ from nh_mujoco.controllers.sstsmc import SSTSMC
 from nh_mujoco.ideal import SimOptions, simulate
 from nh_mujoco.physics.runner import PhysicsOptions, simulate_physics
 from nh_mujoco.servo import ServoLimits
-from nh_mujoco.thesis_cases import ICS, ThesisIC, cases
+from nh_mujoco.thesis import ICS, ThesisIC, cases
 
 VEHICLES = ("unicycle", "car", "car_trailer", "firetruck")
 GOAL_TOLERANCE = {"goal_tolerance": 1e-3, "heading_tolerance": 1e-3}

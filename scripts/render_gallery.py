@@ -26,7 +26,7 @@ import numpy as np
 from nh_mujoco import api
 from nh_mujoco.rendering import VideoOptions, render_video, replay_of
 from nh_mujoco.results import to_jsonable
-from nh_mujoco.thesis_cases import ICS
+from nh_mujoco.thesis import ICS
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -50,7 +50,7 @@ def _ic(vehicle: str, label: str):
     for ic in ICS:
         if ic.vehicle == vehicle and ic.label == label:
             return ic
-    raise SystemExit(f"no IC {label!r} for {vehicle} in nh_mujoco/thesis_cases.py")
+    raise SystemExit(f"no IC {label!r} for {vehicle} in nh_mujoco/thesis/catalogue.py")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -3,7 +3,7 @@
 
     python scripts/reproduce_thesis.py [--out reports/thesis] [--figures 3.5,6.7] [--t-final 5] [--no-physics]
 
-For every figure of ``nh_mujoco.thesis_figures.FIGURES`` (3.2, 3.5-3.13, 4.1-4.12, 5.4-5.9, 6.2-6.19)
+For every figure of ``nh_mujoco.thesis.FIGURES`` (3.2, 3.5-3.13, 4.1-4.12, 5.4-5.9, 6.2-6.19)
 it runs the figure's law from the thesis's initial condition with the thesis's gains (docs/ERRATA.md
 applied) in the ideal kinematic model and, for the vehicles, in MuJoCo (physics and servo limits at
 their defaults); each distinct run once.  It writes into ``--out``: one PNG per closed-loop figure
@@ -29,13 +29,14 @@ from nh_mujoco import api, errors
 from nh_mujoco.ideal import SimOptions
 from nh_mujoco.physics.runner import PhysicsOptions
 from nh_mujoco.results import commit_out, prepare_out, to_jsonable
-from nh_mujoco.thesis_cases import CLAIMS, HORIZON
-from nh_mujoco.thesis_figures import (
+from nh_mujoco.thesis import (
+    CLAIMS,
     DT,
     FAILS,
     FIG_DPI,
     FIG_SIZE_PX,
     HOLDS,
+    HORIZON,
     NA,
     VEHICLE_HORIZON,
     CaseCache,
@@ -124,7 +125,7 @@ def table_row(row: dict) -> str:
 
 
 def per_run_claims(rows: list[dict]) -> dict:
-    """The claims of nh_mujoco.thesis_cases.CLAIMS, one per (law, IC) as docs/thesis_results.md counts them,
+    """The claims of nh_mujoco.thesis.CLAIMS, one per (law, IC) as docs/thesis_results.md counts them,
     for the runs of these rows: a claim holds when the run is ``converged``."""
     seen: dict[tuple[str, str], dict] = {}
     for r in rows:

@@ -16,16 +16,11 @@ import sys
 import time
 from pathlib import Path
 
-from nh_mujoco.thesis_cases import BASELINES, CLAIMS, HORIZON, cases, run_case
-from nh_mujoco.thesis_notes import mechanism
+from nh_mujoco.thesis import BASELINES, CLAIMS, HORIZON, agrees, cases, mechanism, run_case
 
 
 def _fmt(x, spec=".3g"):
     return "—" if x is None or (isinstance(x, float) and math.isnan(x)) else format(x, spec)
-
-
-def agrees(claim: str, status: str) -> bool:
-    return status == "converged" if claim else True
 
 
 def main(argv=None) -> int:

@@ -33,7 +33,7 @@ import numpy as np
 from nh_mujoco.controllers import make_controller
 from nh_mujoco.ideal import RunResult, SimOptions, simulate
 from nh_mujoco.physics.runner import PhysicsOptions, simulate_physics
-from nh_mujoco.thesis_cases import ICS
+from nh_mujoco.thesis import ICS
 
 DT = 0.01
 TOLERANCE = 0.05

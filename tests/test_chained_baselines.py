@@ -20,7 +20,7 @@ from nh_mujoco.controllers.baselines_chained import homogeneous_norm, sigma_proc
 from nh_mujoco.ideal import simulate
 from nh_mujoco.kinematics import get_model
 from nh_mujoco.kinematics.chained import CHAINED
-from nh_mujoco.thesis_cases import ICS as THESIS_ICS
+from nh_mujoco.thesis import ICS as THESIS_ICS
 
 DT = 0.01
 

@@ -24,7 +24,7 @@ from nh_mujoco.kinematics import get_model
 from nh_mujoco.physics.runner import PhysicsOptions, build_model
 from nh_mujoco.physics.state import servo_plant
 from nh_mujoco.servo import ServoLimits, make_servo
-from nh_mujoco.thesis_cases import ICS
+from nh_mujoco.thesis import ICS
 
 IC = {(ic.vehicle, ic.label): ic.physical() for ic in ICS}
 CASES = {"unicycle": ("aicardi", IC["unicycle", "Fig. 6.2, chained"]),

@@ -13,7 +13,7 @@ What is in the package and what is not:
   They reach it with SSTSMC's step-4 relay given a boundary layer (the package's gain
   ``boundary_layer``, off by default; width from ``scripts/physics_table.py::sstsmc_boundary_layer``).
   The car_trailer's thesis IC (Fig. 5.8)
-  lies outside every chained-form domain: its case uses testbed IC 2 of nh_mujoco/thesis_cases.py.
+  lies outside every chained-form domain: its case uses testbed IC 2 of nh_mujoco/thesis/catalogue.py.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ from nh_mujoco.controllers import make_controller
 from nh_mujoco.ideal import SimOptions, simulate
 from nh_mujoco.kinematics.base import wrap_angle
 from nh_mujoco.physics.runner import simulate_physics
-from nh_mujoco.thesis_cases import ICS
+from nh_mujoco.thesis import ICS
 
 ROOT = Path(__file__).resolve().parents[1]
 OPT = SimOptions(t_final=30.0, dt=0.01)

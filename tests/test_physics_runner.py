@@ -23,7 +23,7 @@ from nh_mujoco.physics import load_model
 from nh_mujoco.physics.runner import PhysicsOptions, build_model, simulate_physics, steps_per_period
 from nh_mujoco.physics.state import VehicleState
 from nh_mujoco.servo import ServoLimits
-from nh_mujoco.thesis_cases import ICS
+from nh_mujoco.thesis import ICS
 
 VEHICLE_Q0 = {"unicycle": [0.3, -0.2, 3.5], "car": [0.3, -0.2, -2.9, 0.4],
               "car_trailer": [1.0, 2.0, 0.5, -0.3, 1.1], "firetruck": [0.5, -1.0, 0.2, 0.3, -0.4, 0.25]}

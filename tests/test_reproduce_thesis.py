@@ -1,4 +1,4 @@
-"""scripts/reproduce_thesis.py and nh_mujoco/thesis_figures.py: the catalogue covers every thesis figure,
+"""scripts/reproduce_thesis.py and nh_mujoco/thesis/: the catalogue covers every thesis figure,
 a reduced run writes what it says (PNGs, README rows whose statuses are the runs' own, results.json with the
 full configuration), and bad input exits with code 2."""
 
@@ -16,12 +16,12 @@ from PIL import Image
 
 from nh_mujoco import api
 from nh_mujoco.controllers.base import controller_class
-from nh_mujoco.thesis_cases import HORIZON
-from nh_mujoco.thesis_figures import (
+from nh_mujoco.thesis import (
     FAILS,
     FIG_SIZE_PX,
     FIGURES,
     HOLDS,
+    HORIZON,
     JUDGED,
     NA,
     QUANTITIES,

@@ -18,11 +18,11 @@ from nh_mujoco.controllers import make_controller
 from nh_mujoco.ideal import simulate
 from nh_mujoco.kinematics import get_model
 from nh_mujoco.kinematics.chained import CHAINED
-from nh_mujoco.thesis_cases import ICS as THESIS_ICS
+from nh_mujoco.thesis import ICS as THESIS_ICS
 
 DT = 0.01
 
-# §6.4.1.3, §6.4.2.3, §6.4.3.3 print chained coordinates (nh_mujoco.thesis_cases converts them).
+# §6.4.1.3, §6.4.2.3, §6.4.3.3 print chained coordinates (nh_mujoco.thesis.catalogue converts them).
 CHAINED_ICS = {v: [ic.printed for ic in THESIS_ICS if ic.vehicle == v and ic.form == "chained"]
                for v in ("unicycle", "car", "firetruck")}
 # The car with trailer has no chapter-6 IC (its thesis IC, Fig. 5.8, is outside the chained domain).

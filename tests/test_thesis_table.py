@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from nh_mujoco.ideal import STATUSES
-from nh_mujoco.thesis_cases import ICS, LAWS, cases, run_case
+from nh_mujoco.thesis import ICS, LAWS, cases, run_case
 
 TABLE = Path(__file__).resolve().parents[1] / "docs" / "thesis_results.md"
 

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from nh_mujoco.thesis_cases import ICS
+from nh_mujoco.thesis.catalogue import ICS
 
 DT = 0.01
 

@@ -1,8 +1,12 @@
-"""Mechanisms found where a thesis law and its claim part ways, by (plant, law[, IC label]).
+"""Why a thesis law and its claim part ways: the mechanisms found, by (plant, law[, IC label]).
 
-Each entry says *why*, briefly, and names the test that pins it; docs/thesis_results.md
-quotes them next to the numbers.
+Each entry of :data:`MECHANISMS` says *why*, briefly, and names the test that pins it;
+docs/thesis_results.md and reports/thesis/README.md quote them next to the numbers.
+:data:`PHYSICS_NOTES` says why a MuJoCo run differs from its ideal one (condensed from
+docs/physics_results.md).
 """
+
+from __future__ import annotations
 
 MECHANISMS: dict[tuple[str, ...], str] = {
     ("example31", "smc"): (
@@ -47,6 +51,21 @@ MECHANISMS: dict[tuple[str, ...], str] = {
         "the pole-placement gains of the 4-chain are large (up to ~1.7e3); from testbed IC 2 one held "
         "steering command overshoots 90 deg at dt = 0.01 (converges at dt = 1e-3) "
         "[tests/test_chained_baselines.py]"),
+}
+
+
+PHYSICS_NOTES: dict[tuple[str, str], str] = {
+    # condensed from docs/physics_results.md (same runs: defaults, 30 s, dt = 0.01 s)
+    ("unicycle", "aismc"): "as in the ideal model: cos(theta) = 0 in u2 = y / cos(theta) (5.24)",
+    ("car", "aismc"): "as in the ideal model: y' = y tan(theta), so s -> 0 does not give x -> 0",
+    ("car_trailer", "aismc"): "as in the ideal model: the heading crosses cos = 0 in the speed substitution",
+    ("unicycle", "sstsmc"): (
+        "step 3 asks |v| up to 2.7-8 m/s with |dv/dt| up to 7-11 m/s^2 (ideal run); behind the speed (2 m/s) and "
+        "acceleration (2 m/s^2) limits the chain never reaches switch_tol and the robot spirals out at 2 m/s"),
+    ("car", "sstsmc"): (
+        "step 4 relay v1 = -k sign(x1) behind the 2 m/s^2 acceleration limit: the oscillator x1'' = -a sign(x1), "
+        "amplitude k^2 / (2a) = 0.25 m"),
+    ("firetruck", "sstsmc"): "step 4 relay behind the 2 m/s^2 acceleration limit, as the car (amplitude 0.25 m)",
 }
 
 
