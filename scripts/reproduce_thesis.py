@@ -153,9 +153,9 @@ def summary(rows: list[dict]) -> dict:
 
 
 def render_readme(rows: list[dict], captions: dict[str, str], config: dict, summ: dict) -> str:
+    plants = ", ".join(f"{k} {v:g} s" for k, v in config["plant_horizons"].items())
     t_note = (f"every run over {config['t_final_override']:g} s (--t-final: a reduced run, not the thesis's horizons)"
-              if config["t_final_override"] is not None else
-              "horizons: vehicles 30 s, plants " + ", ".join(f"{k} {v:g} s" for k, v in config["plant_horizons"].items()))
+              if config["t_final_override"] is not None else f"horizons: vehicles 30 s, plants {plants}")
     lines = [
         "# The thesis reproduced: chapters 3-6, every closed-loop figure",
         "",
