@@ -297,7 +297,7 @@ def render(results: list[dict], t_final: float, dt: float, seconds: float) -> st
         "rate 4 rad/s, yaw acceleration 8 rad/s^2, steering range 1.0 rad and rate 3 rad/s, tiller 1.15 rad "
         "and 3 rad/s) unless the law column says otherwise. Verdicts as docs/thesis_results.md "
         "(`converged`: ‖q−q*‖ ≤ 0.01 over at least the final 20 %; `practical`: ≤ 0.1 there). "
-        "ICs from `nh_mujoco/thesis_cases.py`; the car_trailer's only thesis IC (Fig. 5.8) lies "
+        "ICs from `nh_mujoco/thesis/catalogue.py`; the car_trailer's only thesis IC (Fig. 5.8) lies "
         "outside every chained-form domain, so its rows use the two testbed ICs (not in the thesis). "
         "max ‖Δp(t)‖: largest distance between the MuJoCo and the ideal (x, y) at equal times; path gap: "
         "largest distance from a MuJoCo position to the ideal path (timing removed). Saturation: fraction "

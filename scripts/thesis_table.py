@@ -49,7 +49,7 @@ def main(argv=None) -> int:
         "20 %; `singular` = the state entered the singular set of a map the law uses (or started "
         "in it); `diverged` = non-finite or beyond 1e6. Thesis ICs are converted from the form "
         "the thesis prints them in (its own state order, or chained coordinates) by "
-        "`nh_mujoco/thesis_cases.py`. Gains are the thesis's (with docs/ERRATA.md applied); "
+        "`nh_mujoco/thesis/catalogue.py`. Gains are the thesis's (with docs/ERRATA.md applied); "
         "defaults the thesis does not give are listed in `nh-mujoco list`.",
         "",
         "| vehicle | law | IC (as printed) | q0 (x, y, θ, …) | status | final ‖q−q*‖ | settling [s] | "
