@@ -3,7 +3,7 @@
 
     python scripts/physics_table.py [--out docs/physics_results.md] [--t-final 30] [--dt 0.01]
 
-For each (law, IC) of ``nh_mujoco.thesis_cases.cases()`` on the four vehicles the law runs on the ideal
+For each (law, IC) of ``nh_mujoco.thesis.cases()`` on the four vehicles the law runs on the ideal
 kinematic model (``nh_mujoco.ideal.simulate``) and on MuJoCo through the servo layer at the default
 ``ServoLimits`` (``nh_mujoco.physics.runner.simulate_physics``), same horizon and control period.
 Per row: both verdicts, the final error norm, the largest position deviation from the ideal run at
@@ -40,7 +40,7 @@ from nh_mujoco.controllers.sstsmc import SSTSMC
 from nh_mujoco.ideal import SimOptions, simulate
 from nh_mujoco.physics.runner import PhysicsOptions, simulate_physics
 from nh_mujoco.servo import ServoLimits
-from nh_mujoco.thesis_cases import ICS, ThesisIC, cases
+from nh_mujoco.thesis import ICS, ThesisIC, cases
 
 VEHICLES = ("unicycle", "car", "car_trailer", "firetruck")
 GOAL_TOLERANCE = {"goal_tolerance": 1e-3, "heading_tolerance": 1e-3}
@@ -297,7 +297,7 @@ def render(results: list[dict], t_final: float, dt: float, seconds: float) -> st
         "rate 4 rad/s, yaw acceleration 8 rad/s^2, steering range 1.0 rad and rate 3 rad/s, tiller 1.15 rad "
         "and 3 rad/s) unless the law column says otherwise. Verdicts as docs/thesis_results.md "
         "(`converged`: ‖q−q*‖ ≤ 0.01 over at least the final 20 %; `practical`: ≤ 0.1 there). "
-        "ICs from `nh_mujoco/thesis_cases.py`; the car_trailer's only thesis IC (Fig. 5.8) lies "
+        "ICs from `nh_mujoco/thesis/catalogue.py`; the car_trailer's only thesis IC (Fig. 5.8) lies "
         "outside every chained-form domain, so its rows use the two testbed ICs (not in the thesis). "
         "max ‖Δp(t)‖: largest distance between the MuJoCo and the ideal (x, y) at equal times; path gap: "
         "largest distance from a MuJoCo position to the ideal path (timing removed). Saturation: fraction "

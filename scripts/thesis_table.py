@@ -16,16 +16,11 @@ import sys
 import time
 from pathlib import Path
 
-from nh_mujoco.thesis_cases import BASELINES, CLAIMS, HORIZON, cases, run_case
-from nh_mujoco.thesis_notes import mechanism
+from nh_mujoco.thesis import BASELINES, CLAIMS, HORIZON, agrees, cases, mechanism, run_case
 
 
 def _fmt(x, spec=".3g"):
     return "—" if x is None or (isinstance(x, float) and math.isnan(x)) else format(x, spec)
-
-
-def agrees(claim: str, status: str) -> bool:
-    return status == "converged" if claim else True
 
 
 def main(argv=None) -> int:
@@ -54,7 +49,7 @@ def main(argv=None) -> int:
         "20 %; `singular` = the state entered the singular set of a map the law uses (or started "
         "in it); `diverged` = non-finite or beyond 1e6. Thesis ICs are converted from the form "
         "the thesis prints them in (its own state order, or chained coordinates) by "
-        "`nh_mujoco/thesis_cases.py`. Gains are the thesis's (with docs/ERRATA.md applied); "
+        "`nh_mujoco/thesis/catalogue.py`. Gains are the thesis's (with docs/ERRATA.md applied); "
         "defaults the thesis does not give are listed in `nh-mujoco list`.",
         "",
         "| vehicle | law | IC (as printed) | q0 (x, y, θ, …) | status | final ‖q−q*‖ | settling [s] | "
