@@ -25,10 +25,11 @@ import sys
 import time
 from pathlib import Path
 
-from nh_mujoco import api, errors
+from nh_mujoco import errors
 from nh_mujoco.ideal import SimOptions
 from nh_mujoco.physics.runner import PhysicsOptions
 from nh_mujoco.results import commit_out, prepare_out, to_jsonable
+from nh_mujoco.runs import to_plain, versions
 from nh_mujoco.thesis import (
     CLAIMS,
     DT,
@@ -233,8 +234,8 @@ def run(out: Path, figures: list, t_final: float | None, physics: bool, log=prin
         config = {
             "out": str(out), "figures": [f.number for f in figures], "t_final_override": t_final, "dt": DT,
             "physics": physics, "vehicle_horizon": VEHICLE_HORIZON, "plant_horizons": dict(HORIZON),
-            "sim_options": api.to_record(SimOptions(dt=DT)),
-            "physics_options": api.to_record(PhysicsOptions()) if physics else None,
+            "sim_options": to_plain(SimOptions(dt=DT)),
+            "physics_options": to_plain(PhysicsOptions()) if physics else None,
             "png": {"dpi": FIG_DPI, "size_px": list(FIG_SIZE_PX)},
         }
         runs = {}
@@ -250,7 +251,7 @@ def run(out: Path, figures: list, t_final: float | None, physics: bool, log=prin
             }
         summ = summary(rows)
         result = {"generator": GENERATOR, "config": config, "summary": summ, "rows": rows, "runs": runs,
-                  "versions": api.versions()}
+                  "versions": versions()}
         (tmp / "README.md").write_text(render_readme(rows, captions, config, summ))
         (tmp / "results.json").write_text(json.dumps(to_jsonable(result), indent=1, allow_nan=False) + "\n")
         commit_out(final, tmp)

@@ -1,7 +1,7 @@
 """The thesis, reproduced: its cases and figures (chapters 3-6), their runs, verdicts and drawings.
 
   catalogue   what the thesis's cases and figures are: ICs, laws, claims, gains, ERRATA applied
-  runs        running them, ideal and MuJoCo (the package's only caller of ``api``)
+  runs        running them, ideal and MuJoCo (the package's only caller of ``nh_mujoco.runs.simulate``)
   quantities  what a figure plots, computed from a recorded run
   judging     whether a claim holds, and the table row of a figure with its reasons
   notes       the mechanisms behind the claims that do not hold

@@ -1,6 +1,6 @@
 """Running the thesis's cases: the truth-table runs (:func:`run_case`) and the figure runs, ideal and MuJoCo.
 
-Every run of the thesis package goes through ``api.simulate`` here, and only here.
+Every run of the thesis package goes through :func:`nh_mujoco.runs.simulate` here, and only here.
 :class:`CaseCache` runs each distinct (vehicle, law, IC, gains, horizon) of the figure catalogue once,
 in the ideal kinematic model and, for the vehicles, in MuJoCo; a q0 a backend refuses (singular at
 t = 0, not realisable in MuJoCo) is kept as the message.
@@ -14,8 +14,9 @@ from typing import Any, Callable
 
 import numpy as np
 
-from nh_mujoco import api, errors
+from nh_mujoco import errors
 from nh_mujoco.ideal import RunResult
+from nh_mujoco.runs import RunConfig, simulate
 from nh_mujoco.thesis.catalogue import DT, HORIZON, VEHICLES, Figure, ThesisIC
 
 # --- the truth table -------------------------------------------------------------------------------
@@ -25,7 +26,7 @@ def run_case(law: str, ic: ThesisIC, t_final: float = 30.0, dt: float = 0.01) ->
     q0 = ic.physical()
     t_f = HORIZON.get(ic.vehicle, t_final)
     try:
-        r = api.simulate(ic.vehicle, law, q0=q0, t_final=t_f, dt=dt).run(0)
+        r = simulate(RunConfig.build(ic.vehicle, law, q0=q0, t_final=t_f, dt=dt)).run(0)
     except errors.SingularStateError as exc:
         return dict(status="singular", reason=f"at t=0: {exc}", err=None, settle=None, t_stop=0.0,
                     q0=q0, t_final=t_f, switch=None)
@@ -66,12 +67,13 @@ class CaseResult:
 
 def run_side(vehicle: str, law: str, q0: np.ndarray, overrides: dict[str, Any], t_final: float,
              backend: str) -> Side:
-    """One ``api.simulate`` run; a q0 the backend refuses (singular at t = 0, not realisable in MuJoCo)
+    """One run; a q0 the backend refuses (singular at t = 0, not realisable in MuJoCo)
     is a Side with the message."""
     t0 = time.perf_counter()
     side = Side(backend)
     try:
-        run = api.simulate(vehicle, law, q0=q0, t_final=t_final, dt=DT, overrides=overrides, backend=backend)
+        run = simulate(RunConfig.build(vehicle, law, q0=q0, t_final=t_final, dt=DT, settings=overrides,
+                                       backend=backend))
     except errors.SingularStateError as exc:
         side.refused = f"singular at t = 0: {exc}"
     except errors.BadParameterError as exc:
@@ -79,7 +81,7 @@ def run_side(vehicle: str, law: str, q0: np.ndarray, overrides: dict[str, Any], 
             raise
         side.refused = str(exc)   # "q0 = ... cannot be realised in MuJoCo: it needs ..."
     else:
-        side.run, side.config = run.run(0), run.config
+        side.run, side.config = run.run(0), run.config.record(0)
         rec = run.record(0)
         rec.pop("versions", None)
         side.record = rec
