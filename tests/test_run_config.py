@@ -184,7 +184,8 @@ def test_config_refuses_run_flags_and_missing_records(tmp_path, capsys):
     rc, _, err = cli(capsys, "run", "--config", str(tmp_path / "none.json"), "--out", str(tmp_path / "x"))
     assert rc == 2 and "no recorded run" in err
     (tmp_path / "r.json").write_text("{}")
-    rc, _, err = cli(capsys, "run", "--config", str(tmp_path / "r.json"), "--t-final", "3", "--out", str(tmp_path / "x"))
+    rc, _, err = cli(capsys, "run", "--config", str(tmp_path / "r.json"), "--t-final", "3",
+                     "--out", str(tmp_path / "x"))
     assert rc == 2 and "--t-final cannot be given with it" in err
     rc, _, err = cli(capsys, "run", "--vehicle", "car", "--out", str(tmp_path / "x"))
     assert rc == 2 and "--controller" in err and "required" in err and not (tmp_path / "x").exists()
@@ -232,3 +233,11 @@ latency = [0, 2]
     assert rc == 2 and "no run '0000000000000000'" in err
     rc, _, err = cli(capsys, "run", "--config", str(tmp_path / "res"), "--out", str(out / "x"))
     assert rc == 2 and "--run-id" in err
+
+
+def test_docs_run_keys_is_the_generated_table():
+    from pathlib import Path
+
+    from nh_mujoco.runs.keys import keys_markdown
+    path = Path(__file__).resolve().parents[1] / "docs" / "run_keys.md"
+    assert path.read_text() == keys_markdown(), "docs/run_keys.md is stale: python scripts/run_keys_table.py"
