@@ -78,4 +78,5 @@ def test_wrap_angle_keeps_small_angles_exact():
     from nh_mujoco.kinematics import wrap_angle
     assert wrap_angle(3.5e-26) == 3.5e-26
     assert wrap_angle(-1e-300) == -1e-300
-    assert np.allclose(wrap_angle(np.array([np.pi, 3 * np.pi + 0.1, -np.pi - 0.1])), [-np.pi, -np.pi + 0.1, np.pi - 0.1])
+    assert np.allclose(wrap_angle(np.array([np.pi, 3 * np.pi + 0.1, -np.pi - 0.1])),
+                       [-np.pi, -np.pi + 0.1, np.pi - 0.1])

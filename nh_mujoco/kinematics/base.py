@@ -13,8 +13,14 @@ import dataclasses
 from typing import Any, Callable, Mapping
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from nh_mujoco import errors
+
+Array = NDArray[np.float64]
+"""Float array: states ``(N, n)``, inputs ``(N, m)``, columns ``(N,)``; the project's one array type."""
+BoolArray = NDArray[np.bool_]
+"""Boolean mask, e.g. ``(N,)`` from :meth:`SingularSet.inside`."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -33,26 +39,27 @@ class SingularSet:
     """
 
     name: str
-    margin: Callable[[np.ndarray, Any], np.ndarray]
+    margin: Callable[[Array, Any], Array]
     description: str
     domain: bool = False
     tol: float = 1e-6
 
-    def _inside_margin(self, m: np.ndarray) -> np.ndarray:
+    def _inside_margin(self, m: Array) -> BoolArray:
         return ~(m > self.tol) if self.domain else ~(np.abs(m) > self.tol)
 
-    def inside(self, q: np.ndarray, params: Any) -> np.ndarray:
+    def inside(self, q: Array, params: Any) -> BoolArray:
         """Boolean mask ``(N,)``: True where ``q`` is in the singular set (or outside the domain)."""
         return self._inside_margin(np.asarray(self.margin(np.atleast_2d(q), params), dtype=float))
 
-    def crossed(self, q_prev: np.ndarray, q: np.ndarray, params: Any) -> np.ndarray:
+    def crossed(self, q_prev: Array, q: Array, params: Any) -> BoolArray:
         """Mask ``(N,)``: the state entered the set, or stepped over its zero set, since ``q_prev``."""
         m0 = np.asarray(self.margin(np.atleast_2d(q_prev), params), dtype=float)
         m1 = np.asarray(self.margin(np.atleast_2d(q), params), dtype=float)
-        return self._inside_margin(m1) | (np.sign(m0) * np.sign(m1) < 0)
+        stepped_over: BoolArray = np.sign(m0) * np.sign(m1) < 0
+        return self._inside_margin(m1) | stepped_over
 
 
-def wrap_angle(a: np.ndarray) -> np.ndarray:
+def wrap_angle(a: ArrayLike) -> Array:
     """Wrap angles to ``[-pi, pi)``; angles already inside are returned exactly (no rounding of tiny values)."""
     a = np.asarray(a, dtype=float)
     return np.where((a >= -np.pi) & (a < np.pi), a, (a + np.pi) % (2.0 * np.pi) - np.pi)
@@ -82,14 +89,14 @@ class Model:
     state_names: tuple[str, ...]
     input_names: tuple[str, ...]
     params_cls: type
-    rhs: Callable[[float, np.ndarray, np.ndarray, Any], np.ndarray]
+    rhs: Callable[[float, Array, Array, Any], Array]
     singular_sets: Mapping[str, SingularSet] = dataclasses.field(default_factory=dict)
     angle_states: tuple[str, ...] = ()
     steering_states: tuple[str, ...] = ()
     vehicle: bool = True
-    equilibrium: Callable[[Any], np.ndarray] | None = None
+    equilibrium: Callable[[Any], Array] | None = None
 
-    def goal(self, params: Any = None) -> np.ndarray:
+    def goal(self, params: Any = None) -> Array:
         """The state the laws stabilise: the origin, unless the plant's equilibrium depends on its
         parameters (e.g. example (3.10): x = (0, 0, -theta))."""
         if self.equilibrium is None:
@@ -116,15 +123,15 @@ class Model:
         except ValueError:
             raise errors.unknown_name(f"input of {self.name}", name, self.input_names) from None
 
-    def get(self, q: np.ndarray, name: str) -> np.ndarray:
+    def get(self, q: Array, name: str) -> Array:
         """Column ``name`` of a state batch ``q`` (shape ``(N, n)`` or ``(n,)``)."""
         return np.asarray(q)[..., self.index(name)]
 
-    def params(self, **overrides) -> Any:
+    def params(self, **overrides: Any) -> Any:
         """Parameters with ``overrides`` applied; unknown names raise :class:`UnknownNameError`."""
         return make_params(self.params_cls, overrides, owner=f"model {self.name}")
 
-    def f(self, q: np.ndarray, u: np.ndarray, params: Any = None, t: float = 0.0) -> np.ndarray:
+    def f(self, q: Array, u: Array, params: Any = None, t: float = 0.0) -> Array:
         """Vector field; ``q`` ``(N, n)`` and ``u`` ``(N, m)`` (1-D inputs are promoted)."""
         params = self.params() if params is None else params
         q2 = np.atleast_2d(np.asarray(q, dtype=float))
@@ -132,7 +139,7 @@ class Model:
         out = self.rhs(t, q2, u2, params)
         return out if np.ndim(q) == 2 else out[0]
 
-    def state_error(self, q: np.ndarray, goal: np.ndarray | None = None) -> np.ndarray:
+    def state_error(self, q: Array, goal: Array | None = None) -> Array:
         """``q - goal`` with angle states wrapped to ``[-pi, pi)``; shape of ``q``."""
         q = np.asarray(q, dtype=float)
         e = q - (0.0 if goal is None else np.asarray(goal, dtype=float))
@@ -148,7 +155,7 @@ def make_params(cls: type, overrides: Mapping[str, Any], *, owner: str) -> Any:
     for key in overrides:
         if key not in fields:
             raise errors.unknown_name(f"parameter of {owner}", key, fields)
-    values = {}
+    values: dict[str, Any] = {}
     for key, val in overrides.items():
         default = getattr(cls(), key)
         values[key] = coerce_like(default, val, name=key, owner=owner)

@@ -28,7 +28,8 @@ from typing import Any, Callable
 import numpy as np
 
 from nh_mujoco import errors
-from nh_mujoco.kinematics.base import SingularSet
+from nh_mujoco.kinematics.base import Array, SingularSet
+from nh_mujoco.kinematics.vehicles import CarParams, CarTrailerParams, FiretruckParams, UnicycleParams
 
 
 @dataclasses.dataclass(frozen=True)
@@ -47,10 +48,10 @@ class ChainedForm:
 
     vehicle: str
     chains: tuple[tuple[int, ...], ...]
-    to_chained: Callable[[np.ndarray, Any], np.ndarray]
-    from_chained: Callable[[np.ndarray, Any], np.ndarray]
-    inputs_to_chained: Callable[[np.ndarray, np.ndarray, Any], np.ndarray]
-    inputs_from_chained: Callable[[np.ndarray, np.ndarray, Any], np.ndarray]
+    to_chained: Callable[[Array, Any], Array]
+    from_chained: Callable[[Array, Any], Array]
+    inputs_to_chained: Callable[[Array, Array, Any], Array]
+    inputs_from_chained: Callable[[Array, Array, Any], Array]
     singular: SingularSet
     reference: str
 
@@ -58,7 +59,7 @@ class ChainedForm:
     def n(self) -> int:
         return 1 + sum(len(c) for c in self.chains)
 
-    def rhs(self, x: np.ndarray, v: np.ndarray) -> np.ndarray:
+    def rhs(self, x: Array, v: Array) -> Array:
         """Chained right-hand side (6.2)/(6.37), vectorised over the batch axis."""
         x = np.atleast_2d(x)
         v = np.atleast_2d(v)
@@ -73,30 +74,30 @@ class ChainedForm:
 
 # --- unicycle (6.20)-(6.24), thesis z = (theta, x, y), u1 = omega, u2 = v ----------------------
 
-def _uni_to(q, p):
+def _uni_to(q: Array, p: UnicycleParams) -> Array:
     x, y, th = q.T
     return np.stack([th, x * np.cos(th) + y * np.sin(th), x * np.sin(th) - y * np.cos(th)], axis=-1)
 
 
-def _uni_from(xc, p):
+def _uni_from(xc: Array, p: UnicycleParams) -> Array:
     x1, x2, x3 = xc.T
     return np.stack([x2 * np.cos(x1) + x3 * np.sin(x1), x2 * np.sin(x1) - x3 * np.cos(x1), x1], axis=-1)
 
 
-def _uni_u_to(q, u, p):
+def _uni_u_to(q: Array, u: Array, p: UnicycleParams) -> Array:
     x3 = _uni_to(q, p)[:, 2]
     v, w = u.T
     # (6.24) corrected (ERRATA): v2 = u2 - x3 u1, not u2 - z3 u1.
     return np.stack([w, v - x3 * w], axis=-1)
 
 
-def _uni_u_from(q, vc, p):
+def _uni_u_from(q: Array, vc: Array, p: UnicycleParams) -> Array:
     x3 = _uni_to(q, p)[:, 2]
     v1, v2 = vc.T
     return np.stack([v2 + x3 * v1, v1], axis=-1)
 
 
-def unicycle_inputs_to_chained_as_printed(q: np.ndarray, u: np.ndarray) -> np.ndarray:
+def unicycle_inputs_to_chained_as_printed(q: Array, u: Array) -> Array:
     """(6.24) exactly as printed, ``v2 = u2 - z3 u1`` with z3 = y. Kept only to document the erratum."""
     x, y, th = np.atleast_2d(q).T
     v, w = np.atleast_2d(u).T
@@ -120,17 +121,18 @@ UNICYCLE = ChainedForm(
 # The tractor part (x2 and its input coefficients) is shared with the firetruck (6.36), whose cab
 # is this car with wheelbase l0.
 
-def _tractor_x2(th, ph, l):
+def _tractor_x2(th: Array, ph: Array, l: float) -> Array:
     """x2 = tan(phi) / (l cos^3 theta): (6.31) / (6.36) with the wheelbase l kept general."""
     return np.tan(ph) / (l * np.cos(th) ** 3)
 
 
-def _tractor_phi(th, x2, l):
+def _tractor_phi(th: Array, x2: Array, l: float) -> Array:
     """Inverse of :func:`_tractor_x2` for phi in (-pi/2, pi/2)."""
-    return np.arctan(l * x2 * np.cos(th) ** 3)
+    phi: Array = np.arctan(l * x2 * np.cos(th) ** 3)
+    return phi
 
 
-def _tractor_a1_a2(th, ph, l):
+def _tractor_a1_a2(th: Array, ph: Array, l: float) -> tuple[Array, Array]:
     """x2' = a1 v1 + a2 phi_rate with v1 = cos(theta) v: a1 = 3 tan(th) tan^2(ph) / (l^2 cos^4 th),
     a2 = sec^2(ph) / (l cos^3 th) (6.31), (6.36)."""
     c = np.cos(th)
@@ -139,18 +141,18 @@ def _tractor_a1_a2(th, ph, l):
     return a1, a2
 
 
-def _car_to(q, p):
+def _car_to(q: Array, p: CarParams) -> Array:
     x, y, th, ph = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
     return np.stack([x, _tractor_x2(th, ph, p.l), np.tan(th), y], axis=-1)
 
 
-def _car_from(xc, p):
+def _car_from(xc: Array, p: CarParams) -> Array:
     x1, x2, x3, x4 = xc.T
     th = np.arctan(x3)
     return np.stack([x1, x4, th, _tractor_phi(th, x2, p.l)], axis=-1)
 
 
-def _car_u_to(q, u, p):
+def _car_u_to(q: Array, u: Array, p: CarParams) -> Array:
     th, ph = q[:, 2], q[:, 3]
     v, ph_rate = u.T
     # (6.31) corrected (ERRATA): v1 = cos(theta) u2 (drive speed), not cos(theta) u1.
@@ -159,14 +161,14 @@ def _car_u_to(q, u, p):
     return np.stack([v1, a1 * v1 + a2 * ph_rate], axis=-1)
 
 
-def _car_u_from(q, vc, p):
+def _car_u_from(q: Array, vc: Array, p: CarParams) -> Array:
     th, ph = q[:, 2], q[:, 3]
     v1, v2 = vc.T
     a1, a2 = _tractor_a1_a2(th, ph, p.l)
     return np.stack([v1 / np.cos(th), (v2 - a1 * v1) / a2], axis=-1)
 
 
-def car_inputs_to_chained_as_printed(q: np.ndarray, u: np.ndarray, l: float = 1.0) -> np.ndarray:
+def car_inputs_to_chained_as_printed(q: Array, u: Array, l: float = 1.0) -> Array:
     """(6.31) exactly as printed, ``v1 = cos(theta) u1`` with u1 the steering rate. Documents the erratum."""
     q = np.atleast_2d(q)
     th, ph = q[:, 2], q[:, 3]
@@ -199,7 +201,7 @@ CAR = ChainedForm(
 #   x6 = theta1;   v1 = cos(theta0) v,  v2 = a1 v1 + a2 phi0_rate,  v3 = a3 v1 + a4 phi1_rate.
 # The thesis sets l0 = l1 = 1; the 1/l0 and 1/l1 factors here make the maps exact for any l0, l1.
 
-def firetruck_input_coefficients(q: np.ndarray, p: Any) -> tuple[np.ndarray, ...]:
+def firetruck_input_coefficients(q: Array, p: FiretruckParams) -> tuple[Array, Array, Array, Array]:
     """``(a1, a2, a3, a4)`` of (6.36) for general l0, l1; ``q`` is ``(N, 6)`` in physical order.
 
     a1, a2: as the car's (6.31) with l = l0.
@@ -217,13 +219,13 @@ def firetruck_input_coefficients(q: np.ndarray, p: Any) -> tuple[np.ndarray, ...
     return a1, a2, a3, a4
 
 
-def _fire_to(q, p):
+def _fire_to(q: Array, p: FiretruckParams) -> Array:
     x, y, th0, ph0, th1, ph1 = q.T
     x5 = -np.sin(th1 - th0 + ph1) / (p.l1 * np.cos(ph1) * np.cos(th0))
     return np.stack([x, _tractor_x2(th0, ph0, p.l0), np.tan(th0), y, x5, th1], axis=-1)
 
 
-def _fire_from(xc, p):
+def _fire_from(xc: Array, p: FiretruckParams) -> Array:
     x1, x2, x3, x4, x5, x6 = xc.T
     th0 = np.arctan(x3)
     dl = x6 - th0  # hitch angle theta1 - theta0
@@ -232,20 +234,20 @@ def _fire_from(xc, p):
     return np.stack([x1, x4, th0, _tractor_phi(th0, x2, p.l0), x6, ph1], axis=-1)
 
 
-def _fire_u_to(q, u, p):
+def _fire_u_to(q: Array, u: Array, p: FiretruckParams) -> Array:
     v, ph0_rate, ph1_rate = u.T
     a1, a2, a3, a4 = firetruck_input_coefficients(q, p)
     v1 = np.cos(q[:, 2]) * v
     return np.stack([v1, a1 * v1 + a2 * ph0_rate, a3 * v1 + a4 * ph1_rate], axis=-1)
 
 
-def _fire_u_from(q, vc, p):
+def _fire_u_from(q: Array, vc: Array, p: FiretruckParams) -> Array:
     v1, v2, v3 = vc.T
     a1, a2, a3, a4 = firetruck_input_coefficients(q, p)
     return np.stack([v1 / np.cos(q[:, 2]), (v2 - a1 * v1) / a2, (v3 - a3 * v1) / a4], axis=-1)
 
 
-def _fire_margin(q, p):
+def _fire_margin(q: Array, p: FiretruckParams) -> Array:
     th0, ph0, th1, ph1 = q[:, 2], q[:, 3], q[:, 4], q[:, 5]
     return np.minimum(np.minimum(np.cos(th0), np.cos(ph0)), np.minimum(np.cos(ph1), np.cos(th1 - th0)))
 
@@ -282,12 +284,12 @@ FIRETRUCK = ChainedForm(
 # goal.  Derivation: docs/chained_forms.md.
 
 
-def _ct_x1_offset(th1, d):
+def _ct_x1_offset(th1: Array, d: float) -> Array:
     """``x1 - x = d (1 - cos theta1) = 2 d sin^2(theta1 / 2)``: exact 0 at theta1 = 0, no cancellation."""
     return 2.0 * d * np.sin(0.5 * th1) ** 2
 
 
-def _ct_pieces(q, p):
+def _ct_pieces(q: Array, p: CarTrailerParams) -> tuple[Array, Array, Array, Array]:
     """Coefficients of x2 = A tan(phi) + B and of v2 = a v + b phi_rate for the car with trailer."""
     th, ph, th1 = q[:, 2], q[:, 3], q[:, 4]
     al = th - th1
@@ -303,7 +305,7 @@ def _ct_pieces(q, p):
     return A, B, a, b
 
 
-def _ct_to(q, p):
+def _ct_to(q: Array, p: CarTrailerParams) -> Array:
     x, y, th, ph, th1 = q.T
     A, B, _, _ = _ct_pieces(q, p)
     x3 = np.tan(th - th1) / (p.d * np.cos(th1) ** 3)
@@ -311,7 +313,7 @@ def _ct_to(q, p):
                     axis=-1)
 
 
-def _ct_from(xc, p):
+def _ct_from(xc: Array, p: CarTrailerParams) -> Array:
     x1, x2, x3, x4, x5 = xc.T
     th1 = np.arctan(x4)
     al = np.arctan(p.d * np.cos(th1) ** 3 * x3)
@@ -322,14 +324,14 @@ def _ct_from(xc, p):
     return q
 
 
-def _ct_u_to(q, u, p):
+def _ct_u_to(q: Array, u: Array, p: CarTrailerParams) -> Array:
     v, ph_rate = u.T
     _, _, a, b = _ct_pieces(q, p)
     th, th1 = q[:, 2], q[:, 4]
     return np.stack([np.cos(th1) * np.cos(th - th1) * v, a * v + b * ph_rate], axis=-1)
 
 
-def _ct_u_from(q, vc, p):
+def _ct_u_from(q: Array, vc: Array, p: CarTrailerParams) -> Array:
     v1, v2 = vc.T
     _, _, a, b = _ct_pieces(q, p)
     th, th1 = q[:, 2], q[:, 4]
@@ -337,7 +339,7 @@ def _ct_u_from(q, vc, p):
     return np.stack([v, (v2 - a * v) / b], axis=-1)
 
 
-def _ct_margin(q, p):
+def _ct_margin(q: Array, p: CarTrailerParams) -> Array:
     th, ph, th1 = q[:, 2], q[:, 3], q[:, 4]
     return np.minimum(np.minimum(np.cos(th1), np.cos(th - th1)), np.cos(ph))
 

@@ -21,7 +21,7 @@ import dataclasses
 
 import numpy as np
 
-from nh_mujoco.kinematics.base import Model, require_positive
+from nh_mujoco.kinematics.base import Array, Model, require_positive
 
 
 @dataclasses.dataclass(frozen=True)
@@ -35,8 +35,9 @@ class Example31Params:
     def validate(self) -> None:
         pass
 
-    def disturbance(self, t):
-        return self.d_amp * np.cos(2.0 * np.pi * self.d_freq * t)
+    def disturbance(self, t: float) -> float:
+        d: float = self.d_amp * np.cos(2.0 * np.pi * self.d_freq * t)
+        return d
 
 
 @dataclasses.dataclass(frozen=True)
@@ -84,23 +85,23 @@ class EndiParams:
         pass
 
 
-def _example31(t, q, u, p):
+def _example31(t: float, q: Array, u: Array, p: Example31Params) -> Array:
     x1, x2 = q.T
     return np.stack([x2, p.beta * np.sin(x1) + u[:, 0] + p.disturbance(t)], axis=-1)
 
 
-def _backstep310(t, q, u, p):
+def _backstep310(t: float, q: Array, u: Array, p: Backstep310Params) -> Array:
     x1, x2, x3 = q.T
     return np.stack([x2, x3 + p.theta, u[:, 0]], axis=-1)
 
 
-def _rigid_body(t, q, u, p):
+def _rigid_body(t: float, q: Array, u: Array, p: RigidBodyParams) -> Array:
     x1, x2, x3 = q.T
     u1, u2 = u.T
     return np.stack([p.J23 * x2 * x3 + u1, p.J31 * x3 * x1 + u2 + p.theta * x1, p.J12 * x1 * x2], axis=-1)
 
 
-def _endi(t, q, u, p):
+def _endi(t: float, q: Array, u: Array, p: EndiParams) -> Array:
     x1, x2, x3, x4, x5 = q.T
     u1, u2 = u.T
     return np.stack([x4, x5, x1 * x5 - x2 * x4, u1, u2 + p.theta * x1], axis=-1)

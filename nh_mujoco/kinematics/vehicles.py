@@ -20,10 +20,11 @@ firetruck (6.34), ERRATA            state (x, y, theta0, phi0, theta1, phi1) inp
 from __future__ import annotations
 
 import dataclasses
+from typing import Any, Callable
 
 import numpy as np
 
-from nh_mujoco.kinematics.base import Model, SingularSet, require_positive
+from nh_mujoco.kinematics.base import Array, Model, SingularSet, require_positive
 
 
 @dataclasses.dataclass(frozen=True)
@@ -66,33 +67,33 @@ class FiretruckParams:
         require_positive("model firetruck", l0=self.l0, l1=self.l1)
 
 
-def _unicycle(t, q, u, p):
+def _unicycle(t: float, q: Array, u: Array, p: UnicycleParams) -> Array:
     x, y, th = q.T
     v, w = u.T
     return np.stack([v * np.cos(th), v * np.sin(th), w], axis=-1)
 
 
-def _car(t, q, u, p):
+def _car(t: float, q: Array, u: Array, p: CarParams) -> Array:
     x, y, th, ph = q.T
     v, ph_rate = u.T
     return np.stack([v * np.cos(th), v * np.sin(th), v * np.tan(ph) / p.l, ph_rate], axis=-1)
 
 
-def _car_trailer(t, q, u, p):
+def _car_trailer(t: float, q: Array, u: Array, p: CarTrailerParams) -> Array:
     x, y, th, ph, th1 = q.T
     v, ph_rate = u.T
     return np.stack([v * np.cos(th), v * np.sin(th), v * np.tan(ph) / p.l, ph_rate,
                      v * np.sin(th - th1) / p.d], axis=-1)
 
 
-def _firetruck(t, q, u, p):
+def _firetruck(t: float, q: Array, u: Array, p: FiretruckParams) -> Array:
     x, y, th0, ph0, th1, ph1 = q.T
     v, ph0_rate, ph1_rate = u.T
     return np.stack([v * np.cos(th0), v * np.sin(th0), v * np.tan(ph0) / p.l0, ph0_rate,
                      -v * np.sin(th1 - th0 + ph1) / (p.l1 * np.cos(ph1)), ph1_rate], axis=-1)
 
 
-def _cos_col(col: int):
+def _cos_col(col: int) -> Callable[[Array, Any], Array]:
     return lambda q, p: np.cos(q[:, col])
 
 
@@ -148,12 +149,12 @@ FIRETRUCK = Model(
 )
 
 
-def front_wheel_speed(v: np.ndarray, phi: np.ndarray) -> np.ndarray:
+def front_wheel_speed(v: Array, phi: Array) -> Array:
     """Front-wheel speed u1 of the thesis from rear-axle speed v: ``u1 = v / cos(phi)`` (5.56)."""
     return v / np.cos(phi)
 
 
-def rear_axle_speed(u1: np.ndarray, phi: np.ndarray) -> np.ndarray:
+def rear_axle_speed(u1: Array, phi: Array) -> Array:
     """Rear-axle speed v from the thesis's front-wheel speed u1: ``v = cos(phi) u1`` (5.56)."""
     return np.cos(phi) * u1
 
