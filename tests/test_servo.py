@@ -154,7 +154,8 @@ def test_steering_ramp_is_commanded_at_its_midpoint_plus_the_servo_lag():
     assert ctrl[0, 2] == pytest.approx(0.5 * (start[0] + start[1]) + p.lag[2] * (start[1] - start[0]) / DT)
     off = make_servo(p, ServoLimits(lag_compensation=False))
     off.reset(np.zeros((1, 4)), DT)
-    assert off.command(0.0, np.zeros((1, 4)), np.array([[0.0, 1.0]]))[0, 2] == pytest.approx(0.5 * (start[0] + start[1]))
+    ctrl_off = off.command(0.0, np.zeros((1, 4)), np.array([[0.0, 1.0]]))
+    assert ctrl_off[0, 2] == pytest.approx(0.5 * (start[0] + start[1]))
 
 
 def test_firetruck_tiller_has_its_own_limits():
@@ -186,7 +187,8 @@ def test_ctrlrange_is_never_left_to_mujoco():
                           tiller_range=1.2)
         for k in range(40):
             ctrl = servo.command(k * DT, q, rng.normal(scale=30.0, size=(64, m)))
-            assert np.all(ctrl >= np.array(PLANTS[vehicle].ctrl_low)) and np.all(ctrl <= np.array(PLANTS[vehicle].ctrl_high))
+            assert (np.all(ctrl >= np.array(PLANTS[vehicle].ctrl_low))
+                    and np.all(ctrl <= np.array(PLANTS[vehicle].ctrl_high)))
             assert ctrl.shape == (64, n)
         assert servo.counts["ctrlrange"].sum() > 0   # the lead terms at these rates do reach the ctrlrange
 
@@ -211,7 +213,8 @@ def test_hold_puts_the_steering_at_its_ackermann_angles():
     ctrl = servo.hold(q)
     left, right = ackermann_angles(np.array([0.4]), 1.0, 0.6)
     p = PLANTS["firetruck"]
-    assert ctrl[0, p.index("steer_fl")] == pytest.approx(left[0]) and ctrl[0, p.index("steer_fr")] == pytest.approx(right[0])
+    assert ctrl[0, p.index("steer_fl")] == pytest.approx(left[0])
+    assert ctrl[0, p.index("steer_fr")] == pytest.approx(right[0])
     assert ctrl[0, p.index("tiller")] == pytest.approx(-0.3) and ctrl[0, p.index("wheel_rl")] == 0.0
 
 
@@ -244,7 +247,8 @@ def test_wheel_integral_action_removes_a_steady_speed_error():
 def test_batch_equals_single_rows_bit_for_bit():
     rng = np.random.default_rng(11)
     N = 7
-    q0 = np.column_stack([rng.normal(size=(N, 3)), rng.uniform(-0.8, 0.8, N), rng.normal(size=N), rng.uniform(-1, 1, N)])
+    q0 = np.column_stack([rng.normal(size=(N, 3)), rng.uniform(-0.8, 0.8, N), rng.normal(size=N),
+                          rng.uniform(-1, 1, N)])
     u = rng.normal(scale=3.0, size=(30, N, 3))
     u[5:9, 2] = np.nan                                                  # a row loses its command for a while
     batch = servo_for("firetruck", q0)

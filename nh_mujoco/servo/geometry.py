@@ -16,6 +16,7 @@ import dataclasses
 import numpy as np
 
 from nh_mujoco import errors
+from nh_mujoco.kinematics.base import Array
 
 
 @dataclasses.dataclass(frozen=True)
@@ -67,8 +68,9 @@ class ServoPlant:
         return len(self.actuators)
 
 
-def ackermann_angles(phi: np.ndarray, wheelbase: float, front_track: float) -> tuple[np.ndarray, np.ndarray]:
-    """Front-wheel angles (left, right) of bicycle angle ``phi``: ``tan(phi_l,r) = l tan(phi) / (l -+ (ft/2) tan(phi))``.
+def ackermann_angles(phi: Array, wheelbase: float, front_track: float) -> tuple[Array, Array]:
+    """Front-wheel angles (left, right) of bicycle angle ``phi``:
+    ``tan(phi_l,r) = l tan(phi) / (l -+ (ft/2) tan(phi))``.
 
     Written as ``atan2(l sin(phi), l cos(phi) -+ (ft/2) sin(phi))``: the same angles, with no division
     and continuous through ``phi = 0`` (both wheels then point along the chassis axis).
@@ -78,9 +80,10 @@ def ackermann_angles(phi: np.ndarray, wheelbase: float, front_track: float) -> t
     return np.arctan2(wheelbase * s, wheelbase * c - h * s), np.arctan2(wheelbase * s, wheelbase * c + h * s)
 
 
-def bicycle_angle(phi_l: np.ndarray, phi_r: np.ndarray, wheelbase: float, front_track: float) -> np.ndarray:
+def bicycle_angle(phi_l: Array, phi_r: Array, wheelbase: float, front_track: float) -> Array:
     """Bicycle-equivalent steering angle of measured front-wheel angles: the mean of the two inverse
-    Ackermann values ``atan(l tan(phi_l) / (l + (ft/2) tan(phi_l)))`` and ``atan(l tan(phi_r) / (l - (ft/2) tan(phi_r)))``.
+    Ackermann values ``atan(l tan(phi_l) / (l + (ft/2) tan(phi_l)))`` and
+    ``atan(l tan(phi_r) / (l - (ft/2) tan(phi_r)))``.
 
     Why the mean: when both servos track their Ackermann angles the two values agree exactly (so the
     mean is the bicycle angle the kinematic model means); when they do not (lag, load), each wheel's
@@ -95,15 +98,15 @@ def bicycle_angle(phi_l: np.ndarray, phi_r: np.ndarray, wheelbase: float, front_
     return 0.5 * (from_l + from_r)
 
 
-def differential_wheel_speeds(v: np.ndarray, phi: np.ndarray, wheelbase: float, track: float,
-                              radius: float) -> tuple[np.ndarray, np.ndarray]:
+def differential_wheel_speeds(v: Array, phi: Array, wheelbase: float, track: float,
+                              radius: float) -> tuple[Array, Array]:
     """Electronic differential: rear-wheel speeds (left, right) [rad/s] for rear-axle speed ``v`` on the
     curvature ``kappa = tan(phi) / l`` of bicycle angle ``phi``: ``omega_l,r = v (1 -+ kappa track/2) / r``."""
     kappa = np.tan(phi) / wheelbase
     return v * (1.0 - 0.5 * kappa * track) / radius, v * (1.0 + 0.5 * kappa * track) / radius
 
 
-def diff_drive_wheel_speeds(v: np.ndarray, omega: np.ndarray, track: float,
-                            radius: float) -> tuple[np.ndarray, np.ndarray]:
+def diff_drive_wheel_speeds(v: Array, omega: Array, track: float,
+                            radius: float) -> tuple[Array, Array]:
     """Differential-drive inverse kinematics: ``omega_l,r = (v -+ omega track/2) / r`` [rad/s]."""
     return (v - 0.5 * omega * track) / radius, (v + 0.5 * omega * track) / radius

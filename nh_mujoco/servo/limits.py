@@ -8,6 +8,7 @@ import math
 import numpy as np
 
 from nh_mujoco import errors
+from nh_mujoco.kinematics.base import Array, BoolArray
 
 
 @dataclasses.dataclass(frozen=True)
@@ -80,8 +81,8 @@ class ServoLimits:
                     raise errors.NonFiniteError(f"servo limit {f.name!r} must be a finite number, got {val!r}")
                 if not (val > 0 or (f.name == "wheel_integral_time" and val == 0)):
                     raise errors.BadParameterError(
-                        f"servo limit {f.name!r} must be > 0{' (or 0: off)' if f.name == 'wheel_integral_time' else ''}, "
-                        f"got {val!r}")
+                        f"servo limit {f.name!r} must be > 0"
+                        f"{' (or 0: off)' if f.name == 'wheel_integral_time' else ''}, got {val!r}")
         for name in ("steer_range", "tiller_range"):
             if not getattr(self, name) < math.pi / 2:
                 raise errors.BadParameterError(
@@ -100,19 +101,19 @@ class ServoLimits:
 _SLACK = 1e-12
 
 
-def clip(x: np.ndarray, bound: float) -> tuple[np.ndarray, np.ndarray]:
+def clip(x: Array, bound: float) -> tuple[Array, BoolArray]:
     """``x`` clipped to ``[-bound, bound]`` and the mask of rows the clip changed."""
     out = np.clip(x, -bound, bound)
     return out, np.abs(x) > bound * (1.0 + _SLACK)
 
 
-def rate_limit(prev: np.ndarray, target: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray]:
+def rate_limit(prev: Array, target: Array, step: float) -> tuple[Array, BoolArray]:
     """Move from ``prev`` towards ``target`` by at most ``step``; the mask of rows where it held back."""
     out = np.clip(target, prev - step, prev + step)
     return out, np.abs(target - prev) > step * (1.0 + _SLACK)
 
 
-def clip_range(x: np.ndarray, low: np.ndarray, high: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def clip_range(x: Array, low: Array, high: Array) -> tuple[Array, BoolArray]:
     """``x`` (N, k) clipped column-wise to ``[low, high]`` (k,); the mask (N,) of rows with any clip."""
     out = np.clip(x, low, high)
     return out, np.any(out != x, axis=1)

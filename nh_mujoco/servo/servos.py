@@ -34,21 +34,28 @@ from __future__ import annotations
 from typing import ClassVar
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from nh_mujoco import errors
 from nh_mujoco.kinematics import get_model
+from nh_mujoco.kinematics.base import Array, BoolArray
 from nh_mujoco.servo.geometry import ServoPlant, ackermann_angles, diff_drive_wheel_speeds
 from nh_mujoco.servo.limits import ServoLimits, clip, clip_range, rate_limit
 
+IntArray = NDArray[np.int_]
+"""Per-run counters, e.g. :attr:`Servo.counts`."""
+Ramps = dict[str, tuple[Array, Array]]
+"""{position-servo actuator: (start, end) of its ramp over the period}."""
 
-def _as_2d_float(x) -> np.ndarray:
+
+def _as_2d_float(x: ArrayLike) -> Array:
     """``x`` as a 2-D float array; an array that already is one is returned as it is (no copy)."""
     if isinstance(x, np.ndarray) and x.ndim == 2 and x.dtype == np.float64:
         return x
     return np.atleast_2d(np.asarray(x, dtype=float))
 
 
-def _differential_factors(phi: np.ndarray, wheelbase: float, track: float) -> tuple[np.ndarray, np.ndarray]:
+def _differential_factors(phi: Array, wheelbase: float, track: float) -> tuple[Array, Array]:
     """``(1 -+ kappa track/2)`` of :func:`~nh_mujoco.servo.geometry.differential_wheel_speeds`, the
     same operations in the same order, so that ``v * f / r`` equals its result bit for bit."""
     kappa = np.tan(phi) / wheelbase
@@ -82,31 +89,31 @@ class Servo:
         # fastest wheel command that stays inside every driven wheel's ctrlrange, both directions
         self._wheel_max = float(min(np.min(-self._low[self._drive]), np.min(self._high[self._drive])))
         self.dt: float | None = None
-        self.applied: np.ndarray | None = None
-        self._flags: np.ndarray | None = None    # (L, N) bool, rows in all_limits order
-        self._counts: np.ndarray | None = None   # (L, N) int, a new array every period
+        self.applied: Array | None = None
+        self._flags: BoolArray | None = None    # (L, N) bool, rows in all_limits order
+        self._counts: IntArray | None = None   # (L, N) int, a new array every period
 
     @property
-    def flags(self) -> dict[str, np.ndarray]:
+    def flags(self) -> dict[str, BoolArray]:
         """{limit: (N,) bool}: where each limit acted in the last period ({} before reset)."""
         if self._flags is None:
             return {}
         return dict(zip(self.all_limits, self._flags, strict=False))
 
     @property
-    def flags_array(self) -> np.ndarray | None:
+    def flags_array(self) -> BoolArray | None:
         """The flags of the last period as one (L, N) bool array, rows in :attr:`all_limits` order."""
         return self._flags
 
     @property
-    def counts(self) -> dict[str, np.ndarray]:
+    def counts(self) -> dict[str, IntArray]:
         """{limit: (N,) int}: in how many periods each limit acted since reset ({} before reset)."""
         if self._counts is None:
             return {}
         return dict(zip(self.all_limits, self._counts, strict=False))
 
     @property
-    def steering_command(self) -> dict[str, np.ndarray]:
+    def steering_command(self) -> dict[str, Array]:
         """The angle-command state(s) {state name: (N,)} at the end of the last period ({} if none)."""
         return {}
 
@@ -116,7 +123,7 @@ class Servo:
         return self.limit_names + self._common
 
     # -- public -------------------------------------------------------------------------------
-    def reset(self, q0: np.ndarray, dt: float, t0: float = 0.0) -> None:
+    def reset(self, q0: Array, dt: float, t0: float = 0.0) -> None:
         """Start N runs at rest in kinematic states ``q0`` (N, n) with control period ``dt`` [s]."""
         q0 = np.atleast_2d(np.asarray(q0, dtype=float))
         if q0.shape[1] != self.model.n:
@@ -135,7 +142,7 @@ class Servo:
         self._flags = np.zeros((len(self.all_limits), n), dtype=bool)
         self._reset_state(q0)
 
-    def hold(self, q: np.ndarray, clip: bool = True) -> np.ndarray:
+    def hold(self, q: Array, clip: bool = True) -> Array:
         """ctrl (N, nu) holding a vehicle at rest in kinematic states ``q``: wheels stopped, steering at
         its Ackermann angles (used to settle the initial state); changes no servo state. ``clip=False``
         returns the angles unclipped, to check that ``q`` is inside the ctrlrange."""
@@ -145,8 +152,8 @@ class Servo:
             ctrl[:, self.plant.index(name)] = angle
         return np.clip(ctrl, self._low, self._high) if clip else ctrl
 
-    def command(self, t: float, q_measured: np.ndarray, u: np.ndarray,
-                wheel_speeds: np.ndarray | None = None) -> np.ndarray:
+    def command(self, t: float, q_measured: Array, u: Array,
+                wheel_speeds: Array | None = None) -> Array:
         """ctrl (N, nu) to hold over ``[t, t + dt)`` for kinematic command ``u`` (N, m).
 
         ``wheel_speeds`` (N, n_drive): measured driven-wheel speeds [rad/s] (left, right), for the
@@ -157,7 +164,7 @@ class Servo:
         and the steering held. Sets :attr:`applied` (N, m), :attr:`flags` {limit: (N,) bool} of this
         period, and adds them to :attr:`counts`.
         """
-        if self.dt is None:
+        if self.dt is None or self._counts is None:   # reset() sets both
             raise RuntimeError("call reset(q0, dt) before command()")
         q = _as_2d_float(q_measured)
         u = _as_2d_float(u)
@@ -169,7 +176,7 @@ class Servo:
         self._t_valid = np.where(valid, float(t), self._t_valid)
         timed_out = (float(t) - self._t_valid) > self.limits.command_timeout * (1.0 + 1e-9)
         u_eff = np.where(timed_out[:, None], 0.0, self._last_u)
-        flags = {"timeout": timed_out}
+        flags: dict[str, BoolArray] = {"timeout": timed_out}
         applied, wheels, ramps = self._limit(q, u_eff, flags)
         # driven wheels: speed (+ acceleration lead), then the position servos: midpoint (+ rate feed-forward)
         dt = self.dt
@@ -198,13 +205,14 @@ class Servo:
         return ctrl
 
     # -- shared pieces for the subclasses ----------------------------------------------------------
-    def _speed(self, u_v: np.ndarray, prev: np.ndarray, flags: dict, limit: str, accel: str,
-               bound: float, rate: float) -> np.ndarray:
+    def _speed(self, u_v: Array, prev: Array, flags: dict[str, BoolArray], limit: str, accel: str,
+               bound: float, rate: float) -> Array:
+        assert self.dt is not None, "command() checks that reset() set dt"
         target, flags[limit] = clip(u_v, bound)
         out, flags[accel] = rate_limit(prev, target, rate * self.dt)
         return out
 
-    def _wheel_scale(self, wl: np.ndarray, wr: np.ndarray, flags: dict) -> np.ndarray:
+    def _wheel_scale(self, wl: Array, wr: Array, flags: dict[str, BoolArray]) -> Array:
         """Factor (N,) <= 1 that brings both driven-wheel speeds inside the ctrlrange (keeps the curvature)."""
         peak = np.maximum(np.abs(wl), np.abs(wr))
         over = peak > self._wheel_max
@@ -212,13 +220,14 @@ class Servo:
         return np.where(over, self._wheel_max / np.where(over, peak, 1.0), 1.0)
 
     # -- subclass interface ---------------------------------------------------------------------
-    def _reset_state(self, q0: np.ndarray) -> None:
+    def _reset_state(self, q0: Array) -> None:
         raise NotImplementedError
 
-    def _hold_angles(self, q: np.ndarray) -> dict[str, np.ndarray]:
+    def _hold_angles(self, q: Array) -> dict[str, Array]:
         return {}
 
-    def _limit(self, q: np.ndarray, u: np.ndarray, flags: dict):
+    def _limit(self, q: Array, u: Array, flags: dict[str, BoolArray]) -> tuple[Array, Array, Ramps]:
+        """(applied command (N, m), driven-wheel speeds (N, n_drive), position-servo ramps)."""
         raise NotImplementedError
 
 
@@ -230,14 +239,14 @@ class DiffDriveServo(Servo):
     curvature omega / v is kept, as MuJoCo's per-wheel clipping would not).
     """
 
-    vehicles = ("unicycle",)
-    limit_names = ("speed", "acceleration", "yaw_rate", "yaw_acceleration")
+    vehicles: ClassVar[tuple[str, ...]] = ("unicycle",)
+    limit_names: ClassVar[tuple[str, ...]] = ("speed", "acceleration", "yaw_rate", "yaw_acceleration")
 
-    def _reset_state(self, q0):
+    def _reset_state(self, q0: Array) -> None:
         self._v = np.zeros(len(q0))
         self._w = np.zeros(len(q0))
 
-    def _limit(self, q, u, flags):
+    def _limit(self, q: Array, u: Array, flags: dict[str, BoolArray]) -> tuple[Array, Array, Ramps]:
         lim, p = self.limits, self.plant
         iv, iw = self.model.input_index("v"), self.model.input_index("omega")
         v = self._speed(u[:, iv], self._v, flags, "speed", "acceleration", lim.speed, lim.acceleration)
@@ -261,28 +270,30 @@ class AckermannServo(Servo):
     command (the angle the front wheels are commanded).
     """
 
-    vehicles = ("car", "car_trailer")
-    limit_names = ("speed", "acceleration", "steer_rate", "steer_range")
+    vehicles: ClassVar[tuple[str, ...]] = ("car", "car_trailer")
+    limit_names: ClassVar[tuple[str, ...]] = ("speed", "acceleration", "steer_rate", "steer_range")
 
-    def _reset_state(self, q0):
+    def _reset_state(self, q0: Array) -> None:
         self._v = np.zeros(len(q0))
         self._phi = self.model.get(q0, self.model.steering_states[0]).astype(float)
         # (end of last period's steering ramp, its Ackermann angles): the next period's ramp starts there
-        self._ack_cache: tuple[np.ndarray, tuple[np.ndarray, np.ndarray]] | None = None
+        self._ack_cache: tuple[Array, tuple[Array, Array]] | None = None
 
     @property
-    def steering_command(self) -> dict[str, np.ndarray]:
+    def steering_command(self) -> dict[str, Array]:
         return {self.model.steering_states[0]: self._phi}
 
-    def _hold_angles(self, q):
+    def _hold_angles(self, q: Array) -> dict[str, Array]:
         p = self.plant
         left, right = ackermann_angles(self.model.get(q, self.model.steering_states[0]), p.wheelbase, p.front_track)
         return {p.steer[0]: left, p.steer[1]: right}
 
-    def _steer_ramp(self, q, u, applied, state, limit_range, limit_rate, current, flags, cached=False):
+    def _steer_ramp(self, q: Array, u: Array, applied: Array, state: str, limit_range: str, limit_rate: str,
+                    current: Array, flags: dict[str, BoolArray], cached: bool = False) -> tuple[Array, Array]:
         """(start, end) of the ramp of angle ``state`` integrating its commanded rate (input
         ``<state>_rate``) over the period; writes the applied rate into ``applied``. ``cached``: ``current``
         is the ``end`` of a previous call (in range), so it needs no clipping."""
+        assert self.dt is not None, "command() checks that reset() set dt"
         lim = self.limits
         col = self.model.input_index(f"{state}_rate")
         rate, flags[limit_rate] = clip(u[:, col], getattr(lim, limit_rate))
@@ -294,19 +305,22 @@ class AckermannServo(Servo):
         applied[:, col] = (end - start) / self.dt
         return start, end
 
-    def _limit(self, q, u, flags):
+    def _limit(self, q: Array, u: Array, flags: dict[str, BoolArray]) -> tuple[Array, Array, Ramps]:
         lim, p, m = self.limits, self.plant, self.model
         iv = m.input_index("v")
         v = self._speed(u[:, iv], self._v, flags, "speed", "acceleration", lim.speed, lim.acceleration)
         applied = np.zeros_like(u)
-        ramps = {}
+        ramps: Ramps = {}
         cache = self._ack_cache
         cached = cache is not None and cache[0] is self._phi
         start, end = self._steer_ramp(q, u, applied, m.steering_states[0], "steer_range", "steer_rate",
                                       self._phi, flags, cached=cached)
         self._phi = end
         # the ramp starts where the last one ended (integrate_from="commanded"): reuse its angles
-        ls, rs = cache[1] if cached and start is cache[0] else ackermann_angles(start, p.wheelbase, p.front_track)
+        if cache is not None and cached and start is cache[0]:
+            ls, rs = cache[1]
+        else:
+            ls, rs = ackermann_angles(start, p.wheelbase, p.front_track)
         le, re = ackermann_angles(end, p.wheelbase, p.front_track)
         self._ack_cache = (end, (le, re))
         ramps[p.steer[0]], ramps[p.steer[1]] = (ls, le), (rs, re)
@@ -321,7 +335,7 @@ class AckermannServo(Servo):
         wheels[:, 0], wheels[:, 1] = v * fl / r, v * fr / r
         return applied, wheels, ramps
 
-    def _extra_limits(self, q, u, applied, ramps, flags) -> None:
+    def _extra_limits(self, q: Array, u: Array, applied: Array, ramps: Ramps, flags: dict[str, BoolArray]) -> None:
         pass
 
 
@@ -329,21 +343,21 @@ class FiretruckServo(AckermannServo):
     """Firetruck: the car's servo plus the tiller, whose angle command integrates phi1_rate
     (``tiller_rate``, ``tiller_range``) and goes to the tiller's position servo directly."""
 
-    vehicles = ("firetruck",)
-    limit_names = AckermannServo.limit_names + ("tiller_rate", "tiller_range")
+    vehicles: ClassVar[tuple[str, ...]] = ("firetruck",)
+    limit_names: ClassVar[tuple[str, ...]] = AckermannServo.limit_names + ("tiller_rate", "tiller_range")
 
-    def _reset_state(self, q0):
+    def _reset_state(self, q0: Array) -> None:
         super()._reset_state(q0)
         self._phi1 = self.model.get(q0, self.model.steering_states[1]).astype(float)
 
     @property
-    def steering_command(self) -> dict[str, np.ndarray]:
+    def steering_command(self) -> dict[str, Array]:
         return {**super().steering_command, self.model.steering_states[1]: self._phi1}
 
-    def _hold_angles(self, q):
+    def _hold_angles(self, q: Array) -> dict[str, Array]:
         return {**super()._hold_angles(q), self.plant.tiller[0]: self.model.get(q, self.model.steering_states[1])}
 
-    def _extra_limits(self, q, u, applied, ramps, flags):
+    def _extra_limits(self, q: Array, u: Array, applied: Array, ramps: Ramps, flags: dict[str, BoolArray]) -> None:
         start, end = self._steer_ramp(q, u, applied, self.model.steering_states[1], "tiller_range",
                                       "tiller_rate", self._phi1, flags)
         self._phi1 = end
