@@ -122,7 +122,8 @@ def test_law_against_a_plain_transcription(vehicle):
             s0 = sum(aj * xj for aj, xj in zip(a, X, strict=False))
             s = s0 + xi[r, 0]
             v0 = -sum(a[j] * X[j + 1] for j in range(len(X) - 1)) - k * np.sign(s0)
-            vs = -sum(a[j] * xi[r, 1 + i] * b(t) for i, (j, b) in enumerate(zip(c.adapted, c.basis, strict=False))) - k * np.sign(s)
+            adapted = enumerate(zip(c.adapted, c.basis, strict=False))
+            vs = -sum(a[j] * xi[r, 1 + i] * b(t) for i, (j, b) in adapted) - k * np.sign(s)
             assert v[r] == pytest.approx(v0 + vs, abs=1e-12)
             assert rate[r, 0] == pytest.approx(k * np.sign(s0), abs=1e-12)
             for i, (j, b) in enumerate(zip(c.adapted, c.basis, strict=False)):
@@ -308,10 +309,12 @@ def test_law_does_stabilise_the_nominal_chain(vehicle):
 
 @pytest.mark.parametrize("vehicle", VEHICLES)
 def test_bad_gains_raise_naming_the_value(vehicle):
-    with pytest.raises(errors.BadParameterError, match=r"'adaptive'.*aismc on " + vehicle + r".*'leakage', 'pure'.*'foo'"):
+    with pytest.raises(errors.BadParameterError,
+                       match=r"'adaptive'.*aismc on " + vehicle + r".*'leakage', 'pure'.*'foo'"):
         ctrl(vehicle, adaptive="foo")
     for bad in (0.0, -1.0):
-        with pytest.raises(errors.BadParameterError, match=r"'k' of controller aismc on " + vehicle + r" must be > 0, got " + str(bad)):
+        with pytest.raises(errors.BadParameterError,
+                           match=r"'k' of controller aismc on " + vehicle + r" must be > 0, got " + str(bad)):
             ctrl(vehicle, k=bad)
     with pytest.raises(errors.BadParameterError, match=r"'k1'.*> 0, got 0"):
         ctrl(vehicle, k1=0)

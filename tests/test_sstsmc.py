@@ -280,5 +280,6 @@ def test_boundary_layer_zero_is_the_printed_relay_and_positive_is_linear_inside(
     inside[-1] = False   # the last row repeats the last command applied
     assert inside.any()
     assert np.allclose(v1[inside], -x1[inside] / 0.5, atol=1e-9)
-    with pytest.raises(errors.BadParameterError, match="'boundary_layer' of controller sstsmc on car must be >= 0, got -1.0"):
+    with pytest.raises(errors.BadParameterError,
+                       match="'boundary_layer' of controller sstsmc on car must be >= 0, got -1.0"):
         make_controller("sstsmc", "car", gains={"boundary_layer": -1})

@@ -69,13 +69,14 @@ unchanged (the hold is never entered, not even at the exact goal, where the law 
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import numpy as np
 
 from nh_mujoco import errors
 from nh_mujoco.controllers.base import Controller, register
 from nh_mujoco.kinematics import get_model
-from nh_mujoco.kinematics.base import require_positive, wrap_angle
+from nh_mujoco.kinematics.base import Array, BoolArray, require_positive, wrap_angle
 
 UNICYCLE = get_model("unicycle")
 
@@ -108,13 +109,15 @@ class AicardiGains:
         require_positive(owner, gamma=self.gamma, k=self.k, h=self.h)
         for name in ("goal_tolerance", "heading_tolerance"):
             if not getattr(self, name) >= 0:
-                raise errors.BadParameterError(f"parameter {name!r} of {owner} must be >= 0, got {getattr(self, name)!r}")
+                raise errors.BadParameterError(
+                    f"parameter {name!r} of {owner} must be >= 0, got {getattr(self, name)!r}")
         if (self.goal_tolerance > 0) != (self.heading_tolerance > 0):
             raise errors.BadParameterError(
                 f"parameters 'goal_tolerance' and 'heading_tolerance' of {owner} must be both 0 (the published "
                 f"law) or both > 0, got {self.goal_tolerance!r} and {self.heading_tolerance!r}")
         if not self.release_factor > 1:
-            raise errors.BadParameterError(f"parameter 'release_factor' of {owner} must be > 1, got {self.release_factor!r}")
+            raise errors.BadParameterError(
+                f"parameter 'release_factor' of {owner} must be > 1, got {self.release_factor!r}")
 
     @property
     def stops_at_goal(self) -> bool:
@@ -122,7 +125,7 @@ class AicardiGains:
         return self.goal_tolerance > 0
 
 
-def polar_coordinates(q: np.ndarray) -> np.ndarray:
+def polar_coordinates(q: Array) -> Array:
     """``(e, alpha, theta_polar)`` of unicycle states ``(x, y, theta)`` (N, 3); theta_polar = 0 at e = 0."""
     q = np.atleast_2d(q)
     x, y, th = (UNICYCLE.get(q, nm) for nm in ("x", "y", "theta"))
@@ -131,7 +134,7 @@ def polar_coordinates(q: np.ndarray) -> np.ndarray:
     return np.stack([e, wrap_angle(tp - th), tp], axis=-1)
 
 
-def polar_rhs(p: np.ndarray, u: np.ndarray) -> np.ndarray:
+def polar_rhs(p: Array, u: Array) -> Array:
     """Unicycle kinematics in polar coordinates (valid for e > 0): ``(e', alpha', theta_polar')``."""
     e, a, _ = np.atleast_2d(p).T
     v, w = np.atleast_2d(u).T
@@ -150,19 +153,20 @@ class Aicardi(Controller):
     Gains = AicardiGains
     smooth = True
     xi_names = ("holding",)
+    gains: AicardiGains
 
-    def __init__(self, gains=None, model_params=None):
+    def __init__(self, gains: Any = None, model_params: Any = None) -> None:
         super().__init__(gains, model_params)
         if self.gains.stops_at_goal:
             self.smooth = False          # the hold switches the input off: a discontinuous law
         self._t_goal = np.zeros(0)
 
-    def initial_state(self, q0: np.ndarray) -> np.ndarray:
+    def initial_state(self, q0: Array) -> Array:
         """``holding = 0``: the hold is decided from the first sample on."""
         self._t_goal = np.full(len(q0), np.nan)
         return np.zeros((len(q0), 1))
 
-    def holding(self, q: np.ndarray, xi: np.ndarray) -> np.ndarray:
+    def holding(self, q: Array, xi: Array) -> BoolArray:
         """Mask (N,): the goal tolerance holds the vehicle (always False with the tolerances at 0)."""
         g = self.gains
         if not g.stops_at_goal:
@@ -173,7 +177,7 @@ class Aicardi(Controller):
         released = (e > g.release_factor * g.goal_tolerance) | (th > g.release_factor * g.heading_tolerance)
         return np.where(xi[:, 0] > 0.5, ~released, inside)
 
-    def output(self, t, q, xi):
+    def output(self, t: float, q: Array, xi: Array) -> Array:
         g = self.gains
         e, a, tp = polar_coordinates(q).T
         ca = np.cos(a)
@@ -182,12 +186,12 @@ class Aicardi(Controller):
         hold = self.holding(q, xi)
         return np.where(hold[:, None], 0.0, np.stack([v, w], axis=-1))
 
-    def update(self, t, q, xi, u, dt):
+    def update(self, t: float, q: Array, xi: Array, u: Array, dt: float) -> Array:
         """The hold state at ``t + dt`` (hysteresis, see the module docstring); records the first hold time."""
         hold = self.holding(q, xi)
         self._t_goal = np.where(hold & np.isnan(self._t_goal), t, self._t_goal)
         return hold[:, None].astype(float)
 
-    def run_info(self) -> dict[str, np.ndarray]:
+    def run_info(self) -> dict[str, Array]:
         """``goal_reached_time`` (first hold, NaN if none) with the tolerance on; nothing for the published law."""
         return {"goal_reached_time": self._t_goal.copy()} if self.gains.stops_at_goal else {}

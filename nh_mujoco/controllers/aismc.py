@@ -89,14 +89,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Callable, ClassVar
+from typing import Any, Callable, ClassVar
 
 import numpy as np
 
 from nh_mujoco import errors
 from nh_mujoco.controllers.base import Controller, register
 from nh_mujoco.kinematics import SingularSet
-from nh_mujoco.kinematics.base import require_positive
+from nh_mujoco.kinematics.base import Array, require_positive
 from nh_mujoco.kinematics.vehicles import rear_axle_speed
 
 ADAPTIVE_READINGS = ("leakage", "pure")
@@ -173,7 +173,8 @@ class CarGains(AismcGains):
 
 @dataclasses.dataclass(frozen=True)
 class CarTrailerGains(AismcGains):
-    """Car with trailer, (5.69) and section 5.5: ``k = 5``, leakage ``k1 = 1`` (w2), ``k2 = 4`` (w4), ``k3 = 6`` (w5)."""
+    """Car with trailer, (5.69) and section 5.5: ``k = 5``, leakage ``k1 = 1`` (w2), ``k2 = 4`` (w4),
+    ``k3 = 6`` (w5)."""
 
     owner: ClassVar[str] = "controller aismc on car_trailer"
 
@@ -182,7 +183,12 @@ class CarTrailerGains(AismcGains):
     k3: float = 6.0
 
 
-def _safe(c: np.ndarray) -> np.ndarray:
+def _cos_column(col: int) -> Callable[[Array, Any], Array]:
+    """Margin ``cos(q[:, col])`` of a speed-substitution singular set."""
+    return lambda q, p: np.cos(q[:, col])
+
+
+def _safe(c: Array) -> Array:
     """``c`` with ``|c|`` floored at a tiny value (sign kept): used only inside a declared singular set."""
     return np.where(c < 0, -1.0, 1.0) * np.maximum(np.abs(c), _TINY)
 
@@ -209,40 +215,41 @@ class AismcController(Controller):
     name = "aismc"
     smooth = False
     Gains = AismcGains
+    gains: AismcGains
 
     thesis_states: ClassVar[tuple[str, ...]] = ()
     chain: ClassVar[tuple[str, ...]] = ()
     coeffs: ClassVar[tuple[float, ...]] = ()
     adapted: ClassVar[tuple[int, ...]] = ()
     basis: ClassVar[tuple[Basis, ...]] = ()
-    uncertainty_terms: ClassVar[tuple[Callable[[dict], np.ndarray], ...]] = ()
+    uncertainty_terms: ClassVar[tuple[Callable[[dict[int, Array]], Array], ...]] = ()
     speed_divisors: ClassVar[tuple[str, ...]] = ("theta",)
     front_wheel: ClassVar[bool] = False
     steer_input: ClassVar[str] = ""
     substitution_ref: ClassVar[str] = ""    # equation of the substitution, for messages
 
     # -- coordinates ------------------------------------------------------------------------
-    def to_thesis(self, q: np.ndarray) -> np.ndarray:
+    def to_thesis(self, q: Array) -> Array:
         """Physical state(s) -> the thesis's (x1, ..., xn) of this section."""
         q = np.asarray(q, dtype=float)
         return np.stack([self.model.get(q, nm) for nm in self.thesis_states], axis=-1)
 
-    def from_thesis(self, x: np.ndarray) -> np.ndarray:
+    def from_thesis(self, x: Array) -> Array:
         """The thesis's (x1, ..., xn) -> physical state(s) in the model's order."""
         x = np.asarray(x, dtype=float)
         cols = [x[..., self.thesis_states.index(nm)] for nm in self.model.state_names]
         return np.stack(cols, axis=-1)
 
-    def _chain(self, q: np.ndarray) -> list[np.ndarray]:
+    def _chain(self, q: Array) -> list[Array]:
         return [q[:, self.model.index(nm)] for nm in self.chain]
 
     # -- the law ------------------------------------------------------------------------------
-    def sliding_variables(self, q: np.ndarray, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def sliding_variables(self, q: Array, xi: Array) -> tuple[Array, Array]:
         """``(s0, s)`` of (5.7)/(5.11) for states ``q`` (N, n) and internal states ``xi`` (N, k)."""
         s0, _ = self._nominal(np.atleast_2d(q))
         return s0, s0 + xi[:, 0]
 
-    def _nominal(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _nominal(self, q: Array) -> tuple[Array, Array]:
         """``(s0, d)`` with ``d = sum_{j<n-1} c_j chain[j+1]``, the nominal drift of s0 (5.8)."""
         X = self._chain(q)
         s0 = self.coeffs[0] * X[0]
@@ -253,18 +260,18 @@ class AismcController(Controller):
                 d = d + self.coeffs[j] * X[j + 1]
         return s0, d
 
-    def _v0(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _v0(self, q: Array) -> tuple[Array, Array, Array]:
         s0, d = self._nominal(q)
         return s0, d, -d - self.gains.k * np.sign(s0)          # (5.9)
 
-    def initial_state(self, q0: np.ndarray) -> np.ndarray:
+    def initial_state(self, q0: Array) -> Array:
         """``z(0) = -s0(0)`` (no reaching phase, Step 6) and ``w_hat(0) = 0``."""
         s0, _ = self._nominal(np.atleast_2d(q0))
         xi = np.zeros((len(q0), len(self.xi_names)))
         xi[:, 0] = -s0
         return xi
 
-    def new_input(self, t: float, q: np.ndarray, xi: np.ndarray) -> np.ndarray:
+    def new_input(self, t: float, q: Array, xi: Array) -> Array:
         """The chain input ``v = v0 + vs`` (5.9), (5.15)."""
         s0, _, v0 = self._v0(q)
         s = s0 + xi[:, 0]
@@ -273,7 +280,7 @@ class AismcController(Controller):
             vs = vs - self.coeffs[j] * xi[:, 1 + i] * phi(t)
         return v0 + vs
 
-    def substituted_speed(self, q: np.ndarray) -> np.ndarray:
+    def substituted_speed(self, q: Array) -> Array:
         """Rear-axle speed of the substitution: ``y / prod cos(...)`` ((5.24), (5.41), (5.59))."""
         den = np.ones(len(q))
         for nm in self.speed_divisors:
@@ -283,17 +290,17 @@ class AismcController(Controller):
             return rear_axle_speed(u_speed, self.model.get(q, "phi"))
         return u_speed
 
-    def plant_input(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    def plant_input(self, q: Array, v: Array) -> Array:
         """Physical inputs (N, m) for the substitution's speed and the chain input ``v``."""
         u = np.zeros((len(q), self.model.m))
         u[:, self.model.input_index("v")] = self.substituted_speed(q)
         u[:, self.model.input_index(self.steer_input)] = v
         return u
 
-    def output(self, t: float, q: np.ndarray, xi: np.ndarray) -> np.ndarray:
+    def output(self, t: float, q: Array, xi: Array) -> Array:
         return self.plant_input(q, self.new_input(t, q, xi))
 
-    def xi_rate(self, t: float, q: np.ndarray, xi: np.ndarray) -> np.ndarray:
+    def xi_rate(self, t: float, q: Array, xi: Array) -> Array:
         """``z' = -d - v0`` (5.15) and the adaptive law of the chosen reading (ERRATA)."""
         s0, d, v0 = self._v0(q)
         s = s0 + xi[:, 0]
@@ -307,13 +314,13 @@ class AismcController(Controller):
         return rate
 
     # -- diagnostics ------------------------------------------------------------------------
-    def uncertainty(self, q: np.ndarray) -> np.ndarray:
+    def uncertainty(self, q: Array) -> Array:
         """The thesis's F terms (5.25)/(5.43)/(5.60 as ERRATA) at ``q`` (N, n): (N, number of weights)."""
         x = self.to_thesis(np.atleast_2d(q))
         cols = {i + 1: x[:, i] for i in range(x.shape[1])}
         return np.stack([f(cols) for f in self.uncertainty_terms], axis=-1)
 
-    def uncertainty_from_plant(self, q: np.ndarray) -> np.ndarray:
+    def uncertainty_from_plant(self, q: Array) -> Array:
         """The same F terms measured on the real model: ``chain[j]'`` under the substitution minus ``chain[j+1]``."""
         q = np.atleast_2d(np.asarray(q, dtype=float))
         dq = self.model.f(q, self.plant_input(q, np.zeros(len(q))), self.model_params)
@@ -325,14 +332,14 @@ class AismcController(Controller):
         sets = []
         for nm in self.speed_divisors:
             col = self.model.index(nm)
+            divisors = " ".join(f"cos({d})" for d in self.speed_divisors)
             sets.append(SingularSet(
-                f"aismc_cos_{nm}", lambda q, p, col=col: np.cos(q[:, col]),
-                f"cos({nm}) = 0 in the AISMC speed substitution y / ({' '.join(f'cos({d})' for d in self.speed_divisors)})"
-                f" ({self.substitution_ref})",
+                f"aismc_cos_{nm}", _cos_column(col),
+                f"cos({nm}) = 0 in the AISMC speed substitution y / ({divisors}) ({self.substitution_ref})",
                 domain=False))
         return tuple(sets)
 
-    def config(self) -> dict:
+    def config(self) -> dict[str, Any]:
         cfg = super().config()
         cfg["adaptive_law"] = {"leakage": "w_hat' = c s phi - k_i w_hat",
                                "pure": "w_hat' = c s phi"}[self.gains.adaptive]

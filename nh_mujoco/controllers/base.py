@@ -22,13 +22,13 @@ continuous time (``q`` and ``xi`` integrated together by ``solve_ivp``).
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Mapping
 
 import numpy as np
 
 from nh_mujoco import errors
 from nh_mujoco.kinematics import Model, SingularSet, get_model
-from nh_mujoco.kinematics.base import make_params
+from nh_mujoco.kinematics.base import Array, make_params
 
 
 @dataclasses.dataclass(frozen=True)
@@ -46,28 +46,29 @@ class Controller:
     vehicle: ClassVar[str] = ""       # model name, e.g. "unicycle"
     title: ClassVar[str] = ""         # one line, with the reference
     Gains: ClassVar[type] = NoGains
-    smooth: ClassVar[bool] = False    # continuous-time simulation allowed
+    smooth: bool = False              # continuous-time simulation allowed (a law may clear it per instance)
     xi_names: ClassVar[tuple[str, ...]] = ()   # names of the internal states (columns of xi)
 
-    def __init__(self, gains: Any = None, model_params: Any = None):
+    def __init__(self, gains: Any = None, model_params: Any = None) -> None:
         self.model: Model = get_model(self.vehicle)
-        self.gains = self.Gains() if gains is None else gains
-        self.model_params = self.model.params() if model_params is None else model_params
+        # subclasses narrow ``gains`` (and, bound to one model, ``model_params``) to their dataclasses
+        self.gains: Any = self.Gains() if gains is None else gains
+        self.model_params: Any = self.model.params() if model_params is None else model_params
         self.dt: float | None = None
-        self.xi: np.ndarray | None = None
+        self.xi: Array | None = None
         self.t0 = 0.0
 
     # -- interface --------------------------------------------------------------------------
-    def initial_state(self, q0: np.ndarray) -> np.ndarray:
+    def initial_state(self, q0: Array) -> Array:
         return np.zeros((len(q0), len(self.xi_names)))
 
-    def output(self, t: float, q: np.ndarray, xi: np.ndarray) -> np.ndarray:
+    def output(self, t: float, q: Array, xi: Array) -> Array:
         raise NotImplementedError
 
-    def xi_rate(self, t: float, q: np.ndarray, xi: np.ndarray) -> np.ndarray:
+    def xi_rate(self, t: float, q: Array, xi: Array) -> Array:
         return np.zeros_like(xi)
 
-    def update(self, t: float, q: np.ndarray, xi: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:
+    def update(self, t: float, q: Array, xi: Array, u: Array, dt: float) -> Array:
         """Internal state at ``t + dt`` (default: forward Euler of ``xi_rate``)."""
         if xi.shape[1] == 0:
             return xi
@@ -77,27 +78,27 @@ class Controller:
         """Singular sets of the maps this law uses (the model's own are always checked)."""
         return ()
 
-    def run_info(self) -> dict[str, np.ndarray]:
+    def run_info(self) -> dict[str, Array]:
         """Per-run values for the metrics, e.g. ``{"phase_switch_time": (N,)}``."""
         return {}
 
     # -- sampled-data use ---------------------------------------------------------------------
-    def reset(self, q0: np.ndarray, dt: float, t0: float = 0.0) -> None:
+    def reset(self, q0: Array, dt: float, t0: float = 0.0) -> None:
         q0 = np.atleast_2d(np.asarray(q0, dtype=float))
         self.dt = float(dt)
         self.t0 = float(t0)
         self.xi = np.asarray(self.initial_state(q0), dtype=float).reshape(len(q0), -1)
 
-    def step(self, t: float, q: np.ndarray) -> np.ndarray:
+    def step(self, t: float, q: Array) -> Array:
         """Input to hold over ``[t, t + dt)`` for measured state ``q`` (N, n); advances ``xi``."""
-        if self.xi is None:
+        if self.xi is None or self.dt is None:   # reset() sets both
             raise RuntimeError("call reset(q0, dt) before step()")
         q = np.atleast_2d(q)
         u = self.output(t, q, self.xi)
         self.xi = self.update(t, q, self.xi, u, self.dt)
         return u
 
-    def config(self) -> dict:
+    def config(self) -> dict[str, Any]:
         return {"name": self.name, "vehicle": self.vehicle, "title": self.title,
                 "gains": dataclasses.asdict(self.gains)}
 
@@ -130,8 +131,8 @@ def controller_class(name: str, vehicle: str) -> type[Controller]:
     return per[vehicle]
 
 
-def make_controller(name: str, vehicle: str, gains: dict | None = None,
-                    model_params: dict | None = None) -> Controller:
+def make_controller(name: str, vehicle: str, gains: Mapping[str, Any] | None = None,
+                    model_params: Mapping[str, Any] | None = None) -> Controller:
     """Controller ``name`` for ``vehicle`` with gain and model-parameter overrides (validated)."""
     cls = controller_class(name, vehicle)
     g = make_params(cls.Gains, gains or {}, owner=f"controller {name} on {vehicle}")
@@ -141,6 +142,6 @@ def make_controller(name: str, vehicle: str, gains: dict | None = None,
 
 # --- small shared helpers for the laws -------------------------------------------------------
 
-def sig(x: np.ndarray, p: float) -> np.ndarray:
+def sig(x: Array, p: float) -> Array:
     """``|x|**p * sign(x)`` (the super-twisting power), with sig(0) = 0 for every p >= 0."""
     return np.abs(x) ** p * np.sign(x)

@@ -52,16 +52,16 @@ vehicle).
 from __future__ import annotations
 
 import dataclasses
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
 from nh_mujoco import errors
 from nh_mujoco.controllers.chained_base import ChainedGains, ChainedLaw, register_vehicles, require_hurwitz
-from nh_mujoco.kinematics.base import require_positive
+from nh_mujoco.kinematics.base import Array, BoolArray, require_positive
 
 
-def sigma_process_gains(length: int, k: float, poles: tuple[float, ...]) -> np.ndarray:
+def sigma_process_gains(length: int, k: float, poles: tuple[float, ...]) -> Array:
     """Feedback ``K`` (length,) placing the poles of Astolfi's sigma-process chain.
 
     The chain ``xi_j = x_{h+j} / x1^j`` under ``v1 = -k x1`` obeys ``xi' = A xi + B v``
@@ -84,7 +84,7 @@ def sigma_process_gains(length: int, k: float, poles: tuple[float, ...]) -> np.n
     return last @ np.linalg.solve(ctrb, phi)
 
 
-def divide_by_power(num: np.ndarray, base: np.ndarray, j: int) -> np.ndarray:
+def divide_by_power(num: Array, base: Array, j: int) -> Array:
     """``num / base^j`` by ``j`` successive divisions (``base != 0``).
 
     The laws here divide a chain coordinate by the j-th power of a quantity that decays to 0
@@ -99,7 +99,7 @@ def divide_by_power(num: np.ndarray, base: np.ndarray, j: int) -> np.ndarray:
     return out
 
 
-def _sign_away_from_zero(x: np.ndarray) -> np.ndarray:
+def _sign_away_from_zero(x: Array) -> Array:
     return np.where(x < 0, -1.0, 1.0)
 
 
@@ -122,7 +122,7 @@ class AstolfiGains(ChainedGains):
     """
 
     k: float = 1.0
-    poles: tuple = (-2.0, -3.0, -4.0)
+    poles: tuple[float, ...] = (-2.0, -3.0, -4.0)
     x1_min: float = 0.05
     xi_max: float = 1.0
     kick_time: float = 1.0
@@ -150,7 +150,7 @@ class UnicycleAstolfiGains(AstolfiGains):
 
     owner: ClassVar[str] = "controller astolfi on unicycle"
     chain_lengths: ClassVar[tuple[int, ...]] = (2,)
-    poles: tuple = (-2.0, -3.0)
+    poles: tuple[float, ...] = (-2.0, -3.0)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -167,7 +167,7 @@ class CarTrailerAstolfiGains(AstolfiGains):
 
     owner: ClassVar[str] = "controller astolfi on car_trailer"
     chain_lengths: ClassVar[tuple[int, ...]] = (4,)
-    poles: tuple = (-2.0, -3.0, -4.0, -5.0)
+    poles: tuple[float, ...] = (-2.0, -3.0, -4.0, -5.0)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -176,7 +176,7 @@ class FiretruckAstolfiGains(AstolfiGains):
 
     owner: ClassVar[str] = "controller astolfi on firetruck"
     chain_lengths: ClassVar[tuple[int, ...]] = (3, 2)
-    poles_b: tuple = (-2.0, -3.0)
+    poles_b: tuple[float, ...] = (-2.0, -3.0)
 
 
 class AstolfiController(ChainedLaw):
@@ -191,15 +191,16 @@ class AstolfiController(ChainedLaw):
     name = "astolfi"
     smooth = False
     Gains = AstolfiGains
+    gains: AstolfiGains
     xi_names = ("kick_dir",)
 
-    def __init__(self, gains=None, model_params=None):
+    def __init__(self, gains: Any = None, model_params: Any = None) -> None:
         super().__init__(gains, model_params)
         self.K = [sigma_process_gains(len(chain), self.gains.k, poles)
                   for chain, poles in zip(self.form.chains, self.gains.per_chain("poles"), strict=False)]
         self._kick_end = np.zeros(0)
 
-    def initial_state(self, q0: np.ndarray) -> np.ndarray:
+    def initial_state(self, q0: Array) -> Array:
         x = self.chained(q0)
         x1 = x[:, 0]
         a1 = np.abs(x1)
@@ -212,11 +213,12 @@ class AstolfiController(ChainedLaw):
         self._kick_end = np.where(kick, self.t0 + self.gains.kick_time, np.nan)
         return np.where(kick, _sign_away_from_zero(x1), 0.0)[:, None]
 
-    def kicking(self, t: float, xi: np.ndarray) -> np.ndarray:
+    def kicking(self, t: float, xi: Array) -> BoolArray:
         """Mask (N,): the run is in its open-loop phase at time ``t``."""
-        return (xi[:, 0] != 0.0) & (t < self.t0 + self.gains.kick_time - 1e-12)
+        has_kick: BoolArray = xi[:, 0] != 0.0
+        return has_kick & (t < self.t0 + self.gains.kick_time - 1e-12)
 
-    def chained_inputs(self, t: float, x: np.ndarray, xi: np.ndarray) -> np.ndarray:
+    def chained_inputs(self, t: float, x: Array, xi: Array) -> Array:
         g = self.gains
         kick = self.kicking(t, xi)
         x1 = x[:, 0]
@@ -236,7 +238,7 @@ class AstolfiController(ChainedLaw):
             v[:, c + 1] = np.where(hold, 0.0, vc)
         return v
 
-    def run_info(self) -> dict[str, np.ndarray]:
+    def run_info(self) -> dict[str, Array]:
         return {"open_loop_end_time": self._kick_end.copy()}
 
 
@@ -254,7 +256,7 @@ ASTOLFI = register_vehicles(AstolfiController, {
 
 # --- homogeneous_tv: a rho-homogeneous time-periodic law designed here (no published formula) -------
 
-def homogeneous_norm(cols: list[np.ndarray], weights: list[int]) -> np.ndarray:
+def homogeneous_norm(cols: list[Array], weights: list[int]) -> Array:
     """``rho = (sum_i |x_i|^(p / r_i))^(1/p)``, ``p = lcm(r)``: homogeneous of degree 1 for the dilation
     ``x_i -> lambda^(r_i) x_i``.  Computed scaled by its largest term (no under/overflow); 0 only at 0."""
     p = int(np.lcm.reduce(np.asarray(weights)))
@@ -284,7 +286,7 @@ class HomogeneousTvGains(ChainedGains):
     k1: float = 1.0
     k_h: float = 5.0
     omega: float = 1.0
-    path: tuple = (6.0, 12.0, 8.0)
+    path: tuple[float, ...] = (6.0, 12.0, 8.0)
 
     def validate(self) -> None:
         require_positive(self.owner, k1=self.k1, k_h=self.k_h, omega=self.omega)
@@ -342,8 +344,9 @@ class HomogeneousTvController(ChainedLaw):
     name = "homogeneous_tv"
     smooth = True
     Gains = HomogeneousTvGains
+    gains: HomogeneousTvGains
 
-    def chained_inputs(self, t: float, x: np.ndarray, xi: np.ndarray) -> np.ndarray:
+    def chained_inputs(self, t: float, x: Array, xi: Array) -> Array:
         g = self.gains
         (cols,) = self.chain_columns(x)
         weights = list(range(1, len(cols) + 1))

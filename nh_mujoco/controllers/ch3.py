@@ -69,7 +69,8 @@ import numpy as np
 
 from nh_mujoco import errors
 from nh_mujoco.controllers.base import Controller, register, sig
-from nh_mujoco.kinematics.base import require_positive
+from nh_mujoco.kinematics.base import Array, require_positive
+from nh_mujoco.kinematics.plants import Backstep310Params
 
 # --- Example 3.1: sliding-mode laws ---------------------------------------------------------------
 
@@ -139,7 +140,8 @@ class SstaGains(StaGains):
 
     lambda1: float = 10.0
     lambda2: float = 15.0
-    rho: float = 4.0
+    # a gain of the SSTA, a fixed constant (ClassVar) of the STA; instances read it alike
+    rho: float = 4.0  # type: ignore[misc]
 
     def validate(self) -> None:
         super().validate()
@@ -152,13 +154,14 @@ class Example31Law(Controller):
 
     vehicle = "example31"
     smooth = False
+    gains: SmcGains | StaGains
 
-    def sigma(self, q: np.ndarray) -> np.ndarray:
+    def sigma(self, q: Array) -> Array:
         """``sigma = x2 + c x1`` (3.44)."""
         q = np.atleast_2d(q)
         return self.model.get(q, "x2") + self.gains.c * self.model.get(q, "x1")
 
-    def equivalent_control(self, q: np.ndarray) -> np.ndarray:
+    def equivalent_control(self, q: Array) -> Array:
         """``-c x2 - beta sin(x1)``: cancels the known drift of sigma (3.46)."""
         q = np.atleast_2d(q)
         return -self.gains.c * self.model.get(q, "x2") - self.gains.beta * np.sin(self.model.get(q, "x1"))
@@ -171,8 +174,9 @@ class Smc(Example31Law):
     name = "smc"
     title = "conventional sliding-mode control, thesis Example 3.1 (3.44)-(3.52)"
     Gains = SmcGains
+    gains: SmcGains
 
-    def output(self, t, q, xi):
+    def output(self, t: float, q: Array, xi: Array) -> Array:
         u = self.equivalent_control(q) - self.gains.Gamma * np.sign(self.sigma(q))
         return u[:, None]
 
@@ -181,18 +185,19 @@ class SuperTwistingLaw(Example31Law):
     """(Smooth) super-twisting on Example 3.1, (3.53)/(3.54); ``rho = 2`` is the STA."""
 
     xi_names = ("w",)
+    gains: StaGains
 
-    def initial_state(self, q0):
+    def initial_state(self, q0: Array) -> Array:
         return np.full((len(q0), 1), float(self.gains.w0))
 
-    def output(self, t, q, xi):
+    def output(self, t: float, q: Array, xi: Array) -> Array:
         rho = self.gains.rho
         u = -self.gains.lambda1 * sig(self.sigma(q), (rho - 1.0) / rho) + xi[:, 0]
         if self.gains.equivalent_control:
             u = u + self.equivalent_control(q)
         return u[:, None]
 
-    def xi_rate(self, t, q, xi):
+    def xi_rate(self, t: float, q: Array, xi: Array) -> Array:
         rho = self.gains.rho
         return (-self.gains.lambda2 * sig(self.sigma(q), (rho - 2.0) / rho))[:, None]
 
@@ -228,7 +233,7 @@ BACKSTEP_IMPLEMENTABLE_MATRIX = np.array([[-1.0, 1.0, 0.0, 0.0],
 BACKSTEP_THESIS_MATRIX = BACKSTEP_IMPLEMENTABLE_MATRIX + np.diag([0.0, 0.0, 0.0, -1.0])
 
 
-def backstep310_to_z(q: np.ndarray, theta_hat: np.ndarray, theta: float) -> np.ndarray:
+def backstep310_to_z(q: Array, theta_hat: Array, theta: float) -> Array:
     """``(x1, z1, z2, theta_tilde)`` of (3.14)/(3.19) from the plant state and the estimate; (N, 4)."""
     x1, x2, x3 = np.atleast_2d(q).T
     z1 = x2 + x1
@@ -236,7 +241,7 @@ def backstep310_to_z(q: np.ndarray, theta_hat: np.ndarray, theta: float) -> np.n
     return np.stack([x1, z1, z2, theta - theta_hat], axis=-1)
 
 
-def backstep310_q_from_z(x1: float, z1: float, z2: float, theta_hat: float = 0.0) -> np.ndarray:
+def backstep310_q_from_z(x1: float, z1: float, z2: float, theta_hat: float = 0.0) -> Array:
     """Plant state ``(x1, x2, x3)`` for the thesis's initial values ``(x1, z1, z2)`` (Fig. 3.2).
 
     ``x2 = z1 - x1``, ``x3 = z2 - 2 z1 - theta_hat``; with ``theta_hat(0) = 0`` the thesis's
@@ -270,28 +275,30 @@ class Backstepping310(Controller):
     vehicle = "backstep310"
     title = "adaptive backstepping, thesis example (3.10)-(3.22), implementable adaptive law"
     Gains = BacksteppingGains
+    gains: BacksteppingGains
+    model_params: Backstep310Params
     xi_names = ("theta_hat",)
     smooth = True
 
-    def initial_state(self, q0):
+    def initial_state(self, q0: Array) -> Array:
         return np.full((len(q0), 1), float(self.gains.theta_hat0))
 
-    def _z(self, q: np.ndarray, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _z(self, q: Array, xi: Array) -> tuple[Array, Array, Array]:
         x1, x2, x3 = (self.model.get(q, nm) for nm in ("x1", "x2", "x3"))
         z1 = x2 + x1
         z2 = x3 + 2.0 * z1 + xi[:, 0]
         return x1, z1, z2
 
-    def _theta_hat_rate(self, q: np.ndarray, xi: np.ndarray) -> np.ndarray:
+    def _theta_hat_rate(self, q: Array, xi: Array) -> Array:
         _, z1, z2 = self._z(q, xi)
         rate = z1 + 2.0 * z2
         if self.gains.oracle:
             rate = rate + (self.model_params.theta - xi[:, 0])
         return rate
 
-    def output(self, t, q, xi):
+    def output(self, t: float, q: Array, xi: Array) -> Array:
         x1, z1, z2 = self._z(q, xi)
         return (-3.0 * z2 + z1 + 2.0 * x1 - self._theta_hat_rate(q, xi))[:, None]
 
-    def xi_rate(self, t, q, xi):
+    def xi_rate(self, t: float, q: Array, xi: Array) -> Array:
         return self._theta_hat_rate(q, xi)[:, None]

@@ -75,9 +75,11 @@ import dataclasses
 import numpy as np
 
 from nh_mujoco.controllers.base import Controller, register
+from nh_mujoco.kinematics.base import Array
+from nh_mujoco.kinematics.plants import RigidBodyParams
 
 
-def phi(x1: np.ndarray) -> np.ndarray:
+def phi(x1: Array) -> Array:
     """The known regressor ``phi(x1) = x1`` (phi(0) = 0, as section 4.3 requires)."""
     return x1
 
@@ -111,26 +113,27 @@ ENDI_M = np.array([[-1.0, 1.0, 0.0, 0.0, 0.0],
                    [0.0, 0.0, 0.0, -1.0, -1.0]])
 
 
-def to_z(A: np.ndarray, B: np.ndarray, x: np.ndarray, theta_hat: np.ndarray) -> np.ndarray:
+def to_z(A: Array, B: Array, x: Array, theta_hat: Array) -> Array:
     """``z = A x + B theta_hat phi(x1)`` ((4.26)/(4.66)); ``x`` (N, n) -> (N, n)."""
     x = np.atleast_2d(x)
     return x @ A.T + (np.asarray(theta_hat) * phi(x[:, 0]))[:, None] * B
 
 
-def from_z(A_hat: np.ndarray, B_hat: np.ndarray, z: np.ndarray, theta_hat: np.ndarray) -> np.ndarray:
+def from_z(A_hat: Array, B_hat: Array, z: Array, theta_hat: Array) -> Array:
     """``x = A_hat z + B_hat theta_hat phi(x1)`` ((4.28)/(4.68)); ``z[:, 0] = x1``."""
     z = np.atleast_2d(z)
     return z @ A_hat.T + (np.asarray(theta_hat) * phi(z[:, 0]))[:, None] * B_hat
 
 
-def rigid_q_from_z(x1: float, z1: float, z2: float, theta_hat: float = 0.0) -> np.ndarray:
+def rigid_q_from_z(x1: float, z1: float, z2: float, theta_hat: float = 0.0) -> Array:
     """Plant state for the thesis's (x1, z1, z2) of Fig. 4.1 by (4.27): (0.2, 0.5, 0.8) -> (0.2, 0.3, -0.2)."""
-    return from_z(RIGID_A_HAT, RIGID_B_HAT, np.array([[x1, z1, z2]]), np.array([theta_hat]))[0]
+    q: Array = from_z(RIGID_A_HAT, RIGID_B_HAT, np.array([[x1, z1, z2]]), np.array([theta_hat]))[0]
+    return q
 
 
 # --- the thesis's z closed loops, exactly as printed ----------------------------------------------
 
-def rigid_z_loop_thesis(zeta: np.ndarray) -> np.ndarray:
+def rigid_z_loop_thesis(zeta: Array) -> Array:
     """(4.29) as printed; ``zeta = (x1, z1, z2, theta_tilde)`` (N, 4)."""
     x1, z1, z2, tt = np.atleast_2d(zeta).T
     p = phi(x1)
@@ -140,7 +143,7 @@ def rigid_z_loop_thesis(zeta: np.ndarray) -> np.ndarray:
                      (2.0 * z2 - z1) * p - tt], axis=-1)
 
 
-def endi_z_loop_thesis(zeta: np.ndarray) -> np.ndarray:
+def endi_z_loop_thesis(zeta: Array) -> Array:
     """(4.63) with the adaptive law (4.60)/(4.71); ``zeta = (x1, z1, z2, z3, z4, theta_tilde)`` (N, 6)."""
     x1, z1, z2, z3, z4, tt = np.atleast_2d(zeta).T
     p = phi(x1)
@@ -174,27 +177,28 @@ class AdaptiveBackstepping(Controller):
 
     name = "adaptive_backstepping"
     Gains = AdaptiveBacksteppingGains
+    gains: AdaptiveBacksteppingGains
     xi_names = ("v", "theta_hat")
     smooth = True
 
-    def initial_state(self, q0):
+    def initial_state(self, q0: Array) -> Array:
         th0 = float(self.gains.theta_hat0)
         x1 = self.model.get(np.atleast_2d(q0), "x1")
         return np.stack([th0 * (phi(x1) + 1.0), np.full(len(x1), th0)], axis=-1)
 
-    def relation_residual(self, q: np.ndarray, xi: np.ndarray) -> np.ndarray:
+    def relation_residual(self, q: Array, xi: Array) -> Array:
         """``e = v - theta_hat (phi(x1) + 1)``: zero in the thesis's derivation, not along the loop."""
         return xi[:, 0] - xi[:, 1] * (phi(self.model.get(np.atleast_2d(q), "x1")) + 1.0)
 
-    def z(self, q: np.ndarray, xi: np.ndarray) -> np.ndarray:
+    def z(self, q: Array, xi: Array) -> Array:
         """The controller's z = (x1, z1, ...), with ``v - theta_hat`` in place of ``theta_hat phi(x1)``."""
         raise NotImplementedError
 
-    def rates(self, q: np.ndarray, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def rates(self, q: Array, xi: Array) -> tuple[Array, Array]:
         """``(v', theta_hat')`` of the chosen laws."""
         raise NotImplementedError
 
-    def xi_rate(self, t, q, xi):
+    def xi_rate(self, t: float, q: Array, xi: Array) -> Array:
         v_rate, th_rate = self.rates(q, xi)
         return np.stack([v_rate, th_rate], axis=-1)
 
@@ -205,20 +209,21 @@ class RigidBodyAdaptiveBackstepping(AdaptiveBackstepping):
     ``theta_hat' = (z1 + 2 z2) phi(x1)`` (signs and J12 corrected, unknown theta_tilde dropped)."""
 
     vehicle = "rigid_body"
+    model_params: RigidBodyParams
     title = "adaptive backstepping for the rigid body, thesis ch. 4 (4.8)-(4.29), implementable reading"
 
-    def output(self, t, q, xi):
+    def output(self, t: float, q: Array, xi: Array) -> Array:
         p = self.model_params
         x1, x2, x3 = (self.model.get(q, nm) for nm in ("x1", "x2", "x3"))
         return np.stack([x2 - p.J23 * x2 * x3, x3 - p.J31 * x3 * x1], axis=-1)   # (4.8)
 
-    def z(self, q, xi):
+    def z(self, q: Array, xi: Array) -> Array:
         x1, x2, x3 = (self.model.get(q, nm) for nm in ("x1", "x2", "x3"))
         z1 = x1 + x2
         z2 = x3 + 2.0 * z1 + xi[:, 0] - xi[:, 1]
         return np.stack([x1, z1, z2], axis=-1)
 
-    def rates(self, q, xi):
+    def rates(self, q: Array, xi: Array) -> tuple[Array, Array]:
         x1, z1, z2 = self.z(q, xi).T
         x2 = self.model.get(q, "x2")
         th_rate = (z1 + 2.0 * z2) * phi(x1)
@@ -234,10 +239,10 @@ class EndiAdaptiveBackstepping(AdaptiveBackstepping):
     vehicle = "endi"
     title = "adaptive backstepping for the extended nonholonomic double integrator, thesis ch. 4 (4.35)-(4.71)"
 
-    def output(self, t, q, xi):
+    def output(self, t: float, q: Array, xi: Array) -> Array:
         return np.stack([self.model.get(q, "x2"), self.model.get(q, "x3")], axis=-1)   # (4.35)
 
-    def z(self, q, xi):
+    def z(self, q: Array, xi: Array) -> Array:
         x1, x2, x3, x4, x5 = (self.model.get(q, nm) for nm in ("x1", "x2", "x3", "x4", "x5"))
         z1 = x4 + x1                                                  # (4.65)
         z2 = x2 + 2.0 * z1
@@ -245,7 +250,7 @@ class EndiAdaptiveBackstepping(AdaptiveBackstepping):
         z4 = x3 + 4.0 * z3 - 3.0 * z2 - 4.0 * z1 + 3.0 * x1 + xi[:, 0] - xi[:, 1]
         return np.stack([x1, z1, z2, z3, z4], axis=-1)
 
-    def rates(self, q, xi):
+    def rates(self, q: Array, xi: Array) -> tuple[Array, Array]:
         x1, z1, z2, z3, z4 = self.z(q, xi).T
         x2, x4, x5 = (self.model.get(q, nm) for nm in ("x2", "x4", "x5"))
         beta = x1 * x5 - x2 * x4                                      # (4.57)
@@ -254,10 +259,11 @@ class EndiAdaptiveBackstepping(AdaptiveBackstepping):
         return v_rate, th_rate
 
 
-def rigid_relation_rate(ctrl: RigidBodyAdaptiveBackstepping, q: np.ndarray, xi: np.ndarray) -> np.ndarray:
+def rigid_relation_rate(ctrl: RigidBodyAdaptiveBackstepping, q: Array, xi: Array) -> Array:
     """``e'`` along the real loop, ``e = v - theta_hat (phi + 1)``:
     ``-J12 x1 x2 - 3 z2 + z1 + 2 x1 - theta_hat' phi(x1) - theta_hat x2`` (derived in the module docstring)."""
     x1, z1, z2 = ctrl.z(q, xi).T
     x2 = ctrl.model.get(q, "x2")
     _, th_rate = ctrl.rates(q, xi)
-    return -ctrl.model_params.J12 * x1 * x2 - 3.0 * z2 + z1 + 2.0 * x1 - th_rate * phi(x1) - xi[:, 1] * x2
+    rate: Array = -ctrl.model_params.J12 * x1 * x2 - 3.0 * z2 + z1 + 2.0 * x1 - th_rate * phi(x1) - xi[:, 1] * x2
+    return rate

@@ -20,13 +20,13 @@ act on ``x`` itself; :class:`ChainedLaw` refuses a vehicle whose goal does not m
 from __future__ import annotations
 
 import dataclasses
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
 from nh_mujoco import errors
 from nh_mujoco.controllers.base import Controller, register
-from nh_mujoco.kinematics.base import SingularSet
+from nh_mujoco.kinematics.base import Array, SingularSet
 from nh_mujoco.kinematics.chained import ChainedForm, get_chained
 
 
@@ -81,7 +81,10 @@ class ChainedLaw(Controller):
     :meth:`chained_xi_rate`) on the chained state ``x`` (N, n); the goal is ``x = 0``.
     """
 
-    def __init__(self, gains=None, model_params=None):
+    Gains: ClassVar[type[ChainedGains]]
+    gains: ChainedGains
+
+    def __init__(self, gains: Any = None, model_params: Any = None) -> None:
         super().__init__(gains, model_params)
         self.form: ChainedForm = get_chained(self.vehicle)
         lengths = tuple(len(c) for c in self.form.chains)
@@ -94,40 +97,41 @@ class ChainedLaw(Controller):
                             f"{x_goal.tolist()}, not 0; the chained form must map the goal to its origin")
 
     # -- coordinates ------------------------------------------------------------------------
-    def chained(self, q: np.ndarray) -> np.ndarray:
+    def chained(self, q: Array) -> Array:
         """Chained coordinates ``x`` (N, n) of the physical states ``q`` (N, n)."""
         return self.form.to_chained(np.atleast_2d(q), self.model_params)
 
-    def chain_columns(self, x: np.ndarray) -> list[list[np.ndarray]]:
+    def chain_columns(self, x: Array) -> list[list[Array]]:
         """Per chain, its columns of ``x`` head first."""
         return [[x[:, i] for i in chain] for chain in self.form.chains]
 
     # -- the law ------------------------------------------------------------------------------
-    def chained_inputs(self, t: float, x: np.ndarray, xi: np.ndarray) -> np.ndarray:
+    def chained_inputs(self, t: float, x: Array, xi: Array) -> Array:
         raise NotImplementedError
 
-    def chained_xi_rate(self, t: float, x: np.ndarray, xi: np.ndarray) -> np.ndarray:
+    def chained_xi_rate(self, t: float, x: Array, xi: Array) -> Array:
         return np.zeros_like(xi)
 
-    def output(self, t: float, q: np.ndarray, xi: np.ndarray) -> np.ndarray:
+    def output(self, t: float, q: Array, xi: Array) -> Array:
         q = np.atleast_2d(q)
         v = self.chained_inputs(t, self.chained(q), xi)
         return self.form.inputs_from_chained(q, v, self.model_params)
 
-    def xi_rate(self, t: float, q: np.ndarray, xi: np.ndarray) -> np.ndarray:
+    def xi_rate(self, t: float, q: Array, xi: Array) -> Array:
         return self.chained_xi_rate(t, self.chained(q), xi)
 
     def singular_sets(self) -> tuple[SingularSet, ...]:
         return (self.form.singular,)
 
 
-def register_vehicles(base: type, table: dict[str, tuple[type, str]]) -> dict[str, type]:
+def register_vehicles(base: type[ChainedLaw],
+                      table: dict[str, tuple[type[ChainedGains], str]]) -> dict[str, type[Controller]]:
     """Register one data-only subclass of ``base`` per vehicle; ``table[vehicle] = (Gains, title)``.
 
     The subclasses declare nothing but ``vehicle``, ``Gains`` and ``title``: the law is
     ``base``'s.  Returns ``{vehicle: class}``.
     """
-    out = {}
+    out: dict[str, type[Controller]] = {}
     for vehicle, (gains, title) in table.items():
         name = base.__name__.removesuffix("Controller") + vehicle.title().replace("_", "")
         attrs = {"vehicle": vehicle, "Gains": gains, "title": title, "__module__": base.__module__,

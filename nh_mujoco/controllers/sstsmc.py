@@ -55,14 +55,15 @@ tests/test_sstsmc.py):
 from __future__ import annotations
 
 import dataclasses
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
+from numpy.typing import NDArray
 
 from nh_mujoco import errors
 from nh_mujoco.controllers.base import sig
 from nh_mujoco.controllers.chained_base import ChainedGains, ChainedLaw, register_vehicles, require_hurwitz
-from nh_mujoco.kinematics.base import require_positive
+from nh_mujoco.kinematics.base import Array, BoolArray, require_positive
 
 
 @dataclasses.dataclass(frozen=True)
@@ -95,7 +96,7 @@ class SstsmcGains(ChainedGains):
     rho: float = 4.0
     switch_tol: float = 1e-3
     k_return: float = 1.0
-    surface: tuple = (1.0, 2.0, 1.0)
+    surface: tuple[float, ...] = (1.0, 2.0, 1.0)
     boundary_layer: float = 0.0
 
     def validate(self) -> None:
@@ -119,7 +120,7 @@ class UnicycleSstsmcGains(SstsmcGains):
     chain_lengths: ClassVar[tuple[int, ...]] = (2,)
     k1: float = 1.0
     k2: float = 5.0
-    surface: tuple = (1.0, 1.0)
+    surface: tuple[float, ...] = (1.0, 1.0)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -136,7 +137,7 @@ class CarTrailerSstsmcGains(SstsmcGains):
 
     owner: ClassVar[str] = "controller sstsmc on car_trailer"
     chain_lengths: ClassVar[tuple[int, ...]] = (4,)
-    surface: tuple = (1.0, 3.0, 3.0, 1.0)
+    surface: tuple[float, ...] = (1.0, 3.0, 3.0, 1.0)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -145,7 +146,7 @@ class FiretruckSstsmcGains(SstsmcGains):
 
     owner: ClassVar[str] = "controller sstsmc on firetruck"
     chain_lengths: ClassVar[tuple[int, ...]] = (3, 2)
-    surface_b: tuple = (1.0, 1.0)
+    surface_b: tuple[float, ...] = (1.0, 1.0)
 
 
 class SstsmcController(ChainedLaw):
@@ -160,24 +161,25 @@ class SstsmcController(ChainedLaw):
     name = "sstsmc"
     smooth = False
     Gains = SstsmcGains
+    gains: SstsmcGains
 
-    def __init_subclass__(cls, **kwargs):
+    def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
         n = len(cls.Gains.chain_lengths)
         cls.xi_names = (("z",) if n == 1 else tuple(f"z_{c}" for c in "abcdefgh"[:n])) + ("step4",)
 
-    def __init__(self, gains=None, model_params=None):
+    def __init__(self, gains: Any = None, model_params: Any = None) -> None:
         super().__init__(gains, model_params)
         self.surfaces = self.gains.per_chain("surface")
         self._t_switch = np.zeros(0)
 
     # -- pieces -------------------------------------------------------------------------------
-    def in_step4(self, x: np.ndarray, xi: np.ndarray) -> np.ndarray:
+    def in_step4(self, x: Array, xi: Array) -> BoolArray:
         """Mask (N,): latched, or ``max |x2..xn| < switch_tol`` now (the latch condition)."""
-        reached = np.max(np.abs(x[:, 1:]), axis=1) < self.gains.switch_tol
+        reached: BoolArray = np.max(np.abs(x[:, 1:]), axis=1) < self.gains.switch_tol
         return (xi[:, -1] > 0.5) | reached
 
-    def sliding(self, x: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    def sliding(self, x: Array) -> list[tuple[Array, Array]]:
         """Per chain ``(s, d)``: ``s = sum_j c_j x_{h+j}`` and its drift ``d = sum_{j>=1} c_j x_{h+j-1}`` (v1 = 1)."""
         out = []
         for cols, c in zip(self.chain_columns(x), self.surfaces, strict=False):
@@ -190,7 +192,7 @@ class SstsmcController(ChainedLaw):
         return out
 
     # -- the law ------------------------------------------------------------------------------
-    def chained_inputs(self, t: float, x: np.ndarray, xi: np.ndarray) -> np.ndarray:
+    def chained_inputs(self, t: float, x: Array, xi: Array) -> Array:
         g = self.gains
         step4 = self.in_step4(x, xi)
         v = np.zeros((len(x), 1 + len(self.form.chains)))
@@ -203,7 +205,7 @@ class SstsmcController(ChainedLaw):
             v[:, c + 1] = np.where(step4, 0.0, v_eq + v_s)                          # (6.14), step 4
         return v
 
-    def chained_xi_rate(self, t: float, x: np.ndarray, xi: np.ndarray) -> np.ndarray:
+    def chained_xi_rate(self, t: float, x: Array, xi: Array) -> Array:
         """``z' = -k2 |s|^((rho-2)/rho) sign(s)`` (6.17) in step 3; every state frozen in step 4."""
         g = self.gains
         step4 = self.in_step4(x, xi)
@@ -212,12 +214,12 @@ class SstsmcController(ChainedLaw):
             rate[:, c] = np.where(step4, 0.0, -g.k2 * sig(s, (g.rho - 2.0) / g.rho))
         return rate
 
-    def initial_state(self, q0: np.ndarray) -> np.ndarray:
+    def initial_state(self, q0: Array) -> Array:
         """``z(0) = 0`` for every chain (not given in the thesis), step 3."""
         self._t_switch = np.full(len(q0), np.nan)
         return np.zeros((len(q0), len(self.form.chains) + 1))
 
-    def update(self, t: float, q: np.ndarray, xi: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:
+    def update(self, t: float, q: Array, xi: Array, u: Array, dt: float) -> Array:
         """Forward Euler of ``z`` and the step-3 -> 4 latch (recording the switch time ``t``)."""
         x = self.chained(q)
         step4 = self.in_step4(x, xi)
@@ -226,13 +228,13 @@ class SstsmcController(ChainedLaw):
         out[:, -1] = np.where(step4, 1.0, 0.0)
         return out
 
-    def phase(self) -> np.ndarray:
+    def phase(self) -> NDArray[np.int_]:
         """Current phase of each run: 3 (step 3) or 4 (step 4)."""
         if self.xi is None:
             raise RuntimeError("call reset(q0, dt) before phase()")
         return np.where(self.xi[:, -1] > 0.5, 4, 3)
 
-    def run_info(self) -> dict[str, np.ndarray]:
+    def run_info(self) -> dict[str, Array]:
         return {"phase_switch_time": self._t_switch.copy()}
 
 
