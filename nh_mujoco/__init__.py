@@ -8,6 +8,11 @@ never imported by them.
 
 import os as _os
 import sys as _sys
+from typing import TYPE_CHECKING as _TYPE_CHECKING
+from typing import Any as _Any
+
+if _TYPE_CHECKING:
+    from nh_mujoco.api import Run
 
 __version__ = "0.1.0"
 
@@ -20,7 +25,7 @@ if _sys.platform.startswith("linux") and "MUJOCO_GL" not in _os.environ:
         _os.environ["MUJOCO_GL"] = "egl"
 
 
-def simulate(*args, **kwargs):
+def simulate(*args: _Any, **kwargs: _Any) -> "Run":
     """See :func:`nh_mujoco.api.simulate`."""
     from nh_mujoco.api import simulate as _simulate
     return _simulate(*args, **kwargs)

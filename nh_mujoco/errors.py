@@ -7,6 +7,8 @@ what is allowed; the CLI prints the message on one line and exits with code 2.
 
 from __future__ import annotations
 
+from typing import Iterable
+
 
 class NhMujocoError(ValueError):
     """Base class of all user-facing errors of nh_mujoco."""
@@ -36,7 +38,7 @@ class OutputError(NhMujocoError):
     """An output location that cannot be written."""
 
 
-def unknown_name(kind: str, name: str, allowed) -> UnknownNameError:
+def unknown_name(kind: str, name: str, allowed: Iterable[str]) -> UnknownNameError:
     allowed = sorted(allowed)
     return UnknownNameError(
         f"unknown {kind} {name!r}; allowed: {', '.join(allowed) if allowed else '(none)'}")

@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+
+if TYPE_CHECKING:
+    from nh_mujoco.ideal import RunResult
 
 UNITS = {"x": "m", "y": "m", "theta": "rad", "theta0": "rad", "theta1": "rad", "phi": "rad",
          "phi0": "rad", "phi1": "rad", "v": "m/s", "omega": "rad/s", "phi_rate": "rad/s",
@@ -19,7 +23,7 @@ def axis_label(name: str) -> str:
     return f"{name} [{unit}]" if unit else name
 
 
-def plot_run(r, path: Path, *, title: str = "") -> None:
+def plot_run(r: RunResult, path: Path, *, title: str = "") -> None:
     """States and inputs against time, and the x-y path (vehicles) or x1-x2 portrait (plants)."""
     m = r.model
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.5), constrained_layout=True)
