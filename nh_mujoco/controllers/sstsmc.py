@@ -58,12 +58,11 @@ import dataclasses
 from typing import Any, ClassVar
 
 import numpy as np
-from numpy.typing import NDArray
 
 from nh_mujoco import errors
 from nh_mujoco.controllers.base import sig
 from nh_mujoco.controllers.chained_base import ChainedGains, ChainedLaw, register_vehicles, require_hurwitz
-from nh_mujoco.kinematics.base import Array, BoolArray, require_positive
+from nh_mujoco.kinematics.base import Array, BoolArray, IntArray, require_positive
 
 
 @dataclasses.dataclass(frozen=True)
@@ -228,7 +227,7 @@ class SstsmcController(ChainedLaw):
         out[:, -1] = np.where(step4, 1.0, 0.0)
         return out
 
-    def phase(self) -> NDArray[np.int_]:
+    def phase(self) -> IntArray:
         """Current phase of each run: 3 (step 3) or 4 (step 4)."""
         if self.xi is None:
             raise RuntimeError("call reset(q0, dt) before phase()")

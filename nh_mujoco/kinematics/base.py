@@ -21,6 +21,8 @@ Array = NDArray[np.float64]
 """Float array: states ``(N, n)``, inputs ``(N, m)``, columns ``(N,)``; the project's one array type."""
 BoolArray = NDArray[np.bool_]
 """Boolean mask, e.g. ``(N,)`` from :meth:`SingularSet.inside`."""
+IntArray = NDArray[np.int_]
+"""Integer array, e.g. per-run counters or phase numbers."""
 
 
 @dataclasses.dataclass(frozen=True)

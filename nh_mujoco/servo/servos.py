@@ -34,16 +34,14 @@ from __future__ import annotations
 from typing import ClassVar
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from nh_mujoco import errors
 from nh_mujoco.kinematics import get_model
-from nh_mujoco.kinematics.base import Array, BoolArray
+from nh_mujoco.kinematics.base import Array, BoolArray, IntArray
 from nh_mujoco.servo.geometry import ServoPlant, ackermann_angles, diff_drive_wheel_speeds
 from nh_mujoco.servo.limits import ServoLimits, clip, clip_range, rate_limit
 
-IntArray = NDArray[np.int_]
-"""Per-run counters, e.g. :attr:`Servo.counts`."""
 Ramps = dict[str, tuple[Array, Array]]
 """{position-servo actuator: (start, end) of its ramp over the period}."""
 
