@@ -10,10 +10,14 @@ import argparse
 import json
 import math
 import sys
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from nh_mujoco import errors
+
+if TYPE_CHECKING:
+    from nh_mujoco.runs import RunConfig
 
 
 class _Parser(argparse.ArgumentParser):
@@ -36,7 +40,7 @@ def _number(text: str, flag: str) -> float:
         raise errors.BadParameterError(f"{flag} must be a number, got {text!r}") from None
 
 
-def _overrides(pairs: list[str], flag: str = "--set") -> dict[str, str]:
+def _overrides(pairs: list[str] | None, flag: str = "--set") -> dict[str, str]:
     out = {}
     for pair in pairs or []:
         if "=" not in pair:
@@ -117,10 +121,10 @@ _RUN_FLAGS = {"vehicle": "--vehicle", "controller": "--controller", "q0": "--q0"
               "backend": "--backend", "noise": "--noise", "friction": "--friction"}
 
 
-def _run_config(a, *, backend: str | None = None):
+def _run_config(a: argparse.Namespace, *, backend: str | None = None) -> RunConfig:
     """The RunConfig of the command: from the flags, or replayed from ``--config`` (changed by ``--set``)."""
     from nh_mujoco import api
-    settings = _overrides(a.set)
+    settings: dict[str, Any] = dict(_overrides(a.set))
     if a.config is not None:
         given = [flag for name, flag in _RUN_FLAGS.items() if getattr(a, name, None) is not None]
         if given:
@@ -246,7 +250,7 @@ def _cmd_run(a) -> int:
     r = run.run(0)
     print(f"{config.controller} on {config.vehicle}: {r.status} ({r.stop_reason}); "
           f"final |q - q*| = {r.metrics['final_error_norm']:.4g}; wrote {path}/")
-    if opt is not None:
+    if opt is not None and video is not None:
         return _render_saved(path, Path(video), opt, force=a.force)
     return 0
 
