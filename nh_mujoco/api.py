@@ -28,9 +28,11 @@ from nh_mujoco.kinematics.base import make_params
 from nh_mujoco.kinematics.chained import get_chained
 
 BACKENDS = ("kinematic", "mujoco")
-RUN_FORMAT = 1
-"""Layout version of run directories (``format`` in run.json and comparison.json); readers such as
-``nh-mujoco render`` refuse another version with a message."""
+RUN_FORMAT = 2
+"""Layout version of run directories (``format`` in run.json and comparison.json).  2: the error
+budget's stages are named (``ideal``, ``mujoco``, ...) where 1 lettered them ``a`` .. ``e``
+(run.json is the same in both).  Readers such as ``nh-mujoco render`` read formats 1 and 2
+(``nh_mujoco.comparison.fileformat``) and refuse another version with a message."""
 
 TRUE_PREFIX = "true_"
 """``--set true_l=1.1``: the MJCF vehicle's true length l when it differs from the law's (``l``)."""

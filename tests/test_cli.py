@@ -187,7 +187,7 @@ def test_compare_end_to_end(tmp_path, capsys):
                               "--q0-chained=0.3,0.4,0.2,0.5", "--t-final", "3", "--out", str(out))
     assert rc == 0, err
     rec = json.loads((out / "comparison.json").read_text())
-    assert [row["key"] for row in rec["budget"]] == ["a", "b", "c", "d", "e"]
+    assert [row["key"] for row in rec["budget"]] == ["ideal_fine", "ideal", "servo_limits", "actuator_lag", "mujoco"]
     assert rec["metrics"]["physics_vs_ideal"]["max_position_deviation"] >= 0
     for png in ("overlay.png", "states.png"):
         assert (out / png).read_bytes()[:4] == b"\x89PNG"
@@ -195,7 +195,7 @@ def test_compare_end_to_end(tmp_path, capsys):
         head = (out / csv).read_text().splitlines()[0]
         assert head.startswith("t,x,y,theta,phi,v,phi_rate")
     assert "v_applied" in (out / "trajectory_physics.csv").read_text().splitlines()[0]
-    assert "| (e) MuJoCo physics |" in stdout
+    assert "| MuJoCo physics |" in stdout
 
 
 def test_compare_bad_input(tmp_path, capsys):

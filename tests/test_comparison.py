@@ -53,10 +53,10 @@ def servo_run(vehicle: str, limits: ServoLimits, *, wide=False, t_final=5.0, mod
     return adapter, simulate_ideal(adapter, q0, t_final=t_final, dt=0.01, substeps=substeps)
 
 
-# --- stage (c): the servo layer's limits in kinematic terms ------------------------------------------
+# --- stage servo_limits: the servo layer's limits in kinematic terms ----------------------------------
 
 @pytest.mark.parametrize("vehicle", sorted(CASES))
-def test_stage_c_with_limits_that_never_act_is_stage_b_bit_for_bit(vehicle):
+def test_servo_limits_that_never_act_give_the_ideal_reference_bit_for_bit(vehicle):
     law_name, q0 = CASES[vehicle]
     ref = simulate_ideal(make_controller(law_name, vehicle), q0, t_final=5.0, dt=0.01)
     adapter, res = servo_run(vehicle, HUGE, wide=True)
@@ -65,7 +65,7 @@ def test_stage_c_with_limits_that_never_act_is_stage_b_bit_for_bit(vehicle):
 
 
 @pytest.mark.parametrize("vehicle", sorted(CASES))
-def test_stage_c_default_limits_act_and_bound_the_applied_command(vehicle):
+def test_default_servo_limits_act_and_bound_the_applied_command(vehicle):
     """The opposite case (the test above can fail): the default limits act on these runs, and the
     command driving the ideal plant obeys them."""
     law_name, q0 = CASES[vehicle]
@@ -86,9 +86,9 @@ def test_stage_c_default_limits_act_and_bound_the_applied_command(vehicle):
         assert np.max(np.abs(r.u[:-1, m.input_index("omega")])) <= lim.yaw_rate * (1 + 1e-12)
 
 
-# --- stage (d): the lagged plant --------------------------------------------------------------------
+# --- stage actuator_lag: the lagged plant ------------------------------------------------------------
 
-def test_stage_d_with_zero_lag_is_stage_c_bit_for_bit():
+def test_actuator_lag_of_zero_is_servo_limits_bit_for_bit():
     m = get_model("car")
     _, ref = servo_run("car", ServoLimits())
     lm = lagged_model(m, {"v": 0.0, "phi_rate": 0.0})
@@ -97,8 +97,8 @@ def test_stage_d_with_zero_lag_is_stage_c_bit_for_bit():
     assert np.array_equal(res.q, ref.q) and np.array_equal(res.u, ref.u)
 
 
-def test_stage_d_approaches_stage_c_as_tau_goes_to_zero():
-    """Deviation from (c) is O(tau): it shrinks fourfold with each fourfold smaller tau."""
+def test_actuator_lag_approaches_servo_limits_as_tau_goes_to_zero():
+    """Deviation from servo_limits is O(tau): it shrinks fourfold with each fourfold smaller tau."""
     m = get_model("car")
     _, ref = servo_run("car", ServoLimits(), t_final=3.0)
     q0 = CASES["car"][1]
@@ -202,24 +202,24 @@ def test_budget_stages_are_ordered_and_each_is_its_run(cmp_smooth, cmp_discontin
         for i, key in enumerate(STAGE_KEYS[1:], start=1):
             row = c.budget[i]
             assert row["vs_previous"] == deviation(c.stages[key], c.stages[STAGE_KEYS[i - 1]], heading, m)
-            assert row["vs_a"] == deviation(c.stages[key], c.stages["a"], heading, m)
-        assert c.metrics["physics_vs_ideal"] == deviation(c.stages["e"], c.stages["b"], heading, m)
+            assert row["vs_ideal_fine"] == deviation(c.stages[key], c.stages["ideal_fine"], heading, m)
+        assert c.metrics["physics_vs_ideal"] == deviation(c.stages["mujoco"], c.stages["ideal"], heading, m)
         kw = dict(q0=cfg["q0"], t_final=cfg["t_final"], dt=cfg["dt"])
         ideal = nh_mujoco.simulate(cfg["vehicle"], cfg["controller"], **kw).run(0)
         physics = nh_mujoco.simulate(cfg["vehicle"], cfg["controller"], backend="mujoco", **kw).run(0)
-        assert np.array_equal(c.stages["b"].q, ideal.q)
-        assert np.array_equal(c.stages["e"].q, physics.q)     # MuJoCo is deterministic
-        assert c.stages["e"].config["backend"] == "mujoco" and c.stages["b"].config["backend"] == "kinematic"
+        assert np.array_equal(c.stages["ideal"].q, ideal.q)
+        assert np.array_equal(c.stages["mujoco"].q, physics.q)     # MuJoCo is deterministic
+        assert c.stages["mujoco"].config["backend"] == "mujoco" and c.stages["ideal"].config["backend"] == "kinematic"
         for s in c.stages.values():
             assert np.allclose(s.t, np.arange(len(s.t)) * cfg["dt"], atol=1e-12)
-    a_smooth, a_disc = cmp_smooth.stages["a"], cmp_discontinuous.stages["a"]
+    a_smooth, a_disc = cmp_smooth.stages["ideal_fine"], cmp_discontinuous.stages["ideal_fine"]
     assert a_smooth.config["options"]["mode"] == "continuous" and "continuous" in a_smooth.label
     assert a_disc.config["options"]["mode"] == "sampled" and a_disc.config["options"]["dt"] == pytest.approx(0.001)
     assert "dt/10" in a_disc.label and "discontinuous" in a_disc.description
-    # the unicycle's fitted lags are 0 (the wheels' acceleration lead), so (d) IS (c)
+    # the unicycle's fitted lags are 0 (the wheels' acceleration lead), so actuator_lag IS servo_limits
     assert cmp_smooth.metrics["lag_tau"] == {"v": 0.0, "omega": 0.0}
     assert cmp_smooth.budget[3]["vs_previous"]["max_state_deviation"] == 0.0
-    # the car's steering lag is not 0: (d) differs from (c)
+    # the car's steering lag is not 0: actuator_lag differs from servo_limits
     assert cmp_discontinuous.metrics["lag_tau"]["phi_rate"] > 0
     assert cmp_discontinuous.budget[3]["vs_previous"]["max_position_deviation"] > 0
 
@@ -227,7 +227,7 @@ def test_budget_stages_are_ordered_and_each_is_its_run(cmp_smooth, cmp_discontin
 def test_given_lag_tau_replaces_the_fit():
     c = compare("unicycle", "aicardi", q0=CASES["unicycle"][1], t_final=2.0, dt=0.01,
                 lag_tau={"v": 0.05, "omega": 0.05})
-    assert c.stages["d"].config["lag_tau_source"] == "given"
+    assert c.stages["actuator_lag"].config["lag_tau_source"] == "given"
     assert c.metrics["lag_tau"] == {"v": 0.05, "omega": 0.05}
     assert c.budget[3]["vs_previous"]["max_position_deviation"] > 1e-3
 
@@ -249,7 +249,11 @@ def test_save_writes_comparison_json_and_pngs(cmp_discontinuous, tmp_path):
     assert rec["budget"][0]["vs_previous"] is None
     assert rec["budget"][4]["vs_previous"]["max_position_deviation"] == pytest.approx(
         cmp_discontinuous.budget[4]["vs_previous"]["max_position_deviation"], rel=1e-15)
-    assert rec["metrics"]["status"]["b"] == cmp_discontinuous.stages["b"].result.status
+    assert rec["format"] == 2 and rec["config"]["ideal_fine"] == "sampled at dt/10"
+    assert rec["metrics"]["status"]["ideal"] == cmp_discontinuous.stages["ideal"].result.status
+    for entry in ("status", "final_error_norm", "settling_time", "t_stop"):
+        assert list(rec["metrics"][entry]) == list(STAGE_KEYS)
+    assert "vs_a" not in rec["budget"][1] and rec["budget"][1]["vs_ideal_fine"] is not None
     assert set(rec["metrics"]["saturation_fraction"]) >= {"speed", "steer_rate", "steer_range"}
     assert set(rec["metrics"]["slip"]["max"]) == {"wheel_rl", "wheel_rr", "wheel_fl", "wheel_fr"}
     assert set(rec["lag_fit"]["inputs"]) == {"v", "phi_rate"}
@@ -274,7 +278,8 @@ def test_save_is_atomic(cmp_smooth, tmp_path, monkeypatch):
 def test_budget_table_lists_every_stage(cmp_smooth):
     table = cmp_smooth.budget_table()
     assert len(table.splitlines()) == 2 + len(STAGE_KEYS)
-    assert "(e) MuJoCo physics" in table and "(b) ideal sampled at dt (reference)" in table
+    assert "| MuJoCo physics |" in table and "| ideal sampled at dt (reference) |" in table
+    assert "vs ideal_fine" in table and "(a)" not in table and "(e)" not in table
 
 
 # --- bad input ----------------------------------------------------------------------------------------

@@ -42,10 +42,10 @@ def test_cases_cover_every_vehicle_and_have_files():
 
 
 def test_golden_laws_stabilise_the_ideal_model():
-    """The premise of the case list: in the ideal sampled loop (stage b) every law converges at the
+    """The premise of the case list: in the ideal sampled loop (stage ideal) every law converges at the
     truth table's 30 s horizon.  At 15 s all but homogeneous_tv have (it settles at 22 s)."""
     for case in CASES:
-        status = load(case)["metrics"]["status.b"]
+        status = load(case)["metrics"]["status.ideal"]
         if case.slow or case.law != "homogeneous_tv":
             assert status == "converged", (case.name, status)
         else:
@@ -63,18 +63,18 @@ def test_check_names_the_metric_and_the_change():
     golden = load(CASES[0])
     new = copy.deepcopy(golden["metrics"])
     assert check(golden, new) == []
-    new["budget.e.vs_previous.max_position_deviation"] *= 1.03
-    new["status.e"] = "diverged"
+    new["budget.mujoco.vs_previous.max_position_deviation"] *= 1.03
+    new["status.mujoco"] = "diverged"
     del new["lag_tau.v"]
     new["extra.metric"] = 1.0
     msgs = check(golden, new, "case")
-    old_dev = golden["metrics"]["budget.e.vs_previous.max_position_deviation"]
-    assert any("'budget.e.vs_previous.max_position_deviation' changed from " + f"{old_dev:.6g} to "
+    old_dev = golden["metrics"]["budget.mujoco.vs_previous.max_position_deviation"]
+    assert any("'budget.mujoco.vs_previous.max_position_deviation' changed from " + f"{old_dev:.6g} to "
                + f"{old_dev * 1.03:.6g}" in m for m in msgs), msgs
-    assert any(f"'status.e' changed from {golden['metrics']['status.e']!r} to 'diverged'" in m for m in msgs)
+    assert any(f"'status.mujoco' changed from {golden['metrics']['status.mujoco']!r} to 'diverged'" in m for m in msgs)
     assert any("'lag_tau.v' is gone" in m for m in msgs) and any("'extra.metric' is new" in m for m in msgs)
     assert all(m.startswith("case: ") for m in msgs) and len(msgs) == 4
     # within tolerance: 1 % on a metric with a 2 % tolerance passes
     ok = copy.deepcopy(golden["metrics"])
-    ok["budget.e.vs_previous.max_position_deviation"] *= 1.01
+    ok["budget.mujoco.vs_previous.max_position_deviation"] *= 1.01
     assert check(golden, ok) == []

@@ -208,7 +208,7 @@ def test_compare_video_and_report(tmp_path):
     report = (out / "report.md").read_text()
     rec = json.loads((out / "comparison.json").read_text())
     assert "states.npz" in rec["files"] and imageio_ffmpeg.count_frames_and_secs(str(out / "video.mp4"))[0] == 21
-    for needle in ("## Error budget", "## Figures", "## Full configuration", "(e) MuJoCo physics", "video.mp4",
+    for needle in ("## Error budget", "## Figures", "## Full configuration", "| MuJoCo physics |", "video.mp4",
                    f"**{rec['metrics']['physics_vs_ideal']['max_position_deviation']:.4g} m**"):
         assert needle in report
     for line in report.splitlines():           # every embedded image exists

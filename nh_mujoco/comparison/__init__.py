@@ -5,9 +5,18 @@ Imports flow one way: this package uses the api, the ideal simulator, the servo 
 runner; none of them imports it.
 """
 
-from nh_mujoco.comparison.compare import STAGE_KEYS, Comparison, Stage, compare, deviation
+from nh_mujoco.comparison.compare import (
+    STAGE_KEYS,
+    STAGES,
+    Comparison,
+    Stage,
+    StageBuilder,
+    StageContext,
+    compare,
+    deviation,
+)
 from nh_mujoco.comparison.lag import InputFit, LagFit, fit_lag
 from nh_mujoco.comparison.stages import LaggedModel, ServoAdapter, lagged_model
 
-__all__ = ["STAGE_KEYS", "Comparison", "InputFit", "LagFit", "LaggedModel", "ServoAdapter", "Stage", "compare",
-           "deviation", "fit_lag", "lagged_model"]
+__all__ = ["STAGES", "STAGE_KEYS", "Comparison", "InputFit", "LagFit", "LaggedModel", "ServoAdapter", "Stage",
+           "StageBuilder", "StageContext", "compare", "deviation", "fit_lag", "lagged_model"]

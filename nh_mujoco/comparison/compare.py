@@ -1,26 +1,36 @@
-"""Ideal vs physics: one law from one initial state, run five ways, and the gap split into stages.
+"""Ideal vs physics: one law from one initial state, run five ways, and the gap split into named stages.
 
     from nh_mujoco.comparison import compare
     c = compare("car", "astolfi", q0_chained=[0.3, 0.4, 0.2, 0.5], t_final=15, dt=0.01)
     print(c.budget_table())
     c.save("runs/car_astolfi_cmp")    # comparison.json, overlay.png, states.png, lag_fit.png
 
-The error budget (each stage is the previous one with one more effect):
+The error budget (each stage is the previous one with one more effect; :data:`STAGES`, keys
+:data:`STAGE_KEYS`):
 
-(a) the continuous-time ideal loop (``mode="continuous"``; for a discontinuous law, which has no
-    continuous-time solution in the classical sense, the sampled loop at ``dt / 10`` stands in, and the
-    output says so);
-(b) the sampled-data ideal loop at ``dt``: the *ideal reference*;
-(c) (b) driven by the servo layer's applied command (:class:`~nh_mujoco.comparison.stages.ServoAdapter`:
-    the MuJoCo run's limits, in kinematic terms);
-(d) (c) with a first-order lag per input fitted to the servo layer's MuJoCo step response
+``ideal_fine``
+    the continuous-time ideal loop (``mode="continuous"``; for a discontinuous law, which has no
+    continuous-time solution in the classical sense, the sampled loop at ``dt / 10`` stands in, and
+    the label, description and ``config["ideal_fine"]`` say so);
+``ideal``
+    the sampled-data ideal loop at ``dt``: the *ideal reference*;
+``servo_limits``
+    the ideal reference driven by the servo layer's applied command
+    (:class:`~nh_mujoco.comparison.stages.ServoAdapter`: the MuJoCo run's limits, in kinematic terms);
+``actuator_lag``
+    ``servo_limits`` with a first-order lag per input fitted to the servo layer's MuJoCo step response
     (:mod:`nh_mujoco.comparison.lag`);
-(e) the MuJoCo run (``nh_mujoco.api.simulate(backend="mujoco")``).
+``mujoco``
+    the MuJoCo run (``nh_mujoco.api.simulate(backend="mujoco")``).
+
+Each stage is a :class:`StageBuilder` (key, label, description, build function) that builds its run
+from a shared :class:`StageContext` (the vehicle, law, sorted overrides, physics and simulation
+options, q0, and the stages built before it); :func:`compare` loops over :data:`STAGES`.
 
 Deviations are of the reference point (x, y) (and the heading, wrapped) on the common control grid
 ``t = k dt``, over the time both runs last (``compared_until``: a run that stops early, singular or
 diverged, is compared up to its stop only).  For each stage: the deviation from the previous stage
-(what the stage adds) and from (a).
+(what the stage adds, ``vs_previous``) and from the first, ``ideal_fine`` (``vs_ideal_fine``).
 """
 
 from __future__ import annotations
@@ -29,37 +39,61 @@ import dataclasses
 import json
 import shutil
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
 from nh_mujoco import api, errors, results
+from nh_mujoco.comparison.fileformat import VS_FIRST, StageKeyed
 from nh_mujoco.comparison.lag import LagFit, fit_lag
 from nh_mujoco.comparison.stages import ServoAdapter, lag_substeps, lagged_model
 from nh_mujoco.controllers import make_controller
-from nh_mujoco.controllers.base import controller_class
+from nh_mujoco.controllers.base import Controller, controller_class
 from nh_mujoco.ideal import RunResult, SimOptions
 from nh_mujoco.ideal import simulate as simulate_ideal
-from nh_mujoco.kinematics import get_model, wrap_angle
+from nh_mujoco.kinematics import Model, get_model, wrap_angle
 from nh_mujoco.physics.models import LAYOUTS
-from nh_mujoco.physics.runner import build_model, steps_per_period
+from nh_mujoco.physics.runner import PhysicsOptions, build_model, steps_per_period
 from nh_mujoco.physics.state import servo_plant
-from nh_mujoco.servo import make_servo
+from nh_mujoco.servo import ServoPlant, make_servo
 
-STAGE_KEYS = ("a", "b", "c", "d", "e")
 FINE_FACTOR = 10
-"""Stage (a) of a discontinuous law: the sampled loop at ``dt / FINE_FACTOR``."""
+"""Stage ``ideal_fine`` of a discontinuous law: the sampled loop at ``dt / FINE_FACTOR``."""
+REFERENCE, PHYSICS = "ideal", "mujoco"
+"""The ideal reference and the MuJoCo run among the stages (the two runs of a video)."""
 FILES = ("comparison.json", "trajectory_ideal.csv", "trajectory_physics.csv", "overlay.png", "states.png",
          "lag_fit.png", "report.md")
+
+
+# --- the layer below: every call into nh_mujoco.api that runs or resolves something ----------------
+
+
+def _resolve(controller: str, vehicle: str, overrides: Mapping[str, Any],
+             friction: float | None) -> tuple[dict[str, dict[str, Any]], PhysicsOptions, dict[str, Any]]:
+    """``(groups, physics, servo_record)``: ``overrides`` sorted into groups (gains, model, servo, mjcf,
+    physics, true_model), the MuJoCo run's physics options and its servo limits as a record."""
+    groups = api.split_overrides(controller, vehicle, overrides, backend="mujoco")
+    phy = api.physics_options(vehicle, groups, friction=friction)
+    return groups, phy, api.to_record(phy.servo)
+
+
+def _simulate(vehicle: str, controller: str, q0: Any, **kwargs: Any) -> api.Run:
+    """One closed-loop run through the api (the ideal loops and the MuJoCo run of the budget)."""
+    return api.simulate(vehicle, controller, q0, **kwargs)
+
+
+# --- stages -------------------------------------------------------------------------------------
 
 
 @dataclasses.dataclass
 class Stage:
     """One run of the budget.
 
-    ``result``: the run on its own grid; ``t`` (K,), ``q`` (K, n) vehicle state and ``u`` (K, m) the
-    input the plant was driven by (stage (d): the applied command before the lag; stage (e): the
-    servo's applied command), sampled on the control grid ``k dt`` up to the run's stop.
+    ``key``: the stage's stable name (:data:`STAGE_KEYS`); ``name``: what was run, the key except for
+    ``ideal_fine`` (``continuous`` or ``sampled_dt/10``); ``result``: the run on its own grid; ``t``
+    (K,), ``q`` (K, n) vehicle state and ``u`` (K, m) the input the plant was driven by (stage
+    ``actuator_lag``: the applied command before the lag; stage ``mujoco``: the servo's applied
+    command), sampled on the control grid ``k dt`` up to the run's stop.
     """
 
     key: str
@@ -81,7 +115,7 @@ class Stage:
                 **self.extra_metrics}
 
 
-def deviation_series(a: Stage, b: Stage, heading: str, model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def deviation_series(a: Stage, b: Stage, heading: str, model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(t, position deviation [m], heading deviation [rad], wrapped)`` of ``a`` from ``b`` over the
     time both last."""
     k = min(len(a.t), len(b.t))
@@ -90,7 +124,7 @@ def deviation_series(a: Stage, b: Stage, heading: str, model) -> tuple[np.ndarra
     return a.t[:k], dp, dh
 
 
-def deviation(a: Stage, b: Stage, heading: str, model) -> dict[str, float]:
+def deviation(a: Stage, b: Stage, heading: str, model: Model) -> dict[str, float]:
     """Deviation of ``a`` from ``b`` over the time both last: reference-point position (max, RMS,
     final) [m], heading (max, RMS) [rad], and the whole state (max of ``|q_a - q_b|``, angles wrapped:
     steering and trailer angles included)."""
@@ -104,8 +138,192 @@ def deviation(a: Stage, b: Stage, heading: str, model) -> dict[str, float]:
 
 
 @dataclasses.dataclass
+class StageContext:
+    """What the stage builders share.
+
+    ``groups``: the overrides sorted by name (``gains``, ``model``, ``servo``, ...); ``physics``: the
+    MuJoCo run's options; ``opt``: the :class:`~nh_mujoco.ideal.SimOptions` at ``dt``; ``options``: the
+    SimOptions fields given to :func:`compare`; ``reference``: the ideal sampled loop at ``dt`` (run
+    when the context is made: it converts ``q0`` / ``q0_chained`` and checks them); ``stages``: the
+    stages built so far, in budget order; ``runs``: the api runs of the stages run through the api
+    (their records go into comparison.json); ``lag``: the lag fit (set by stage ``actuator_lag``).
+    """
+
+    vehicle: str
+    controller: str
+    model: Model
+    q0: Any
+    q0_chained: Any
+    overrides: dict[str, Any]
+    friction: float | None
+    groups: dict[str, dict[str, Any]]
+    physics: PhysicsOptions
+    servo_limits: dict[str, Any]
+    opt: SimOptions
+    options: dict[str, Any]
+    lag_tau: Mapping[str, float] | None
+    record_states: float | None
+    smooth: bool
+    reference: api.Run
+    stages: dict[str, Stage] = dataclasses.field(default_factory=dict)
+    runs: dict[str, api.Run] = dataclasses.field(default_factory=dict)
+    lag: LagFit | None = None
+    _plant: ServoPlant | None = None
+
+    @property
+    def dt(self) -> float:
+        return self.opt.dt
+
+    @property
+    def q0_phys(self) -> np.ndarray:
+        """The initial state in physical order (as the reference run converted it)."""
+        return np.array(self.reference.result.q[0, 0], dtype=float)
+
+    def ideal_kwargs(self) -> dict[str, Any]:
+        """Keyword arguments of an ideal api run: the law's gains and model parameters and the options."""
+        return dict(gains=self.groups["gains"], model_params=self.groups["model"], **self.options)
+
+    def make_law(self) -> Controller:
+        """A fresh instance of the law with the comparison's gains and model parameters."""
+        return make_controller(self.controller, self.vehicle, gains=self.groups["gains"],
+                               model_params=self.groups["model"])
+
+    def plant(self, law: Controller) -> ServoPlant:
+        """The servo plant measured from the compiled MuJoCo model (made once)."""
+        if self._plant is None:
+            self._plant = servo_plant(build_model(self.vehicle, self.physics, law.model_params))
+        return self._plant
+
+    def servo_record(self, law: Controller) -> dict[str, Any]:
+        return {"servo_limits": self.servo_limits, "servo_plant": dataclasses.asdict(self.plant(law))}
+
+
+@dataclasses.dataclass
+class Built:
+    """What a stage's build function returns: the run and its configuration record; ``u``: the input
+    the plant was driven by on the run's own grid (default: ``result.u``); ``name``, ``label``,
+    ``description``: this run's, where they differ from the builder's; ``extra``: further metrics of
+    the stage's budget row."""
+
+    result: RunResult
+    config: dict[str, Any]
+    u: np.ndarray | None = None
+    name: str | None = None
+    label: str | None = None
+    description: str | None = None
+    extra: dict[str, Any] = dataclasses.field(default_factory=dict)
+
+
+@dataclasses.dataclass(frozen=True)
+class StageBuilder:
+    """One stage of the budget: its stable ``key``, human ``label`` and ``description``, and ``build``
+    (context -> :class:`Built`).  Calling the builder builds the stage on the control grid."""
+
+    key: str
+    label: str
+    description: str
+    build: Callable[[StageContext], Built]
+
+    def __call__(self, ctx: StageContext) -> Stage:
+        b = self.build(ctx)
+        t, q, u, step = _on_grid(b.result, ctx.dt)
+        if b.u is not None:
+            u = b.u[::step]
+        return Stage(self.key, b.name or self.key, b.label or self.label, b.description or self.description,
+                     b.result, t, q[:, :ctx.model.n], u, b.config, b.extra)
+
+
+def _on_grid(r: RunResult, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """Rows of ``r`` at ``t = k dt`` (its own grid is ``dt / step``); ``(t, q, u, step)``."""
+    dt_r = float(r.t[1] - r.t[0]) if len(r.t) > 1 else dt
+    step = max(int(round(dt / dt_r)), 1)
+    return r.t[::step], r.q[::step], r.u[::step], step
+
+
+def _build_ideal_fine(ctx: StageContext) -> Built:
+    t_final, dt = ctx.opt.t_final, ctx.dt
+    if ctx.smooth:
+        run = _simulate(ctx.vehicle, ctx.controller, ctx.q0_phys, t_final=t_final, dt=dt, mode="continuous",
+                        **ctx.ideal_kwargs())
+        return Built(run.run(0), run.record()["config"], name="continuous", label="continuous-time ideal",
+                     description="plant and law integrated together in continuous time (solve_ivp DOP853, "
+                                 "rtol 1e-10), sampled at t = k dt")
+    run = _simulate(ctx.vehicle, ctx.controller, ctx.q0_phys, t_final=t_final, dt=dt / FINE_FACTOR,
+                    **ctx.ideal_kwargs())
+    return Built(run.run(0), run.record()["config"], name=f"sampled_dt/{FINE_FACTOR}",
+                 label=f"ideal sampled at dt/{FINE_FACTOR}",
+                 description=f"the law is discontinuous ({ctx.controller} has smooth = False), so it has no "
+                             f"classical continuous-time solution: the sampled-data ideal loop at "
+                             f"dt/{FINE_FACTOR} = {dt / FINE_FACTOR:g} s stands in for the continuous loop")
+
+
+def _build_ideal(ctx: StageContext) -> Built:
+    ctx.runs[REFERENCE] = ctx.reference
+    return Built(ctx.reference.run(0), ctx.reference.record()["config"],
+                 description=f"the sampled-data ideal loop at dt = {ctx.dt:g} s (zero-order hold, RK4 substeps): "
+                             "the ideal reference")
+
+
+def _build_servo_limits(ctx: StageContext) -> Built:
+    law = ctx.make_law()
+    adapter = ServoAdapter(law, make_servo(ctx.plant(law), ctx.physics.servo))
+    res = simulate_ideal(adapter, ctx.q0_phys, options=ctx.opt)
+    periods = max(int(res.stop_index[0]), 1)
+    limited = {k: int(v[0]) / periods for k, v in adapter.servo.counts.items()}
+    return Built(res.run(0), {"options": dataclasses.asdict(ctx.opt), **ctx.servo_record(law)},
+                 extra={"servo_limited_fraction": limited})
+
+
+def _build_actuator_lag(ctx: StageContext) -> Built:
+    law = ctx.make_law()
+    ctx.lag = fit_lag(ctx.vehicle, law.model_params, ctx.physics, ctx.dt)  # cached; recorded even when lag_tau is given
+    taus = ctx.lag.tau if ctx.lag_tau is None else dict(ctx.lag_tau)
+    lmodel = lagged_model(ctx.model, taus)
+    adapter = ServoAdapter(law, make_servo(ctx.plant(law), ctx.physics.servo), model=lmodel)
+    opt = dataclasses.replace(ctx.opt, substeps=lag_substeps(lmodel.taus, ctx.dt, ctx.opt.substeps))
+    q0 = np.concatenate([ctx.q0_phys, np.zeros(lmodel.n - ctx.model.n)])
+    r = simulate_ideal(adapter, q0, options=opt).run(0)
+    config = {"options": dataclasses.asdict(opt), "lag_tau": taus,
+              "lag_tau_source": "fitted" if ctx.lag_tau is None else "given", **ctx.servo_record(law)}
+    return Built(r, config, description="the servo-limited ideal loop with each input through a first-order lag "
+                                        "tau fitted to the servo's MuJoCo step response (tau = "
+                                        + ", ".join(f"{k} {v * 1e3:.3g} ms" for k, v in taus.items()) + ")")
+
+
+def _build_mujoco(ctx: StageContext) -> Built:
+    opt = ctx.opt
+    run = _simulate(ctx.vehicle, ctx.controller, ctx.q0, q0_chained=ctx.q0_chained, overrides=ctx.overrides,
+                    friction=ctx.friction, backend="mujoco", t_final=opt.t_final, dt=opt.dt,
+                    record_states=ctx.record_states, **ctx.options)
+    ctx.runs[PHYSICS] = run
+    r = run.run(0)
+    applied = np.stack([r.extra[f"{name}_applied"] for name in ctx.model.input_names], axis=1)
+    return Built(r, run.record()["config"], u=applied)
+
+
+STAGES: tuple[StageBuilder, ...] = (
+    StageBuilder("ideal_fine", "continuous / fine ideal",
+                 "the continuous-time ideal loop, or for a discontinuous law the sampled loop at dt/10",
+                 _build_ideal_fine),
+    StageBuilder(REFERENCE, "ideal sampled at dt (reference)",
+                 "the sampled-data ideal loop at dt: the ideal reference", _build_ideal),
+    StageBuilder("servo_limits", "+ servo limits",
+                 "the ideal reference with the plant driven by the servo layer's applied command (its limits "
+                 "in kinematic terms)", _build_servo_limits),
+    StageBuilder("actuator_lag", "+ fitted actuator lag",
+                 "the servo-limited ideal loop with each input through a first-order lag fitted to the servo's "
+                 "MuJoCo step response", _build_actuator_lag),
+    StageBuilder(PHYSICS, "MuJoCo physics",
+                 "the MuJoCo closed loop through the servo layer (nh_mujoco.physics.runner)", _build_mujoco),
+)
+"""The error budget, in order: each stage adds one effect to the one before it."""
+STAGE_KEYS = tuple(b.key for b in STAGES)
+
+
+@dataclasses.dataclass
 class Comparison:
-    """The five runs of one law from one initial state, their deviations and the error budget."""
+    """The five runs of one law from one initial state, their deviations and the error budget;
+    ``stages`` keyed by :data:`STAGE_KEYS`."""
 
     config: dict[str, Any]
     stages: dict[str, Stage]
@@ -115,7 +333,7 @@ class Comparison:
     states: Any = None     # physics.RecordedStates of the MuJoCo run (compare(record_states=...))
 
     @property
-    def model(self):
+    def model(self) -> Model:
         return get_model(self.config["vehicle"])
 
     def record(self) -> dict[str, Any]:
@@ -129,7 +347,7 @@ class Comparison:
         """The budget as a Markdown table (position deviations in m)."""
         return budget_markdown(self.budget)
 
-    def save(self, out, *, force: bool = False) -> Path:
+    def save(self, out: Path | str, *, force: bool = False) -> Path:
         """Write ``comparison.json``, both trajectories, the PNGs, ``states.npz`` (when recorded) and
         ``report.md`` to directory ``out`` (atomically, as ``Run.save``)."""
         from nh_mujoco.comparison import plots, report
@@ -137,8 +355,8 @@ class Comparison:
         try:
             text = json.dumps(results.to_jsonable(self.record()), indent=2, allow_nan=False)
             (tmp / "comparison.json").write_text(text + "\n")
-            results.write_trajectory_csv(tmp / "trajectory_ideal.csv", self.stages["b"].result)
-            results.write_trajectory_csv(tmp / "trajectory_physics.csv", self.stages["e"].result)
+            results.write_trajectory_csv(tmp / "trajectory_ideal.csv", self.stages[REFERENCE].result)
+            results.write_trajectory_csv(tmp / "trajectory_physics.csv", self.stages[PHYSICS].result)
             plots.plot_overlay(self, tmp / "overlay.png")
             plots.plot_states(self, tmp / "states.png")
             plots.plot_lag_fit(self.lag, tmp / "lag_fit.png")
@@ -152,33 +370,50 @@ class Comparison:
 
 
 def budget_markdown(budget: list[dict[str, Any]]) -> str:
-    """Budget rows (``Comparison.budget`` or comparison.json's ``budget``) as a Markdown table."""
-    def cell(dev, key, fmt=".3g"):
+    """Budget rows (``Comparison.budget`` or comparison.json's ``budget``, format 2) as a Markdown table."""
+    def cell(dev: dict[str, Any] | None, key: str, fmt: str = ".3g") -> str:
         return "—" if dev is None or dev.get(key) is None else format(dev[key], fmt)
 
-    lines = ["| stage | status | final ‖q−q*‖ | max position dev. vs previous [m] | max state dev. vs previous "
-             "| max position dev. vs (a) [m] | compared until [s] |",
-             "|---|---|---|---|---|---|---|"]
+    lines = ["| stage | run | status | final ‖q−q*‖ | max position dev. vs previous [m] | max state dev. vs previous "
+             "| max position dev. vs ideal_fine [m] | compared until [s] |",
+             "|---|---|---|---|---|---|---|---|"]
     for row in budget:
-        prev, first = row["vs_previous"], row["vs_a"]
+        prev, first = row["vs_previous"], row[VS_FIRST]
         err = row["final_error_norm"]
-        lines.append(f"| {row['label']} | {row['status']} | {'—' if err is None else format(err, '.3g')} | "
+        lines.append(f"| {row['key']} | {row['label']} | {row['status']} | {'—' if err is None else format(err, '.3g')} | "
                      f"{cell(prev, 'max_position_deviation')} | {cell(prev, 'max_state_deviation')} | "
                      f"{cell(first, 'max_position_deviation')} | {cell(prev, 'compared_until', '.4g')} |")
     return "\n".join(lines)
 
 
-def _on_grid(r: RunResult, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
-    """Rows of ``r`` at ``t = k dt`` (its own grid is ``dt / step``); ``(t, q, u, step)``."""
-    dt_r = float(r.t[1] - r.t[0]) if len(r.t) > 1 else dt
-    step = max(int(round(dt / dt_r)), 1)
-    return r.t[::step], r.q[::step], r.u[::step], step
-
-
-def _stage(key, name, label, description, r: RunResult, dt: float, n: int, config, u=None, extra=None) -> Stage:
-    t, q, u_grid, step = _on_grid(r, dt)
-    u_grid = u_grid if u is None else u[::step]
-    return Stage(key, name, label, description, r, t, q[:, :n], u_grid, config, extra or {})
+def _context(vehicle: str, controller: str, q0: Any, q0_chained: Any, overrides: Mapping[str, Any] | None,
+             friction: float | None, t_final: float, dt: float, lag_tau: Mapping[str, float] | None,
+             record_states: float | None, options: dict[str, Any]) -> StageContext:
+    """The shared context of the stage builders; checks every input before any MuJoCo run (compare)."""
+    model = get_model(vehicle)
+    controller_class(controller, vehicle)
+    if vehicle not in LAYOUTS:
+        raise errors.BadParameterError(f"compare needs a vehicle with a MuJoCo model ({', '.join(sorted(LAYOUTS))}); "
+                                       f"{vehicle!r} is a kinematic plant only")
+    SimOptions.from_kwargs(exclude=("t_final", "dt", "mode"), **options,
+                           kind="comparison option (SimOptions field; mode is set per stage)")
+    for label, val in (("q0", q0), ("q0_chained", q0_chained)):
+        if val is not None and np.ndim(val) > 1 and np.shape(val)[0] != 1:
+            raise errors.BadShapeError(f"compare takes one initial state; {label} has shape {np.shape(val)}")
+    overrides = dict(overrides or {})
+    groups, phy, servo_limits = _resolve(controller, vehicle, overrides, friction)
+    opt = SimOptions(t_final=t_final, dt=dt, **options)
+    opt.validate()
+    steps_per_period(opt.dt, phy.timestep)
+    if lag_tau is not None:
+        lagged_model(model, lag_tau)   # validates the names and values before anything runs
+    # the reference first: it converts q0 / q0_chained and checks them (shape, finiteness, singular sets)
+    reference = _simulate(vehicle, controller, q0, q0_chained=q0_chained, t_final=t_final, dt=dt,
+                          gains=groups["gains"], model_params=groups["model"], **options)
+    # smoothness is a property of the configured law (e.g. aicardi with a goal tolerance is not smooth)
+    smooth = make_controller(controller, vehicle, gains=groups["gains"], model_params=groups["model"]).smooth
+    return StageContext(vehicle, controller, model, q0, q0_chained, overrides, friction, groups, phy, servo_limits,
+                        opt, dict(options), lag_tau, record_states, smooth, reference)
 
 
 def compare(vehicle: str, controller: str, q0: Any = None, *, q0_chained: Any = None,
@@ -191,128 +426,58 @@ def compare(vehicle: str, controller: str, q0: Any = None, *, q0_chained: Any = 
     ``overrides``: ``name=value`` pairs as ``nh-mujoco run --backend mujoco --set`` (gains, model
     parameters, servo limits, MJCF and physics parameters; each stage uses those that apply to it);
     ``friction``: ground mu of the MuJoCo run; ``t_final``, ``dt``: horizon and control period [s]
-    (``dt`` an integer multiple of the physics timestep); ``lag_tau``: {input: tau [s]} for stage (d)
-    instead of the fitted lag; ``record_states``: record the MuJoCo run's full state at this rate [Hz]
-    or faster (``Comparison.states``, saved as ``states.npz`` for videos); further keyword arguments are :class:`~nh_mujoco.ideal.SimOptions`
-    fields (``substeps``, ``tol``, ...) for every stage (``mode`` is set per stage).
+    (``dt`` an integer multiple of the physics timestep); ``lag_tau``: {input: tau [s]} for stage
+    ``actuator_lag`` instead of the fitted lag; ``record_states``: record the MuJoCo run's full state at
+    this rate [Hz] or faster (``Comparison.states``, saved as ``states.npz`` for videos); further keyword
+    arguments are :class:`~nh_mujoco.ideal.SimOptions` fields (``substeps``, ``tol``, ...) for every stage
+    (``mode`` is set per stage).
 
     Raises typed errors (subclasses of ``ValueError``) for bad input before any MuJoCo run: unknown
     vehicle, law, parameter or option names, a plant without a MuJoCo model, friction < 0, a batch q0,
     a dt the physics cannot step; a q0 of the wrong shape, not finite or in a singular set (checked by
-    the first, ideal, run).
+    the first, ideal reference, run).
     """
-    model = get_model(vehicle)
-    cls = controller_class(controller, vehicle)
-    if vehicle not in LAYOUTS:
-        raise errors.BadParameterError(f"compare needs a vehicle with a MuJoCo model ({', '.join(sorted(LAYOUTS))}); "
-                                       f"{vehicle!r} is a kinematic plant only")
-    SimOptions.from_kwargs(exclude=("t_final", "dt", "mode"), **options,
-                           kind="comparison option (SimOptions field; mode is set per stage)")
-    for label, val in (("q0", q0), ("q0_chained", q0_chained)):
-        if val is not None and np.ndim(val) > 1 and np.shape(val)[0] != 1:
-            raise errors.BadShapeError(f"compare takes one initial state; {label} has shape {np.shape(val)}")
-    overrides = dict(overrides or {})
-    groups = api.split_overrides(controller, vehicle, overrides, backend="mujoco")
-    phy = api.physics_options(vehicle, groups, friction=friction)
-    opt = SimOptions(t_final=t_final, dt=dt, **options)
-    opt.validate()
-    steps_per_period(opt.dt, phy.timestep)
-    if lag_tau is not None:
-        lagged_model(model, lag_tau)   # validates the names and values before anything runs
-    ideal_kw = dict(gains=groups["gains"], model_params=groups["model"], **options)
-
-    # (b) first: it converts q0 / q0_chained and checks them (shape, finiteness, singular sets)
-    run_b = api.simulate(vehicle, controller, q0, q0_chained=q0_chained, t_final=t_final, dt=dt, **ideal_kw)
-    q0_phys = run_b.result.q[0, 0].copy()
-    run_e = api.simulate(vehicle, controller, q0, q0_chained=q0_chained, overrides=overrides, friction=friction,
-                         backend="mujoco", t_final=t_final, dt=dt, record_states=record_states, **options)
-    # smoothness is a property of the configured law (e.g. aicardi with a goal tolerance is not smooth)
-    smooth = make_controller(controller, vehicle, gains=groups["gains"], model_params=groups["model"]).smooth
-    if smooth:
-        run_a = api.simulate(vehicle, controller, q0_phys, t_final=t_final, dt=dt, mode="continuous", **ideal_kw)
-        a_label = "(a) continuous-time ideal"
-        a_desc = ("plant and law integrated together in continuous time (solve_ivp DOP853, rtol 1e-10), "
-                  "sampled at t = k dt")
-    else:
-        run_a = api.simulate(vehicle, controller, q0_phys, t_final=t_final, dt=dt / FINE_FACTOR, **ideal_kw)
-        a_label = f"(a) ideal sampled at dt/{FINE_FACTOR}"
-        a_desc = (f"the law is discontinuous ({controller} has smooth = False), so it has no classical "
-                  f"continuous-time solution: the sampled-data ideal loop at dt/{FINE_FACTOR} = "
-                  f"{dt / FINE_FACTOR:g} s stands in for the continuous loop")
-
-    law_c = make_controller(controller, vehicle, gains=groups["gains"], model_params=groups["model"])
-    plant = servo_plant(build_model(vehicle, phy, law_c.model_params))
-    adapter_c = ServoAdapter(law_c, make_servo(plant, phy.servo))
-    res_c = simulate_ideal(adapter_c, q0_phys, options=opt)
-    r_c = res_c.run(0)
-    periods = max(int(res_c.stop_index[0]), 1)
-    sat_c = {k: int(v[0]) / periods for k, v in adapter_c.servo.counts.items()}
-
-    lag = fit_lag(vehicle, law_c.model_params, phy, dt)   # cached; recorded even when lag_tau is given
-    taus = lag.tau if lag_tau is None else dict(lag_tau)
-    lmodel = lagged_model(model, taus)
-    law_d = make_controller(controller, vehicle, gains=groups["gains"], model_params=groups["model"])
-    adapter_d = ServoAdapter(law_d, make_servo(plant, phy.servo), model=lmodel)
-    sub_d = lag_substeps(lmodel.taus, dt, opt.substeps)
-    opt_d = dataclasses.replace(opt, substeps=sub_d)
-    q0_d = np.concatenate([q0_phys, np.zeros(lmodel.n - model.n)])
-    r_d = simulate_ideal(adapter_d, q0_d, options=opt_d).run(0)
-
-    n = model.n
-    r_e = run_e.run(0)
-    applied_e = np.stack([r_e.extra[f"{name}_applied"] for name in model.input_names], axis=1)
-    servo_rec = {"servo_limits": api.to_record(phy.servo), "servo_plant": dataclasses.asdict(plant)}
-    stages = {
-        "a": _stage("a", "continuous" if smooth else f"sampled_dt/{FINE_FACTOR}", a_label, a_desc,
-                    run_a.run(0), dt, n, run_a.record()["config"]),
-        "b": _stage("b", "sampled", "(b) ideal sampled at dt (reference)",
-                    f"the sampled-data ideal loop at dt = {dt:g} s (zero-order hold, RK4 substeps): the ideal reference",
-                    run_b.run(0), dt, n, run_b.record()["config"]),
-        "c": _stage("c", "servo_limits", "(c) + servo limits",
-                    "(b) with the plant driven by the servo layer's applied command (its limits in kinematic terms)",
-                    r_c, dt, n, {"options": dataclasses.asdict(opt), **servo_rec},
-                    extra={"servo_limited_fraction": sat_c}),
-        "d": _stage("d", "lag", "(d) + fitted actuator lag",
-                    "(c) with each input through a first-order lag tau fitted to the servo's MuJoCo step response "
-                    f"(tau = {', '.join(f'{k} {v * 1e3:.3g} ms' for k, v in taus.items())})",
-                    r_d, dt, n, {"options": dataclasses.asdict(opt_d), "lag_tau": taus,
-                                 "lag_tau_source": "fitted" if lag_tau is None else "given", **servo_rec}),
-        "e": _stage("e", "mujoco", "(e) MuJoCo physics",
-                    "the MuJoCo closed loop through the servo layer (nh_mujoco.physics.runner)",
-                    r_e, dt, n, run_e.record()["config"], u=applied_e),
-    }
+    ctx = _context(vehicle, controller, q0, q0_chained, overrides, friction, t_final, dt, lag_tau, record_states,
+                   options)
+    for builder in STAGES:
+        ctx.stages[builder.key] = builder(ctx)
+    stages, model = ctx.stages, ctx.model
     heading = model.state_names[2]
+    first = stages[STAGE_KEYS[0]]
     budget = []
-    for i, key in enumerate(STAGE_KEYS):
-        s = stages[key]
+    prev: Stage | None = None
+    for s in stages.values():
         row = s.summary()
-        row["vs_previous"] = None if i == 0 else deviation(s, stages[STAGE_KEYS[i - 1]], heading, model)
-        row["vs_a"] = None if i == 0 else deviation(s, stages["a"], heading, model)
+        row["vs_previous"] = None if prev is None else deviation(s, prev, heading, model)
+        row[VS_FIRST] = None if prev is None else deviation(s, first, heading, model)
         budget.append(row)
+        prev = s
 
-    pm = r_e.metrics
+    assert ctx.lag is not None
+    phys = stages[PHYSICS]
+    pm = phys.result.metrics
     slip_max, slip_rms = pm["max_slip_speed"], pm["rms_slip_speed"]
     metrics = {
-        "physics_vs_ideal": deviation(stages["e"], stages["b"], heading, model),
+        "physics_vs_ideal": deviation(phys, stages[REFERENCE], heading, model),
         "heading_state": heading,
-        "status": {k: s.result.status for k, s in stages.items()},
-        "final_error_norm": {k: s.result.metrics["final_error_norm"] for k, s in stages.items()},
-        "settling_time": {k: s.result.metrics["settling_time"] for k, s in stages.items()},
-        "t_stop": {k: s.result.t_stop for k, s in stages.items()},
+        "status": StageKeyed({k: s.result.status for k, s in stages.items()}),
+        "final_error_norm": StageKeyed({k: s.result.metrics["final_error_norm"] for k, s in stages.items()}),
+        "settling_time": StageKeyed({k: s.result.metrics["settling_time"] for k, s in stages.items()}),
+        "t_stop": StageKeyed({k: s.result.t_stop for k, s in stages.items()}),
         "saturation_fraction": pm["saturation_fraction"],
-        "servo_limited_fraction_ideal": sat_c,
+        "servo_limited_fraction_ideal": stages["servo_limits"].extra_metrics["servo_limited_fraction"],
         "slip": {"max": slip_max, "rms": slip_rms, "max_over_wheels": max(slip_max.values()),
                  "rms_max_over_wheels": max(slip_rms.values())},
         "max_normal_force_over_weight": pm["max_normal_force_over_weight"],
-        "lag_tau": taus,
+        "lag_tau": stages["actuator_lag"].config["lag_tau"],
     }
     config = {
-        "vehicle": vehicle, "controller": controller, "controller_title": cls.title,
-        "q0": q0_phys.tolist(),
+        "vehicle": vehicle, "controller": controller, "controller_title": controller_class(controller, vehicle).title,
+        "q0": ctx.q0_phys.tolist(),
         "q0_chained": None if q0_chained is None else np.asarray(q0_chained, dtype=float).tolist(),
-        "t_final": t_final, "dt": dt, "options": dict(options), "overrides": overrides,
-        "friction": friction, "smooth_law": smooth,
-        "stage_a": "continuous" if smooth else f"sampled at dt/{FINE_FACTOR}",
-        "runs": {"ideal": run_b.record(), "physics": run_e.record()},
+        "t_final": t_final, "dt": dt, "options": dict(options), "overrides": ctx.overrides,
+        "friction": friction, "smooth_law": ctx.smooth,
+        "ideal_fine": "continuous" if ctx.smooth else f"sampled at dt/{FINE_FACTOR}",
+        "runs": {"ideal": ctx.runs[REFERENCE].record(), "physics": ctx.runs[PHYSICS].record()},
     }
-    return Comparison(config, stages, budget, metrics, lag, run_e.states(0))
+    return Comparison(config, stages, budget, metrics, ctx.lag, ctx.runs[PHYSICS].states(0))

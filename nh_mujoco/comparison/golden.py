@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from nh_mujoco.comparison.fileformat import VS_FIRST
 from nh_mujoco.thesis_cases import ICS
 
 DT = 0.01
@@ -79,7 +80,7 @@ def flatten(c) -> dict[str, Any]:
             continue
         for dev in DEVIATIONS:
             out[f"budget.{row['key']}.vs_previous.{dev}"] = row["vs_previous"][dev]
-        out[f"budget.{row['key']}.vs_a.max_position_deviation"] = row["vs_a"]["max_position_deviation"]
+        out[f"budget.{row['key']}.{VS_FIRST}.max_position_deviation"] = row[VS_FIRST]["max_position_deviation"]
     for key, val in m["physics_vs_ideal"].items():
         out[f"physics_vs_ideal.{key}"] = val
     for limit, val in m["saturation_fraction"].items():
@@ -107,9 +108,10 @@ def flatten(c) -> dict[str, Any]:
 #    limit 2.0 -> 1.96 m/s^2 moves 3); a different BLAS/libm or CPU, whose last-bit differences a
 #    converging loop damps, is meant to move them less.
 #  - abs floors, for values near 0 where a relative test means nothing:
-#    ideal-only stages (a)-(d) lengths/angles 1e-9 (m, rad): their float noise (RK4 at h = dt/4, solve_ivp
-#      at rtol 1e-10, libm last bits) is < 1e-11 here, and a converged final error of ~1e-6 m stays pinned;
-#    anything with the physics run (e) 1e-4 (m, rad): contact creep (~1e-5 m/s) and the settled initial
+#    ideal-only stages (ideal_fine .. actuator_lag) lengths/angles 1e-9 (m, rad): their float noise (RK4 at
+#      h = dt/4, solve_ivp at rtol 1e-10, libm last bits) is < 1e-11 here, and a converged final error of
+#      ~1e-6 m stays pinned;
+#    anything with the physics run (mujoco) 1e-4 (m, rad): contact creep (~1e-5 m/s) and the settled initial
 #      state (within 2e-4 of q0) are this size;
 #    times 2 dt = 0.02 s: settling and stop times live on the control grid, one sample either side;
 #    saturation fractions 0.002: three control periods in 1500;
@@ -131,7 +133,8 @@ def tolerance(name: str) -> dict[str, float] | None:
         return {"rel": REL, "abs": 0.01}
     if name.startswith("lag_tau."):
         return {"rel": REL, "abs": 1e-5}
-    physical = name.startswith("physics_vs_ideal.") or name.endswith(".e") or name.startswith("budget.e.")
+    physical = (name.startswith("physics_vs_ideal.") or name.endswith(".mujoco")
+                or name.startswith("budget.mujoco."))
     return {"rel": REL, "abs": 1e-4 if physical else 1e-9}
 
 

@@ -3,8 +3,8 @@
 The test (:func:`step_schedule`): the vehicle starts at rest at the origin on flat ground and is
 driven open loop through the servo layer of the comparison (same limits, friction, MJCF parameters,
 timestep; no noise, no latency; the model's nominal ground friction, so that slip at low friction stays
-in stage (e) instead of being absorbed into the lag): a speed step ``v = 0.5 m/s`` at t = 0.1 s, held; then, one input at a
-time, a rate pulse pair on each remaining input (``+a`` for 0.6 s, ``-a`` for 0.6 s, then 0: the
+in stage ``mujoco`` instead of being absorbed into the lag): a speed step ``v = 0.5 m/s`` at t = 0.1 s,
+held; then, one input at a time, a rate pulse pair on each remaining input (``+a`` for 0.6 s, ``-a`` for 0.6 s, then 0: the
 steering angle goes to ``0.6 a`` and back; the unicycle's yaw rate ``+-1 rad/s``, the steering rates
 ``+-0.5 rad/s``).
 

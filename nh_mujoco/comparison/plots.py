@@ -3,57 +3,68 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from nh_mujoco.plotting import axis_label, plt
+from nh_mujoco.plotting import axis_label, plt  # type: ignore[attr-defined]  # plt: matplotlib.pyplot, Agg
+
+if TYPE_CHECKING:
+    from nh_mujoco.comparison.compare import Comparison
+    from nh_mujoco.comparison.lag import LagFit
 
 # one colour per stage, the ideal reference and the physics run drawn heavier
-STYLE = {"a": dict(color="0.55", lw=1.0, ls=":"), "b": dict(color="tab:blue", lw=2.0),
-         "c": dict(color="tab:green", lw=1.2, ls="--"), "d": dict(color="tab:purple", lw=1.2, ls="-."),
-         "e": dict(color="tab:red", lw=2.0)}
+STYLE: dict[str, dict[str, Any]] = {
+    "ideal_fine": dict(color="0.55", lw=1.0, ls=":"),
+    "ideal": dict(color="tab:blue", lw=2.0),
+    "servo_limits": dict(color="tab:green", lw=1.2, ls="--"),
+    "actuator_lag": dict(color="tab:purple", lw=1.2, ls="-."),
+    "mujoco": dict(color="tab:red", lw=2.0),
+}
 FLOOR = 1e-12
 """Deviations are drawn on a log axis; exact zeros (stages that are bit-identical) at this floor [m]."""
 
 
-def _title(c) -> str:
+def _title(c: Comparison) -> str:
     cfg = c.config
     return f"{cfg['controller']} on {cfg['vehicle']}, q0 = {np.round(cfg['q0'], 3).tolist()}"
 
 
-def plot_overlay(c, path: Path) -> None:
-    """x-y paths of all stages; position deviation of each stage from (a) and of physics from the ideal
-    reference (b); heading deviation from (b)."""
+def plot_overlay(c: Comparison, path: Path) -> None:
+    """x-y paths of all stages; position deviation of each stage from ``ideal_fine`` and of physics from
+    the ideal reference; heading deviation from the ideal reference."""
     from nh_mujoco.comparison.compare import deviation_series
     m, heading = c.model, c.metrics["heading_state"]
     fig, (ax_p, ax_d, ax_h) = plt.subplots(1, 3, figsize=(17, 5), constrained_layout=True)
     for key, s in c.stages.items():
         ax_p.plot(m.get(s.q, "x"), m.get(s.q, "y"), label=s.label, **STYLE[key])
-    q0 = c.stages["b"].q[0]
+    q0 = c.stages["ideal"].q[0]
     ax_p.plot(m.get(q0, "x"), m.get(q0, "y"), "ko", ms=5, label="start")
     ax_p.plot(0.0, 0.0, "k*", ms=10, label="goal")
     ax_p.set(xlabel=axis_label("x"), ylabel=axis_label("y"), title="reference-point paths: ideal stages vs physics")
     ax_p.set_aspect("equal", adjustable="datalim")
     ax_p.legend(fontsize=7)
-    for key in ("b", "c", "d", "e"):
-        t, dp, _ = deviation_series(c.stages[key], c.stages["a"], heading, m)
-        ax_d.semilogy(t, np.maximum(dp, FLOOR), label=f"{c.stages[key].label} vs (a)", **STYLE[key])
-    t, dp, _ = deviation_series(c.stages["e"], c.stages["b"], heading, m)
-    ax_d.semilogy(t, np.maximum(dp, FLOOR), color="k", lw=1.0, label="physics (e) vs ideal reference (b)")
+    first = c.stages["ideal_fine"]
+    for key in ("ideal", "servo_limits", "actuator_lag", "mujoco"):
+        t, dp, _ = deviation_series(c.stages[key], first, heading, m)
+        ax_d.semilogy(t, np.maximum(dp, FLOOR), label=f"{c.stages[key].label} vs {first.label}", **STYLE[key])
+    t, dp, _ = deviation_series(c.stages["mujoco"], c.stages["ideal"], heading, m)
+    ax_d.semilogy(t, np.maximum(dp, FLOOR), color="k", lw=1.0, label="MuJoCo vs ideal reference")
     ax_d.set(xlabel="t [s]", ylabel="position deviation [m] (log)", title="position deviation vs time")
     ax_d.legend(fontsize=7)
-    for key in ("c", "d", "e"):
-        t, _, dh = deviation_series(c.stages[key], c.stages["b"], heading, m)
-        ax_h.plot(t, dh, label=f"{c.stages[key].label} vs ideal (b)", **STYLE[key])
+    for key in ("servo_limits", "actuator_lag", "mujoco"):
+        t, _, dh = deviation_series(c.stages[key], c.stages["ideal"], heading, m)
+        ax_h.plot(t, dh, label=f"{c.stages[key].label} vs ideal reference", **STYLE[key])
     ax_h.set(xlabel="t [s]", ylabel=f"{heading} deviation [rad] (wrapped)", title="heading deviation from the ideal reference")
     ax_h.legend(fontsize=7)
-    fig.suptitle(f"{_title(c)}: budget overlay (stage (a) = {c.config['stage_a']})", fontsize=10)
+    fig.suptitle(f"{_title(c)}: budget overlay (ideal_fine = {c.config['ideal_fine']})", fontsize=10)
     fig.savefig(path, dpi=100)
     plt.close(fig)
 
 
-def plot_states(c, path: Path) -> None:
-    """Each state and input against time: ideal reference (b) vs physics (e), stages (c) and (d) thin."""
+def plot_states(c: Comparison, path: Path) -> None:
+    """Each state and input against time: ideal reference vs MuJoCo, stages ``servo_limits`` and
+    ``actuator_lag`` thin."""
     m = c.model
     names = list(m.state_names) + list(m.input_names)
     cols = 3
@@ -61,11 +72,11 @@ def plot_states(c, path: Path) -> None:
     fig, axes = plt.subplots(rows, cols, figsize=(15, 3.3 * rows), constrained_layout=True, squeeze=False)
     for ax, name in zip(axes.flat, names, strict=False):
         is_state = name in m.state_names
-        for key in ("b", "c", "d", "e"):
+        for key in ("ideal", "servo_limits", "actuator_lag", "mujoco"):
             s = c.stages[key]
             y = m.get(s.q, name) if is_state else s.u[:, m.input_index(name)]
-            label = {"b": "ideal (b)", "c": "(c) + servo limits", "d": "(d) + lag",
-                     "e": "physics (e)" + ("" if is_state else ", applied")}[key]
+            label = {"ideal": "ideal reference", "servo_limits": "+ servo limits", "actuator_lag": "+ actuator lag",
+                     "mujoco": "MuJoCo" + ("" if is_state else ", applied")}[key]
             if is_state:
                 ax.plot(s.t, y, label=label, **STYLE[key])
             else:
@@ -74,11 +85,11 @@ def plot_states(c, path: Path) -> None:
             # the law's own command can be orders of magnitude beyond what the servo applies (it is
             # limited): the axes keep the applied commands' range and the command is drawn clipped to it
             lo, hi = ax.get_ylim()
-            e = c.stages["e"]
+            e = c.stages["mujoco"]
             cmd = e.result.u[:len(e.t), m.input_index(name)]
             beyond = bool(np.any((cmd < lo) | (cmd > hi)))
             ax.step(e.t, cmd, where="post", color="tab:orange", lw=0.8,
-                    label="physics (e), commanded by the law" + (" (beyond the axes: clipped)" if beyond else ""))
+                    label="MuJoCo, commanded by the law" + (" (beyond the axes: clipped)" if beyond else ""))
             ax.set_ylim(lo, hi)
         ax.set(xlabel="t [s]", ylabel=axis_label(name), title=("state " if is_state else "input ") + name)
         ax.legend(fontsize=7)
@@ -89,7 +100,7 @@ def plot_states(c, path: Path) -> None:
     plt.close(fig)
 
 
-def plot_lag_fit(lag, path: Path) -> None:
+def plot_lag_fit(lag: LagFit, path: Path) -> None:
     """Per input: the servo's applied command, the MuJoCo response and the fitted first-order lag."""
     fits = list(lag.inputs.values())
     fig, axes = plt.subplots(1, len(fits), figsize=(5 * len(fits), 4), constrained_layout=True, squeeze=False)

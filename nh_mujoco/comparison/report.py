@@ -11,10 +11,11 @@ import json
 from pathlib import Path
 from typing import Any
 
-from nh_mujoco import errors
+from nh_mujoco.comparison.fileformat import read_comparison
 
-STAGE_NAMES = {"a": "(a) continuous / fine ideal", "b": "(b) ideal reference", "c": "(c) + servo limits",
-               "d": "(d) + actuator lag", "e": "(e) MuJoCo"}
+STAGE_NAMES = {"ideal_fine": "continuous / fine ideal", "ideal": "ideal reference", "servo_limits": "+ servo limits",
+               "actuator_lag": "+ actuator lag", "mujoco": "MuJoCo"}
+"""Short names of the stages for the verdict table."""
 FIGURES = (("overlay.png", "Reference-point paths of every stage, and the deviations against time"),
            ("states.png", "Each state and input against time: ideal reference vs MuJoCo"),
            ("lag_fit.png", "The servo layer's MuJoCo step response and the first-order lag fitted to it"))
@@ -31,13 +32,10 @@ def _fmt(x: Any, fmt: str = ".4g") -> str:
 def write_report(directory: Path | str, name: str | None = None) -> Path:
     """Write ``directory/report.md`` from the directory's comparison.json and files; ``name``: the
     directory as the report names it (default: ``directory``; the final path when written in a
-    temporary directory)."""
+    temporary directory).  Reads comparison.json of format 1 (stages lettered a .. e) and 2."""
     from nh_mujoco.comparison.compare import budget_markdown
     d = Path(directory)
-    try:
-        rec = json.loads((d / "comparison.json").read_text())
-    except (OSError, ValueError) as exc:
-        raise errors.OutputError(f"{str(d)!r} holds no readable comparison.json: {exc}") from None
+    rec = read_comparison(d / "comparison.json")
     cfg, m = rec["config"], rec["metrics"]
     dev = m["physics_vs_ideal"]
     title = cfg.get("controller_title") or cfg["controller"]
@@ -49,7 +47,7 @@ def write_report(directory: Path | str, name: str | None = None) -> Path:
              + (f"; overrides {cfg['overrides']}" if cfg.get("overrides") else "") + ".", "",
              "## Verdict", "",
              "| run | status | final ‖q−q*‖ | settling time [s] | stopped at [s] |", "|---|---|---|---|---|"]
-    for key in ("b", "e"):
+    for key in ("ideal", "mujoco"):
         lines.append(f"| {STAGE_NAMES[key]} | {m['status'][key]} | {_fmt(m['final_error_norm'][key], '.3g')} | "
                      f"{_fmt(m['settling_time'][key])} | {_fmt(m['t_stop'][key])} |")
     lines += ["", f"MuJoCo vs ideal reference, reference point: max position deviation "
@@ -69,7 +67,7 @@ def write_report(directory: Path | str, name: str | None = None) -> Path:
               "Each stage adds one effect to the one before it; deviations of the reference point in metres.", "",
               budget_markdown(rec["budget"]), ""]
     for row in rec["budget"]:
-        lines.append(f"- **{row['label']}**: {row.get('description', '')}")
+        lines.append(f"- **{row['key']}** — {row['label']}: {row.get('description', '')}")
     lines += ["", "## Figures", ""]
     for name, caption in FIGURES:
         if (d / name).is_file():

@@ -1,13 +1,13 @@
 """The intermediate ideal plants of the error budget: the servo layer's limits and a fitted actuator lag.
 
-Stage (c) of :func:`nh_mujoco.comparison.compare` is the ideal kinematic plant driven by the servo
+Stage ``servo_limits`` of :func:`nh_mujoco.comparison.compare` is the ideal kinematic plant driven by the servo
 layer's *applied* command: :class:`ServoAdapter` wraps the law and the servo of the MuJoCo run
 (``nh_mujoco.servo``, on the :class:`~nh_mujoco.servo.ServoPlant` measured from the compiled model),
 so every limit the servo applies in kinematic terms (speed, acceleration, yaw rate and acceleration,
 steering and tiller range and rate, the wheel-speed scaling that keeps the path curvature, the command
 timeout) acts exactly as in the physics run, and nothing else does.
 
-Stage (d) adds a first-order lag per input, ``z' = (u_applied - z) / tau`` with the plant driven by
+Stage ``actuator_lag`` adds a first-order lag per input, ``z' = (u_applied - z) / tau`` with the plant driven by
 ``z`` (:func:`lagged_model`: an augmented :class:`~nh_mujoco.kinematics.Model` whose extra states are
 the lagged inputs, starting at rest, as the physics run does).
 """
@@ -26,7 +26,8 @@ from nh_mujoco.kinematics import Model
 from nh_mujoco.servo import Servo
 
 # Limits that act on the ctrl vector only (after the kinematic command is formed): they do not change
-# ``Servo.applied``, so they do not make stage (c) differ from stage (b); they act in stage (e).
+# ``Servo.applied``, so they do not make stage servo_limits differ from the ideal reference; they act in
+# stage mujoco.
 ACTUATOR_ONLY_LIMITS = ("ctrlrange",)
 
 
@@ -35,11 +36,12 @@ class ServoAdapter(Controller):
 
     ``step(t, q)`` returns the servo's applied command (``Servo.applied``) for the law's command, the
     servo seeing the ideal state as its measurement and no wheel encoders (the wheel-speed integral
-    trim is a physical loop, stage (e)).  In a period where no limit acted the law's command is
+    trim is a physical loop, stage ``mujoco``).  In a period where no limit acted the law's command is
     returned unchanged: the servo rebuilds a steering rate as ``(end - start) / dt`` of its angle
     command, which equals the command only to rounding (~1e-16), and a limit that did not act must not
-    change the run (so stage (c) with limits that never act IS stage (b), bit for bit).  A non-finite
-    command is passed through, so the run stops as ``diverged`` as in the physics runner.
+    change the run (so stage ``servo_limits`` with limits that never act IS the ideal reference, bit
+    for bit).  A non-finite command is passed through, so the run stops as ``diverged`` as in the
+    physics runner.
 
     ``model``: the plant the adapter's rows are states of (default: the law's model); for the lagged
     plant of :func:`lagged_model` the law and the servo see its first ``law.model.n`` columns.

@@ -32,14 +32,16 @@ import mujoco
 import numpy as np
 
 from nh_mujoco import errors
+from nh_mujoco.comparison import fileformat
 from nh_mujoco.kinematics import get_model
 from nh_mujoco.physics.record import RecordedStates
 from nh_mujoco.physics.state import VehicleState
 from nh_mujoco.rendering import scene as sc
 from nh_mujoco.rendering.gl import make_renderer
 
-RUN_FORMAT = 1
-"""Output-directory format this version reads (``format`` in run.json / comparison.json)."""
+RUN_FORMAT = 2
+"""Output-directory format this version writes (``format`` in run.json / comparison.json); it reads
+:data:`~nh_mujoco.comparison.fileformat.READ_FORMATS` (format 1's comparison.json is mapped to 2)."""
 X264_PRESET = "veryfast"
 """x264 speed preset: encoding ~3x cheaper than the default "medium" for these simple scenes (files
 ~20 % larger); the encoder runs in its own process, beside the renderer."""
@@ -145,16 +147,14 @@ def n_frames(duration: float, fps: float, speed: float) -> int:
 # --- reading run directories --------------------------------------------------------------------
 
 
-def _read_json(path: Path, what: str) -> dict:
+def _read_json(path: Path, what: str) -> dict[str, Any]:
     try:
         rec = json.loads(path.read_text())
     except (OSError, ValueError) as exc:
         raise errors.OutputError(f"{str(path)!r} is not a readable {what}: {exc}") from None
-    fmt = rec.get("format")
-    if fmt != RUN_FORMAT:
-        raise errors.OutputError(
-            f"{str(path)!r} was written by another nh_mujoco version (format {fmt!r}; this version reads "
-            f"format {RUN_FORMAT}): re-run it with this version")
+    if not isinstance(rec, dict):
+        raise errors.OutputError(f"{str(path)!r} is not a readable {what}: not a JSON object")
+    fileformat.check_format(rec, path)
     return rec
 
 
@@ -184,13 +184,13 @@ def load_replay(run_dir: os.PathLike | str) -> Replay:
     if not d.is_dir():
         raise errors.OutputError(f"run directory {str(d)!r} does not exist")
     if (d / "comparison.json").is_file():
-        rec = _read_json(d / "comparison.json", "comparison record")
+        rec = fileformat.upgrade_comparison(_read_json(d / "comparison.json", "comparison record"))
         cfg = rec["config"]
         names = cfg["runs"]["ideal"]["config"]["state_names"]
         ideal = _read_csv(d / "trajectory_ideal.csv", names)
         physics = _read_csv(d / "trajectory_physics.csv", names)
-        status = {"ideal": rec["metrics"]["status"]["b"], "MuJoCo": rec["metrics"]["status"]["e"]}
-        t_stop = {"ideal": rec["metrics"]["t_stop"]["b"], "MuJoCo": rec["metrics"]["t_stop"]["e"]}
+        status = {"ideal": rec["metrics"]["status"]["ideal"], "MuJoCo": rec["metrics"]["status"]["mujoco"]}
+        t_stop = {"ideal": rec["metrics"]["t_stop"]["ideal"], "MuJoCo": rec["metrics"]["t_stop"]["mujoco"]}
         model_params = cfg["runs"]["ideal"]["config"]["model_params"]
         backend = "mujoco"
     elif (d / "run.json").is_file():

@@ -295,8 +295,8 @@ def _row(p: Mapping[str, Any], run: api.Run, i: int, ideal: RunResult, wall: flo
                 "ideal.final_window_max_error": _num(ideal.metrics["final_window_max_error"]),
                 "ideal.t_stop": float(ideal.t_stop)})
     heading = model.state_names[2]
-    st_e = Stage("e", "mujoco", "(e) MuJoCo physics", "", res, res.t, res.q, res.u, {})
-    st_b = Stage("b", "sampled", "(b) ideal sampled at dt (reference)", "", ideal, ideal.t, ideal.q, ideal.u, {})
+    st_e = Stage("mujoco", "mujoco", "MuJoCo physics", "", res, res.t, res.q, res.u, {})
+    st_b = Stage("ideal", "ideal", "ideal sampled at dt (reference)", "", ideal, ideal.t, ideal.q, ideal.u, {})
     row.update({k: float(v) for k, v in deviation(st_e, st_b, heading, model).items()})
     row["resolved_json"] = json.dumps(to_jsonable(_resolved(run, i)), sort_keys=True, allow_nan=False)
     row["wall_time_s"] = float(wall)
