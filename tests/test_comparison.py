@@ -224,6 +224,21 @@ def test_budget_stages_are_ordered_and_each_is_its_run(cmp_smooth, cmp_discontin
     assert cmp_discontinuous.budget[3]["vs_previous"]["max_position_deviation"] > 0
 
 
+def test_stage_names_and_the_letters_of_format_1(cmp_smooth):
+    from nh_mujoco.comparison import STAGES
+    from nh_mujoco.comparison.fileformat import LEGACY_STAGE_KEYS
+    assert STAGE_KEYS == ("ideal_fine", "ideal", "servo_limits", "actuator_lag", "mujoco")
+    assert list(LEGACY_STAGE_KEYS) == list("abcde") and tuple(LEGACY_STAGE_KEYS.values()) == STAGE_KEYS
+    assert [b.key for b in STAGES] == list(STAGE_KEYS) and all(b.label and b.description for b in STAGES)
+    assert all(not s.label.startswith("(") for s in cmp_smooth.stages.values())
+    # the per-stage metrics answer the old letters too (callers not yet moved), but hold the names only
+    status = cmp_smooth.metrics["status"]
+    assert status["b"] == status["ideal"] and status["e"] == status["mujoco"] and list(status) == list(STAGE_KEYS)
+    assert list(json.loads(json.dumps(status))) == list(STAGE_KEYS)
+    with pytest.raises(KeyError):
+        status["f"]
+
+
 def test_given_lag_tau_replaces_the_fit():
     c = compare("unicycle", "aicardi", q0=CASES["unicycle"][1], t_final=2.0, dt=0.01,
                 lag_tau={"v": 0.05, "omega": 0.05})

@@ -251,6 +251,65 @@ def test_unwritable_video_path(tmp_path, capsys, physics_dir):
     assert "exists" in capsys.readouterr().err
 
 
+def _as_format_1(rec: dict) -> dict:
+    """A format-2 comparison.json record written back as format 1 wrote it: stages lettered a..e."""
+    letter = {"ideal_fine": "a", "ideal": "b", "servo_limits": "c", "actuator_lag": "d", "mujoco": "e"}
+    old = json.loads(json.dumps(rec))
+    old["format"] = 1
+    for run in old["config"]["runs"].values():
+        run["format"] = 1
+    old["config"]["stage_a"] = old["config"].pop("ideal_fine")
+    for group in ("budget", "stages"):
+        for row in old[group]:
+            row["key"] = letter[row["key"]]
+            row["label"] = f"({row['key']}) {row['label']}"
+            if "vs_ideal_fine" in row:
+                row["vs_a"] = row.pop("vs_ideal_fine")
+    for entry in ("status", "final_error_norm", "settling_time", "t_stop"):
+        old["metrics"][entry] = {letter[k]: v for k, v in old["metrics"][entry].items()}
+    return old
+
+
+def test_format_1_comparison_directory_still_reads_and_renders(tmp_path):
+    """A comparison directory of format 1 (before the stages were named) is read, reported and
+    rendered as its format-2 twin; another format is refused with a message."""
+    import shutil
+
+    from nh_mujoco.comparison import compare, report
+    from nh_mujoco.comparison.fileformat import read_comparison
+    new = compare("car", "homogeneous_tv", q0_chained=[0.3, 0.4, 0.2, 0.5], t_final=1.0, dt=0.01,
+                  record_states=10.0).save(tmp_path / "new")
+    rec = json.loads((new / "comparison.json").read_text())
+    assert rec["format"] == api.RUN_FORMAT == 2
+    old = tmp_path / "old"
+    shutil.copytree(new, old)
+    text = json.dumps(_as_format_1(rec), indent=2)
+    assert '"b": "not_converged"' in text and '"vs_a"' in text and '"ideal_fine"' not in text
+    (old / "comparison.json").write_text(text)
+    # read: the same record, stage by stage (format 1 named the stages' runs differently)
+    up = read_comparison(old / "comparison.json")
+    assert up["format"] == 2 and up["metrics"] == rec["metrics"] and up["config"]["ideal_fine"] == "continuous"
+    drop = {"name"}
+    assert ([{k: v for k, v in row.items() if k not in drop} for row in up["budget"]]
+            == [{k: v for k, v in row.items() if k not in drop} for row in rec["budget"]])
+    a, b = load_replay(old), load_replay(new)
+    assert a.status == b.status == {"ideal": rec["metrics"]["status"]["ideal"],
+                                    "MuJoCo": rec["metrics"]["status"]["mujoco"]}
+    assert a.t_stop == b.t_stop and np.array_equal(a.physics.t, b.physics.t)
+    # report: identical to the format-2 directory's up to the configuration dump
+    pages = [report.write_report(d, name="cmp").read_text() for d in (old, new)]
+    assert pages[0].split("## Full configuration")[0] == pages[1].split("## Full configuration")[0]
+    assert "| mujoco | MuJoCo physics |" in pages[0] and "(e)" not in pages[0].split("## Full configuration")[0]
+    # render: the video of the old directory
+    assert cli.main(["render", str(old), *SMALL]) == 0
+    assert imageio_ffmpeg.count_frames_and_secs(str(old / "video.mp4"))[0] == n_frames(1.0, 10, 1.0)
+    # another format is refused, by every reader
+    (old / "comparison.json").write_text(json.dumps(rec | {"format": 3}))
+    for read in (load_replay, report.write_report, lambda d: read_comparison(d / "comparison.json")):
+        with pytest.raises(errors.OutputError, match="format 3; this version reads format 1 and 2"):
+            read(old)
+
+
 def test_incomplete_or_foreign_run_directory(tmp_path, capsys, physics_dir):
     import shutil
     broken = tmp_path / "broken"
