@@ -85,7 +85,8 @@ def test_states_file_round_trip_and_refusals(tmp_path):
                      recorder=rec)
     path = rec.save(tmp_path / "states.npz")
     s = RecordedStates.load(path)
-    assert s.vehicle == "unicycle" and np.array_equal(s.qpos, rec.qpos[0]) and s.versions["mujoco"] == mujoco.__version__
+    assert s.vehicle == "unicycle" and np.array_equal(s.qpos, rec.qpos[0])
+    assert s.versions["mujoco"] == mujoco.__version__
     np.savez(tmp_path / "old.npz", **{k: v for k, v in np.load(path).items()} | {"format": np.int64(0)})
     with pytest.raises(errors.OutputError, match="format 0"):
         RecordedStates.load(tmp_path / "old.npz")
@@ -104,7 +105,8 @@ def test_states_file_round_trip_and_refusals(tmp_path):
 
 def test_run_video_decodes_with_expected_frames_and_is_not_blank(physics_dir):
     video = physics_dir / "video.mp4"
-    assert {"states.npz", "trajectory_ideal.csv", "trajectory.csv", "run.json"} <= {p.name for p in physics_dir.iterdir()}
+    files = {p.name for p in physics_dir.iterdir()}
+    assert {"states.npz", "trajectory_ideal.csv", "trajectory.csv", "run.json"} <= files
     n = n_frames(3.0, 10, 1.0)
     assert n == 31
     frames_count, secs = imageio_ffmpeg.count_frames_and_secs(str(video))
@@ -143,7 +145,8 @@ def test_render_replays_the_saved_run(physics_dir, tmp_path, monkeypatch):
     assert max(float(np.abs(x.astype(int) - y).mean()) for x, y in zip(a, b, strict=True)) < 1.0
     # speed 2 halves the frames; overhead is a different view
     fast = tmp_path / "fast.mp4"
-    assert cli.main(["render", str(physics_dir), "--out", str(fast), "--speed", "2", "--camera", "overhead", *SMALL]) == 0
+    assert cli.main(["render", str(physics_dir), "--out", str(fast), "--speed", "2", "--camera", "overhead",
+                     *SMALL]) == 0
     assert imageio_ffmpeg.count_frames_and_secs(str(fast))[0] == n_frames(3.0, 10, 2.0) == 16
 
 
@@ -413,8 +416,8 @@ def test_text_overlay_is_written_in_the_top_left(car_replay):
     assert lines[0].startswith("astolfi on car") and "t =   2.00 s" in lines[0]
     assert lines[1] == "MuJoCo: running (verdict: not_converged)"
     dev = float(lines[3].split(": ")[1].split(" m")[0])
-    assert dev == pytest.approx(np.hypot(*(fr.trails_xy(car_replay.physics, 2.0) - fr.trails_xy(car_replay.ideal, 2.0))),
-                                abs=5e-4)
+    gap = fr.trails_xy(car_replay.physics, 2.0) - fr.trails_xy(car_replay.ideal, 2.0)
+    assert dev == pytest.approx(np.hypot(*gap), abs=5e-4)
 
 
 def test_a_stopped_run_holds_its_last_valid_state(car_replay):

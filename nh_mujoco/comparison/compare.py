@@ -380,7 +380,8 @@ def budget_markdown(budget: list[dict[str, Any]]) -> str:
     for row in budget:
         prev, first = row["vs_previous"], row[VS_FIRST]
         err = row["final_error_norm"]
-        lines.append(f"| {row['key']} | {row['label']} | {row['status']} | {'—' if err is None else format(err, '.3g')} | "
+        lines.append(f"| {row['key']} | {row['label']} | {row['status']} | "
+                     f"{'—' if err is None else format(err, '.3g')} | "
                      f"{cell(prev, 'max_position_deviation')} | {cell(prev, 'max_state_deviation')} | "
                      f"{cell(first, 'max_position_deviation')} | {cell(prev, 'compared_until', '.4g')} |")
     return "\n".join(lines)

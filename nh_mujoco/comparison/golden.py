@@ -14,12 +14,15 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from nh_mujoco.comparison.fileformat import VS_FIRST
 from nh_mujoco.thesis_cases import ICS
+
+if TYPE_CHECKING:
+    from nh_mujoco.comparison.compare import Comparison
 
 DT = 0.01
 
@@ -40,14 +43,16 @@ class GoldenCase:
     def q0(self) -> np.ndarray:
         for ic in ICS:
             if ic.vehicle == self.vehicle and ic.label == self.ic_label:
-                return ic.physical()
+                q0 = ic.physical()
+                assert q0 is not None, f"thesis IC {self.ic_label!r} of {self.vehicle} has no physical state"
+                return q0
         raise KeyError(f"no thesis IC {self.ic_label!r} for {self.vehicle}")
 
     def record(self) -> dict[str, Any]:
         return {"vehicle": self.vehicle, "law": self.law, "ic_label": self.ic_label, "q0": self.q0.tolist(),
                 "t_final": self.t_final, "dt": DT, "friction": None, "slow": self.slow}
 
-    def run(self):
+    def run(self) -> Comparison:
         from nh_mujoco.comparison import compare
         return compare(self.vehicle, self.law, q0=self.q0, t_final=self.t_final, dt=DT)
 
@@ -68,7 +73,7 @@ CASES: tuple[GoldenCase, ...] = (tuple(GoldenCase(v, law, ic) for v, law, ic in 
 DEVIATIONS = ("max_position_deviation", "rms_position_deviation", "max_heading_deviation", "max_state_deviation")
 
 
-def flatten(c) -> dict[str, Any]:
+def flatten(c: Comparison) -> dict[str, Any]:
     """The pinned metrics of comparison ``c`` as ``{dotted name: value}`` (str, float or None for NaN)."""
     out: dict[str, Any] = {}
     m = c.metrics
@@ -138,7 +143,7 @@ def tolerance(name: str) -> dict[str, float] | None:
     return {"rel": REL, "abs": 1e-4 if physical else 1e-9}
 
 
-def document(case: GoldenCase, c) -> dict[str, Any]:
+def document(case: GoldenCase, c: Comparison) -> dict[str, Any]:
     """The golden file content of ``case`` from its comparison ``c``."""
     from nh_mujoco.api import versions
     metrics = flatten(c)

@@ -4,9 +4,9 @@ The test (:func:`step_schedule`): the vehicle starts at rest at the origin on fl
 driven open loop through the servo layer of the comparison (same limits, friction, MJCF parameters,
 timestep; no noise, no latency; the model's nominal ground friction, so that slip at low friction stays
 in stage ``mujoco`` instead of being absorbed into the lag): a speed step ``v = 0.5 m/s`` at t = 0.1 s,
-held; then, one input at a time, a rate pulse pair on each remaining input (``+a`` for 0.6 s, ``-a`` for 0.6 s, then 0: the
-steering angle goes to ``0.6 a`` and back; the unicycle's yaw rate ``+-1 rad/s``, the steering rates
-``+-0.5 rad/s``).
+held; then, one input at a time, a rate pulse pair on each remaining input (``+a`` for 0.6 s, ``-a``
+for 0.6 s, then 0: the steering angle goes to ``0.6 a`` and back; the unicycle's yaw rate
+``+-1 rad/s``, the steering rates ``+-0.5 rad/s``).
 
 For each input the *measured* kinematic input is the mean rate over each control period of the
 quantity it drives, from the measured states: the rear-axle speed ``(dx cos th + dy sin th) / dt``
@@ -118,11 +118,11 @@ class OpenLoop(Controller):
     title = "open-loop command schedule (lag test)"
 
     def __init__(self, vehicle: str, u_of_t: Callable[[float], np.ndarray]):
-        self.vehicle = vehicle
+        self.vehicle = vehicle  # type: ignore[misc]  # one schedule class for every vehicle
         super().__init__()
         self.u_of_t = u_of_t
 
-    def output(self, t, q, xi):
+    def output(self, t: float, q: np.ndarray, xi: np.ndarray) -> np.ndarray:
         return np.tile(np.asarray(self.u_of_t(t), dtype=float), (len(q), 1))
 
 
@@ -146,8 +146,8 @@ def lagged_means(u: np.ndarray, tau: float, dt: float) -> np.ndarray:
     if tau <= 0:
         return np.asarray(u, dtype=float)
     a = np.exp(-dt / tau)
-    z = lfilter([0.0, 1.0 - a], [1.0, -a], u)      # z at the start of each period
-    return u + (z - u) * (tau / dt) * (1.0 - a)
+    z = np.asarray(lfilter([0.0, 1.0 - a], [1.0, -a], u))      # z at the start of each period
+    return np.asarray(u + (z - u) * (tau / dt) * (1.0 - a), dtype=float)
 
 
 def fit_tau(applied: np.ndarray, measured: np.ndarray, dt: float) -> tuple[float, float, float]:
@@ -193,8 +193,9 @@ def fit_lag(vehicle: str, model_params: Any = None, physics: Any = None, dt: flo
     res = simulate_physics(ctrl, np.zeros(model.n), options=SimOptions(t_final=t_final, dt=dt), physics=phy)
     r = res.run(0)
     if r.status in ("diverged", "singular"):
-        raise errors.BadParameterError(f"the lag test of the {vehicle} servo layer stopped ({r.status}: {r.stop_reason}); "
-                                       f"no lag can be fitted under these physics options")
+        raise errors.BadParameterError(f"the lag test of the {vehicle} servo layer stopped "
+                                       f"({r.status}: {r.stop_reason}); no lag can be fitted under these "
+                                       f"physics options")
     meas = measured_rates(model, r.q, dt)
     inputs = {}
     for name in model.input_names:

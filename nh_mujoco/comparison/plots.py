@@ -55,7 +55,8 @@ def plot_overlay(c: Comparison, path: Path) -> None:
     for key in ("servo_limits", "actuator_lag", "mujoco"):
         t, _, dh = deviation_series(c.stages[key], c.stages["ideal"], heading, m)
         ax_h.plot(t, dh, label=f"{c.stages[key].label} vs ideal reference", **STYLE[key])
-    ax_h.set(xlabel="t [s]", ylabel=f"{heading} deviation [rad] (wrapped)", title="heading deviation from the ideal reference")
+    ax_h.set(xlabel="t [s]", ylabel=f"{heading} deviation [rad] (wrapped)",
+             title="heading deviation from the ideal reference")
     ax_h.legend(fontsize=7)
     fig.suptitle(f"{_title(c)}: budget overlay (ideal_fine = {c.config['ideal_fine']})", fontsize=10)
     fig.savefig(path, dpi=100)

@@ -16,13 +16,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Mapping
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
 from nh_mujoco import errors
 from nh_mujoco.controllers.base import Controller
-from nh_mujoco.kinematics import Model
+from nh_mujoco.kinematics import Model, SingularSet
 from nh_mujoco.servo import Servo
 
 # Limits that act on the ctrl vector only (after the kinematic command is formed): they do not change
@@ -51,20 +51,21 @@ class ServoAdapter(Controller):
         if servo.model.name != law.model.name:
             raise errors.BadParameterError(f"servo of {servo.model.name!r} cannot drive law {law.name!r} "
                                            f"on {law.model.name!r}")
-        self.vehicle = law.vehicle
+        # the adapter takes the law's identity per instance (Controller declares these per class)
+        self.vehicle = law.vehicle  # type: ignore[misc]
         super().__init__(gains=law.gains, model_params=law.model_params)
-        self.name = law.name
-        self.title = law.title
+        self.name = law.name  # type: ignore[misc]
+        self.title = law.title  # type: ignore[misc]
         self.law, self.servo = law, servo
         self.n = law.model.n
         if model is not None:
             self.model = model
         self.acted = np.zeros(0, dtype=bool)
 
-    def singular_sets(self):
+    def singular_sets(self) -> tuple[SingularSet, ...]:
         return self.law.singular_sets()
 
-    def run_info(self):
+    def run_info(self) -> dict[str, np.ndarray]:
         return self.law.run_info()
 
     def reset(self, q0: np.ndarray, dt: float, t0: float = 0.0) -> None:
@@ -83,7 +84,9 @@ class ServoAdapter(Controller):
             if name not in ACTUATOR_ONLY_LIMITS:
                 acted |= flag
         self.acted = acted
-        return np.where(acted[:, None], self.servo.applied, u)
+        applied = self.servo.applied
+        assert applied is not None      # set by command()
+        return np.where(acted[:, None], applied, u)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -125,7 +128,7 @@ def lagged_model(base: Model, tau: Mapping[str, float]) -> LaggedModel:
     n = base.n
     f = base.rhs
 
-    def rhs(t, qa, u, p):
+    def rhs(t: float, qa: np.ndarray, u: np.ndarray, p: Any) -> np.ndarray:
         z = qa[:, n:]
         u_eff = u.copy()
         u_eff[:, cols] = z
@@ -140,7 +143,7 @@ def lagged_model(base: Model, tau: Mapping[str, float]) -> LaggedModel:
                        vehicle=base.vehicle, equilibrium=None, base_n=n, taus=tuple(taus))
 
 
-def lag_substeps(taus, dt: float, substeps: int) -> int:
+def lag_substeps(taus: Sequence[float], dt: float, substeps: int) -> int:
     """RK4 substeps per control period for a lagged plant: at least ``substeps`` and enough that the
     step is <= tau / 2 for the fastest lag (RK4 on ``z' = -z / tau`` then errs by < 3e-4 per step
     relative; it is unstable beyond h = 2.78 tau)."""

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import sys
+from typing import Any
 
 import mujoco
 
@@ -27,7 +28,7 @@ class RenderBackendError(errors.NhMujocoError):
 _working: str | None = None
 
 
-def _context_class(backend: str):
+def _context_class(backend: str) -> Any:
     if backend == "egl":
         from mujoco.egl import GLContext
     elif backend == "osmesa":
@@ -72,7 +73,8 @@ def make_renderer(model: mujoco.MjModel, height: int, width: int, *, max_geom: i
         except Exception as exc:  # ImportError, RuntimeError, OSError, mujoco.FatalError, GL errors
             if isinstance(exc, ValueError) and "framebuffer" in str(exc):
                 raise errors.BadParameterError(str(exc).replace("\n", " ")) from None
-            failures.append(f"MUJOCO_GL={backend}: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}")
+            first_line = str(exc).splitlines()[0] if str(exc) else ""
+            failures.append(f"MUJOCO_GL={backend}: {type(exc).__name__}: {first_line}")
             continue
         _working = backend
         return renderer

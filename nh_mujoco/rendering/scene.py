@@ -11,6 +11,7 @@ import math
 
 import mujoco
 import numpy as np
+from numpy.typing import ArrayLike
 
 IDEAL_RGBA = np.array([0.12, 0.47, 0.71, 1.0], dtype=np.float32)      # matplotlib tab:blue
 PHYSICS_RGBA = np.array([0.84, 0.15, 0.16, 1.0], dtype=np.float32)    # matplotlib tab:red
@@ -29,7 +30,8 @@ ELEVATION = -35.0
 """Tracking camera elevation [deg]."""
 
 
-def add_geom(scn: mujoco.MjvScene, gtype: int, size, pos, mat, rgba) -> mujoco.MjvGeom | None:
+def add_geom(scn: mujoco.MjvScene, gtype: int, size: ArrayLike, pos: ArrayLike, mat: ArrayLike,
+             rgba: ArrayLike) -> mujoco.MjvGeom | None:
     """Append one decoration geom; None when the scene is full (it is then silently not drawn)."""
     if scn.ngeom >= scn.maxgeom:
         return None
@@ -57,7 +59,7 @@ class Trail:
     """A path (t (K,), xy (K, 2)) drawn up to a time as a line on the floor, ``width`` pixels wide,
     through at most :data:`MAX_TRAIL_POINTS` of its points (:func:`decimate`) and the current one."""
 
-    def __init__(self, t: np.ndarray, xy: np.ndarray, rgba, width: float):
+    def __init__(self, t: np.ndarray, xy: np.ndarray, rgba: ArrayLike, width: float):
         t, xy = np.asarray(t, float), np.asarray(xy, float)
         keep = decimate(t, xy)
         self.t = t[keep]
@@ -68,7 +70,7 @@ class Trail:
 
     def point_at(self, t: float) -> np.ndarray:
         j = max(int(np.searchsorted(self.full_t, t, side="right")) - 1, 0)
-        return self.full_pts[j]
+        return np.asarray(self.full_pts[j])
 
     def draw(self, scn: mujoco.MjvScene, t: float) -> None:
         n = int(np.searchsorted(self.t, t, side="right"))
@@ -93,7 +95,7 @@ def add_goal(scn: mujoco.MjvScene, x: float, y: float, heading: float, scale: fl
 
 
 def add_ghost(model: mujoco.MjModel, ghost: mujoco.MjData, option: mujoco.MjvOption,
-              scn: mujoco.MjvScene, rgba=GHOST_RGBA) -> int:
+              scn: mujoco.MjvScene, rgba: ArrayLike = GHOST_RGBA) -> int:
     """Append the vehicle's geoms at the pose of ``ghost`` (kinematics computed), translucent;
     returns how many were added."""
     n0 = scn.ngeom
@@ -105,7 +107,7 @@ def add_ghost(model: mujoco.MjModel, ghost: mujoco.MjData, option: mujoco.MjvOpt
         g.transparent = 1
         g.castshadow = 0
         g.category = mujoco.mjtCatBit.mjCAT_DECOR
-    return scn.ngeom - n0
+    return int(scn.ngeom - n0)
 
 
 def vehicle_points(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:

@@ -26,7 +26,7 @@ import os
 import tempfile
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, Sequence
 
 import mujoco
 import numpy as np
@@ -38,6 +38,11 @@ from nh_mujoco.physics.record import RecordedStates
 from nh_mujoco.physics.state import VehicleState
 from nh_mujoco.rendering import scene as sc
 from nh_mujoco.rendering.gl import make_renderer
+
+if TYPE_CHECKING:
+    from nh_mujoco.api import Run
+
+RGB = tuple[int, int, int]
 
 RUN_FORMAT = 2
 """Output-directory format this version writes (``format`` in run.json / comparison.json); it reads
@@ -101,7 +106,8 @@ class VideoOptions:
             if not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0):
                 raise errors.BadParameterError(f"video {name} must be a finite number > 0, got {v!r}")
         if not FPS_RANGE[0] <= self.fps <= FPS_RANGE[1]:
-            raise errors.BadParameterError(f"video fps must be in [{FPS_RANGE[0]:g}, {FPS_RANGE[1]:g}], got {self.fps!r}")
+            raise errors.BadParameterError(f"video fps must be in [{FPS_RANGE[0]:g}, {FPS_RANGE[1]:g}], "
+                                           f"got {self.fps!r}")
         if self.camera not in sc.CAMERAS:
             raise errors.unknown_name("camera", self.camera, sc.CAMERAS)
         if not (isinstance(self.quality, int) and 0 <= self.quality <= 10):
@@ -174,7 +180,7 @@ def _read_csv(path: Path, state_names: list[str]) -> Path2:
     return Path2(data[:, col["t"]], np.stack([data[:, col[n]] for n in state_names], axis=1))
 
 
-def load_replay(run_dir: os.PathLike | str) -> Replay:
+def load_replay(run_dir: os.PathLike[str] | str) -> Replay:
     """The replay of an ``nh-mujoco run`` or ``nh-mujoco compare`` output directory.
 
     Raises :class:`~nh_mujoco.errors.OutputError` naming the problem when the directory is missing,
@@ -183,6 +189,8 @@ def load_replay(run_dir: os.PathLike | str) -> Replay:
     d = Path(run_dir)
     if not d.is_dir():
         raise errors.OutputError(f"run directory {str(d)!r} does not exist")
+    ideal: Path2 | None
+    physics: Path2 | None
     if (d / "comparison.json").is_file():
         rec = fileformat.upgrade_comparison(_read_json(d / "comparison.json", "comparison record"))
         cfg = rec["config"]
@@ -221,7 +229,7 @@ def load_replay(run_dir: os.PathLike | str) -> Replay:
                   kin.goal(kin.params(**model_params)))
 
 
-def _model(vehicle: str, states: RecordedStates | None, model_params: dict) -> mujoco.MjModel:
+def _model(vehicle: str, states: RecordedStates | None, model_params: dict[str, Any]) -> mujoco.MjModel:
     from nh_mujoco.physics.models import LAYOUTS, load_model
     if vehicle not in LAYOUTS:
         raise errors.BadParameterError(f"only vehicles with a MuJoCo model can be rendered ({', '.join(LAYOUTS)}); "
@@ -234,7 +242,7 @@ def _model(vehicle: str, states: RecordedStates | None, model_params: dict) -> m
     return load_model(vehicle, **model_params)
 
 
-def replay_of(run, *, ideal=None, states: RecordedStates | None = None) -> Replay:
+def replay_of(run: Run, *, ideal: Run | None = None, states: RecordedStates | None = None) -> Replay:
     """The replay of an in-memory :class:`nh_mujoco.api.Run` (run 0), with its ideal reference run
     ``ideal`` (an ``api.Run``) for the ghost and, for a MuJoCo run, its recorded ``states``."""
     cfg = run.config
@@ -242,6 +250,8 @@ def replay_of(run, *, ideal=None, states: RecordedStates | None = None) -> Repla
     r = run.run(0)
     main = Path2(r.t, r.q)
     kin = get_model(vehicle)
+    physics: Path2 | None
+    ideal_path: Path2 | None
     if cfg["backend"] == "mujoco":
         if states is None:
             raise errors.BadParameterError("a MuJoCo run is rendered from its recorded states: pass states=")
@@ -262,7 +272,7 @@ def replay_of(run, *, ideal=None, states: RecordedStates | None = None) -> Repla
 # --- rendering ----------------------------------------------------------------------------------
 
 
-def check_video_path(path: os.PathLike | str, *, force: bool = False) -> Path:
+def check_video_path(path: os.PathLike[str] | str, *, force: bool = False) -> Path:
     """Check, creating nothing, that an mp4 can be written at ``path``; OutputError naming it if not."""
     p = Path(path)
     if p.suffix.lower() != ".mp4":
@@ -322,6 +332,7 @@ class FrameRenderer:
         paths = [p for p in (replay.ideal, replay.physics) if p is not None]
         self.scale = max(1.0, span / 1.5)
         width = sc.TRAIL_WIDTH * options.height / 480
+        self.camera: sc.OverheadCamera | sc.TrackingCamera
         if options.camera == "overhead":
             xy = np.concatenate([np.stack([self.kin.get(p.q, "x"), self.kin.get(p.q, "y")], axis=1) for p in paths]
                                 + [pts, self.goal_xy()[None]])
@@ -354,13 +365,14 @@ class FrameRenderer:
             j = self._index(rp.states.t, min(t, rp.t_stop.get("MuJoCo", t)))
             self.data.qpos[:] = rp.states.qpos[self._last_valid[j]]
         else:
+            assert rp.ideal is not None and self._ideal_qpos is not None    # a replay has one or the other
             self.data.qpos[:] = self._ideal_qpos[self._index(rp.ideal.t, t)]
         mujoco.mj_kinematics(m, self.data)
         mujoco.mj_camlight(m, self.data)
 
     def frame_times(self) -> np.ndarray:
         n = n_frames(self.replay.duration, self.opt.fps, self.opt.speed)
-        return np.minimum(np.arange(n) * self.opt.speed / self.opt.fps, self.replay.duration)
+        return np.asarray(np.minimum(np.arange(n) * self.opt.speed / self.opt.fps, self.replay.duration))
 
     def update_scene(self, t: float, *, ghost: bool | None = None) -> None:
         """Build the scene of time ``t`` (the model, then the decorations)."""
@@ -371,6 +383,7 @@ class FrameRenderer:
         scn = self.renderer.scene
         draw_ghost = self.drawn_ghost if ghost is None else (ghost and self._ideal_qpos is not None)
         if draw_ghost:
+            assert rp.ideal is not None and self._ideal_qpos is not None
             self.ghost.qpos[:] = self._ideal_qpos[self._index(rp.ideal.t, t)]
             mujoco.mj_kinematics(m, self.ghost)
             sc.add_ghost(m, self.ghost, self.option, scn)
@@ -403,26 +416,30 @@ class FrameRenderer:
 
     def render(self, t: float, out: np.ndarray | None = None, *, ghost: bool | None = None) -> np.ndarray:
         self.update_scene(t, ghost=ghost)
-        frame = self.renderer.render(out=out)
+        frame: np.ndarray = self.renderer.render(out=out)
         if self.opt.overlay:
             frame = _draw_text(frame, self.text(t), self._font, legend=self._legend())
         return frame
 
-    def _legend(self) -> list[tuple[str, tuple[int, int, int]]]:
+    def _legend(self) -> list[tuple[str, RGB]]:
         items = []
         if self.replay.ideal is not None and self.opt.trails:
-            items.append(("ideal kinematic path" + (" + ghost" if self.drawn_ghost else ""),
-                          tuple(int(255 * c) for c in sc.IDEAL_RGBA[:3])))
+            items.append(("ideal kinematic path" + (" + ghost" if self.drawn_ghost else ""), _rgb(sc.IDEAL_RGBA)))
         if self.replay.physics is not None and self.opt.trails:
-            items.append(("MuJoCo path", tuple(int(255 * c) for c in sc.PHYSICS_RGBA[:3])))
-        items.append(("goal", tuple(int(255 * c) for c in sc.GOAL_RGBA[:3])))
+            items.append(("MuJoCo path", _rgb(sc.PHYSICS_RGBA)))
+        items.append(("goal", _rgb(sc.GOAL_RGBA)))
         return items
 
     def close(self) -> None:
         self.renderer.close()
 
 
-def _font(size: int):
+def _rgb(rgba: np.ndarray) -> RGB:
+    """0-255 RGB of an RGBA colour in [0, 1]."""
+    return int(255 * rgba[0]), int(255 * rgba[1]), int(255 * rgba[2])
+
+
+def _font(size: int) -> Any:
     from PIL import ImageFont
     try:
         return ImageFont.load_default(size=size)
@@ -430,7 +447,7 @@ def _font(size: int):
         return ImageFont.load_default()
 
 
-def _panel(frame: np.ndarray, top: int, lines: list[tuple[str, tuple | None]], font) -> None:
+def _panel(frame: np.ndarray, top: int, lines: Sequence[tuple[str, RGB | None]], font: Any) -> None:
     """Draw a translucent text panel into ``frame`` (in place) at its left edge, from row ``top``
     (negative: from the bottom); only the panel's pixels go through PIL."""
     from PIL import Image, ImageDraw
@@ -455,14 +472,14 @@ def _panel(frame: np.ndarray, top: int, lines: list[tuple[str, tuple | None]], f
     region[...] = np.asarray(img)
 
 
-def _draw_text(frame: np.ndarray, lines: list[str], font, legend=()) -> np.ndarray:
+def _draw_text(frame: np.ndarray, lines: list[str], font: Any, legend: Sequence[tuple[str, RGB]] = ()) -> np.ndarray:
     _panel(frame, 0, [(s, None) for s in lines], font)
     if legend:
         _panel(frame, -1, list(legend), font)
     return frame
 
 
-def render_video(replay: Replay, path: os.PathLike | str, options: VideoOptions | None = None, *,
+def render_video(replay: Replay, path: os.PathLike[str] | str, options: VideoOptions | None = None, *,
                  force: bool = False) -> dict[str, Any]:
     """Render ``replay`` to the mp4 ``path`` (atomically). Returns a record: path, frames, fps,
     duration [s] of the video, seconds spent, options."""
