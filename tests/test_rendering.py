@@ -85,7 +85,8 @@ def test_states_file_round_trip_and_refusals(tmp_path):
                      recorder=rec)
     path = rec.save(tmp_path / "states.npz")
     s = RecordedStates.load(path)
-    assert s.vehicle == "unicycle" and np.array_equal(s.qpos, rec.qpos[0]) and s.versions["mujoco"] == mujoco.__version__
+    assert s.vehicle == "unicycle" and np.array_equal(s.qpos, rec.qpos[0])
+    assert s.versions["mujoco"] == mujoco.__version__
     np.savez(tmp_path / "old.npz", **{k: v for k, v in np.load(path).items()} | {"format": np.int64(0)})
     with pytest.raises(errors.OutputError, match="format 0"):
         RecordedStates.load(tmp_path / "old.npz")
@@ -104,7 +105,8 @@ def test_states_file_round_trip_and_refusals(tmp_path):
 
 def test_run_video_decodes_with_expected_frames_and_is_not_blank(physics_dir):
     video = physics_dir / "video.mp4"
-    assert {"states.npz", "trajectory_ideal.csv", "trajectory.csv", "run.json"} <= {p.name for p in physics_dir.iterdir()}
+    files = {p.name for p in physics_dir.iterdir()}
+    assert {"states.npz", "trajectory_ideal.csv", "trajectory.csv", "run.json"} <= files
     n = n_frames(3.0, 10, 1.0)
     assert n == 31
     frames_count, secs = imageio_ffmpeg.count_frames_and_secs(str(video))
@@ -143,7 +145,8 @@ def test_render_replays_the_saved_run(physics_dir, tmp_path, monkeypatch):
     assert max(float(np.abs(x.astype(int) - y).mean()) for x, y in zip(a, b, strict=True)) < 1.0
     # speed 2 halves the frames; overhead is a different view
     fast = tmp_path / "fast.mp4"
-    assert cli.main(["render", str(physics_dir), "--out", str(fast), "--speed", "2", "--camera", "overhead", *SMALL]) == 0
+    assert cli.main(["render", str(physics_dir), "--out", str(fast), "--speed", "2", "--camera", "overhead",
+                     *SMALL]) == 0
     assert imageio_ffmpeg.count_frames_and_secs(str(fast))[0] == n_frames(3.0, 10, 2.0) == 16
 
 
@@ -208,7 +211,7 @@ def test_compare_video_and_report(tmp_path):
     report = (out / "report.md").read_text()
     rec = json.loads((out / "comparison.json").read_text())
     assert "states.npz" in rec["files"] and imageio_ffmpeg.count_frames_and_secs(str(out / "video.mp4"))[0] == 21
-    for needle in ("## Error budget", "## Figures", "## Full configuration", "(e) MuJoCo physics", "video.mp4",
+    for needle in ("## Error budget", "## Figures", "## Full configuration", "| MuJoCo physics |", "video.mp4",
                    f"**{rec['metrics']['physics_vs_ideal']['max_position_deviation']:.4g} m**"):
         assert needle in report
     for line in report.splitlines():           # every embedded image exists
@@ -249,6 +252,65 @@ def test_unwritable_video_path(tmp_path, capsys, physics_dir):
     assert "must end in .mp4" in capsys.readouterr().err
     assert cli.main(["render", str(physics_dir), *SMALL]) == 2      # video.mp4 exists, no --force
     assert "exists" in capsys.readouterr().err
+
+
+def _as_format_1(rec: dict) -> dict:
+    """A format-2 comparison.json record written back as format 1 wrote it: stages lettered a..e."""
+    letter = {"ideal_fine": "a", "ideal": "b", "servo_limits": "c", "actuator_lag": "d", "mujoco": "e"}
+    old = json.loads(json.dumps(rec))
+    old["format"] = 1
+    for run in old["config"]["runs"].values():
+        run["format"] = 1
+    old["config"]["stage_a"] = old["config"].pop("ideal_fine")
+    for group in ("budget", "stages"):
+        for row in old[group]:
+            row["key"] = letter[row["key"]]
+            row["label"] = f"({row['key']}) {row['label']}"
+            if "vs_ideal_fine" in row:
+                row["vs_a"] = row.pop("vs_ideal_fine")
+    for entry in ("status", "final_error_norm", "settling_time", "t_stop"):
+        old["metrics"][entry] = {letter[k]: v for k, v in old["metrics"][entry].items()}
+    return old
+
+
+def test_format_1_comparison_directory_still_reads_and_renders(tmp_path):
+    """A comparison directory of format 1 (before the stages were named) is read, reported and
+    rendered as its format-2 twin; another format is refused with a message."""
+    import shutil
+
+    from nh_mujoco.comparison import compare, report
+    from nh_mujoco.comparison.fileformat import read_comparison
+    new = compare("car", "homogeneous_tv", q0_chained=[0.3, 0.4, 0.2, 0.5], t_final=1.0, dt=0.01,
+                  record_states=10.0).save(tmp_path / "new")
+    rec = json.loads((new / "comparison.json").read_text())
+    assert rec["format"] == api.RUN_FORMAT == 2
+    old = tmp_path / "old"
+    shutil.copytree(new, old)
+    text = json.dumps(_as_format_1(rec), indent=2)
+    assert '"b": "not_converged"' in text and '"vs_a"' in text and '"ideal_fine"' not in text
+    (old / "comparison.json").write_text(text)
+    # read: the same record, stage by stage (format 1 named the stages' runs differently)
+    up = read_comparison(old / "comparison.json")
+    assert up["format"] == 2 and up["metrics"] == rec["metrics"] and up["config"]["ideal_fine"] == "continuous"
+    drop = {"name"}
+    assert ([{k: v for k, v in row.items() if k not in drop} for row in up["budget"]]
+            == [{k: v for k, v in row.items() if k not in drop} for row in rec["budget"]])
+    a, b = load_replay(old), load_replay(new)
+    assert a.status == b.status == {"ideal": rec["metrics"]["status"]["ideal"],
+                                    "MuJoCo": rec["metrics"]["status"]["mujoco"]}
+    assert a.t_stop == b.t_stop and np.array_equal(a.physics.t, b.physics.t)
+    # report: identical to the format-2 directory's up to the configuration dump
+    pages = [report.write_report(d, name="cmp").read_text() for d in (old, new)]
+    assert pages[0].split("## Full configuration")[0] == pages[1].split("## Full configuration")[0]
+    assert "| mujoco | MuJoCo physics |" in pages[0] and "(e)" not in pages[0].split("## Full configuration")[0]
+    # render: the video of the old directory
+    assert cli.main(["render", str(old), *SMALL]) == 0
+    assert imageio_ffmpeg.count_frames_and_secs(str(old / "video.mp4"))[0] == n_frames(1.0, 10, 1.0)
+    # another format is refused, by every reader
+    (old / "comparison.json").write_text(json.dumps(rec | {"format": 3}))
+    for read in (load_replay, report.write_report, lambda d: read_comparison(d / "comparison.json")):
+        with pytest.raises(errors.OutputError, match="format 3; this version reads format 1 and 2"):
+            read(old)
 
 
 def test_incomplete_or_foreign_run_directory(tmp_path, capsys, physics_dir):
@@ -354,8 +416,8 @@ def test_text_overlay_is_written_in_the_top_left(car_replay):
     assert lines[0].startswith("astolfi on car") and "t =   2.00 s" in lines[0]
     assert lines[1] == "MuJoCo: running (verdict: not_converged)"
     dev = float(lines[3].split(": ")[1].split(" m")[0])
-    assert dev == pytest.approx(np.hypot(*(fr.trails_xy(car_replay.physics, 2.0) - fr.trails_xy(car_replay.ideal, 2.0))),
-                                abs=5e-4)
+    gap = fr.trails_xy(car_replay.physics, 2.0) - fr.trails_xy(car_replay.ideal, 2.0)
+    assert dev == pytest.approx(np.hypot(*gap), abs=5e-4)
 
 
 def test_a_stopped_run_holds_its_last_valid_state(car_replay):

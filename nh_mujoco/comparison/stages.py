@@ -1,13 +1,13 @@
 """The intermediate ideal plants of the error budget: the servo layer's limits and a fitted actuator lag.
 
-Stage (c) of :func:`nh_mujoco.comparison.compare` is the ideal kinematic plant driven by the servo
+Stage ``servo_limits`` of :func:`nh_mujoco.comparison.compare` is the ideal kinematic plant driven by the servo
 layer's *applied* command: :class:`ServoAdapter` wraps the law and the servo of the MuJoCo run
 (``nh_mujoco.servo``, on the :class:`~nh_mujoco.servo.ServoPlant` measured from the compiled model),
 so every limit the servo applies in kinematic terms (speed, acceleration, yaw rate and acceleration,
 steering and tiller range and rate, the wheel-speed scaling that keeps the path curvature, the command
 timeout) acts exactly as in the physics run, and nothing else does.
 
-Stage (d) adds a first-order lag per input, ``z' = (u_applied - z) / tau`` with the plant driven by
+Stage ``actuator_lag`` adds a first-order lag per input, ``z' = (u_applied - z) / tau`` with the plant driven by
 ``z`` (:func:`lagged_model`: an augmented :class:`~nh_mujoco.kinematics.Model` whose extra states are
 the lagged inputs, starting at rest, as the physics run does).
 """
@@ -16,17 +16,18 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Mapping
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
 from nh_mujoco import errors
 from nh_mujoco.controllers.base import Controller
-from nh_mujoco.kinematics import Model
+from nh_mujoco.kinematics import Model, SingularSet
 from nh_mujoco.servo import Servo
 
 # Limits that act on the ctrl vector only (after the kinematic command is formed): they do not change
-# ``Servo.applied``, so they do not make stage (c) differ from stage (b); they act in stage (e).
+# ``Servo.applied``, so they do not make stage servo_limits differ from the ideal reference; they act in
+# stage mujoco.
 ACTUATOR_ONLY_LIMITS = ("ctrlrange",)
 
 
@@ -35,11 +36,12 @@ class ServoAdapter(Controller):
 
     ``step(t, q)`` returns the servo's applied command (``Servo.applied``) for the law's command, the
     servo seeing the ideal state as its measurement and no wheel encoders (the wheel-speed integral
-    trim is a physical loop, stage (e)).  In a period where no limit acted the law's command is
+    trim is a physical loop, stage ``mujoco``).  In a period where no limit acted the law's command is
     returned unchanged: the servo rebuilds a steering rate as ``(end - start) / dt`` of its angle
     command, which equals the command only to rounding (~1e-16), and a limit that did not act must not
-    change the run (so stage (c) with limits that never act IS stage (b), bit for bit).  A non-finite
-    command is passed through, so the run stops as ``diverged`` as in the physics runner.
+    change the run (so stage ``servo_limits`` with limits that never act IS the ideal reference, bit
+    for bit).  A non-finite command is passed through, so the run stops as ``diverged`` as in the
+    physics runner.
 
     ``model``: the plant the adapter's rows are states of (default: the law's model); for the lagged
     plant of :func:`lagged_model` the law and the servo see its first ``law.model.n`` columns.
@@ -49,20 +51,21 @@ class ServoAdapter(Controller):
         if servo.model.name != law.model.name:
             raise errors.BadParameterError(f"servo of {servo.model.name!r} cannot drive law {law.name!r} "
                                            f"on {law.model.name!r}")
-        self.vehicle = law.vehicle
+        # the adapter takes the law's identity per instance (Controller declares these per class)
+        self.vehicle = law.vehicle  # type: ignore[misc]
         super().__init__(gains=law.gains, model_params=law.model_params)
-        self.name = law.name
-        self.title = law.title
+        self.name = law.name  # type: ignore[misc]
+        self.title = law.title  # type: ignore[misc]
         self.law, self.servo = law, servo
         self.n = law.model.n
         if model is not None:
             self.model = model
         self.acted = np.zeros(0, dtype=bool)
 
-    def singular_sets(self):
+    def singular_sets(self) -> tuple[SingularSet, ...]:
         return self.law.singular_sets()
 
-    def run_info(self):
+    def run_info(self) -> dict[str, np.ndarray]:
         return self.law.run_info()
 
     def reset(self, q0: np.ndarray, dt: float, t0: float = 0.0) -> None:
@@ -81,7 +84,9 @@ class ServoAdapter(Controller):
             if name not in ACTUATOR_ONLY_LIMITS:
                 acted |= flag
         self.acted = acted
-        return np.where(acted[:, None], self.servo.applied, u)
+        applied = self.servo.applied
+        assert applied is not None      # set by command()
+        return np.where(acted[:, None], applied, u)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -123,7 +128,7 @@ def lagged_model(base: Model, tau: Mapping[str, float]) -> LaggedModel:
     n = base.n
     f = base.rhs
 
-    def rhs(t, qa, u, p):
+    def rhs(t: float, qa: np.ndarray, u: np.ndarray, p: Any) -> np.ndarray:
         z = qa[:, n:]
         u_eff = u.copy()
         u_eff[:, cols] = z
@@ -138,7 +143,7 @@ def lagged_model(base: Model, tau: Mapping[str, float]) -> LaggedModel:
                        vehicle=base.vehicle, equilibrium=None, base_n=n, taus=tuple(taus))
 
 
-def lag_substeps(taus, dt: float, substeps: int) -> int:
+def lag_substeps(taus: Sequence[float], dt: float, substeps: int) -> int:
     """RK4 substeps per control period for a lagged plant: at least ``substeps`` and enough that the
     step is <= tau / 2 for the fastest lag (RK4 on ``z' = -z / tau`` then errs by < 3e-4 per step
     relative; it is unstable beyond h = 2.78 tau)."""
