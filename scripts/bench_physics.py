@@ -84,9 +84,10 @@ STAGES = {
         (state_mod.VehicleState, "uprightness")),
     "contact sensors (WheelContacts.read)": ((state_mod.WheelContacts, "read"),),
     "engine get/set/warnings (copies to/from MuJoCo)": tuple(
-        (cls, name) for cls in (runner._LoopEngine, runner._BatchEngine) for name in ("get", "set", "warnings", "set_time")),
+        (cls, name) for cls in (runner.LoopEngine, runner.BatchEngine)
+        for name in ("get", "set", "warnings", "set_time")),
     "singular-set check (mark_singular)": ((runner, "mark_singular"),),
-    "physics (engine.step: mj_step / Batch.step)": ((runner._LoopEngine, "step"), (runner._BatchEngine, "step")),
+    "physics (engine.step: mj_step / Batch.step)": ((runner.LoopEngine, "step"), (runner.BatchEngine, "step")),
     "setup (build_model, readers, servo, engine, settle)": (
         (runner, "build_model"), (runner, "settle"), (runner, "servo_plant"), (runner, "make_servo"),
         (runner, "make_engine"), (state_mod.VehicleState, "__init__"), (state_mod.WheelContacts, "__init__")),
@@ -136,7 +137,7 @@ def instrumented(timers: Timers, ctrl, record: dict | None = None):
             original = getattr(owner, name)
             saved.append((owner, name, original))
             fn = original
-            if record is not None and name == "step" and owner in (runner._LoopEngine, runner._BatchEngine):
+            if record is not None and name == "step" and owner in (runner.LoopEngine, runner.BatchEngine):
                 fn = _recording_step(original, record)
             setattr(owner, name, timers.wrap(stage, fn))
     ctrl.step = timers.wrap("controller (ctrl.step)", ctrl.step)
@@ -162,7 +163,7 @@ def _recording_step(step, record: dict):
 
 
 def full_state(engine) -> np.ndarray:
-    if isinstance(engine, runner._BatchEngine):
+    if isinstance(engine, runner.BatchEngine):
         return np.array(engine.batch.state)
     spec = mujoco.mjtState.mjSTATE_INTEGRATION
     out = np.empty((engine.n, mujoco.mj_stateSize(engine.model, spec)))

@@ -44,7 +44,7 @@ from dm_env import specs
 
 from nh_mujoco import errors
 from nh_mujoco.kinematics import get_model
-from nh_mujoco.physics.runner import TIP_LIMIT_DEG, PhysicsOptions, _LoopEngine, build_model, settle, steps_per_period
+from nh_mujoco.physics.runner import TIP_LIMIT_DEG, LoopEngine, PhysicsOptions, build_model, settle, steps_per_period
 from nh_mujoco.physics.state import VehicleState, WheelContacts, servo_plant
 from nh_mujoco.servo import make_servo
 
@@ -160,7 +160,7 @@ class Stabilise(base.Task):
         model = physics.model.ptr
         self.servo = make_servo(servo_plant(model), self.options.servo)
         self.servo.reset(q0[None], self.control_timestep)
-        engine = _LoopEngine(model, 1, [physics.data.ptr])
+        engine = LoopEngine(model, 1, [physics.data.ptr])
         steps = int(round(self.options.settle_time / model.opt.timestep))
         q, failed = settle(engine, physics.vehicle_state, self.servo, q0[None], steps)
         if failed:

@@ -28,6 +28,7 @@ and ``rms_slip_speed`` {wheel: m/s}, ``max_normal_force_over_weight`` and ``phys
 
 from __future__ import annotations
 
+import abc
 import dataclasses
 import math
 from typing import Any, Mapping
@@ -185,17 +186,39 @@ def _build(vehicle: str, physics: PhysicsOptions, model_params: Any = None) -> t
 # --- engines: N simulations of one model -----------------------------------------------------------
 
 
-class _Engine:
-    """N simulations; arrays are (N, ...)."""
+class Engine(abc.ABC):
+    """N simulations of one model, read and written as (N, ...) arrays of MjData fields."""
 
     def __init__(self, model: mujoco.MjModel, n: int):
         self.model, self.n = model, n
 
+    @abc.abstractmethod
+    def get(self, field: str) -> np.ndarray:
+        """A copy of MjData ``field`` of every run, (N, ...) floats."""
+
+    @abc.abstractmethod
+    def set(self, field: str, values: np.ndarray, ids: np.ndarray | None = None) -> None:
+        """Write row i of ``values`` (N, ...) to MjData ``field`` of run i, for the runs ``ids`` (None: all)."""
+
+    @abc.abstractmethod
+    def set_time(self, t: float) -> None:
+        """Set the clock of every run."""
+
+    @abc.abstractmethod
+    def warnings(self) -> np.ndarray:
+        """MuJoCo's warning counters of every run (N, mjNWARNING)."""
+
+    @abc.abstractmethod
+    def step(self, active: np.ndarray, nstep: int) -> None:
+        """Advance the runs where ``active`` (N,) by ``nstep`` physics steps; MuJoCo errors go to
+        :meth:`sim_error`."""
+
     def sim_error(self) -> dict[int, str]:
+        """{run: MuJoCo error message} of the last :meth:`step`."""
         return {}
 
 
-class _LoopEngine(_Engine):
+class LoopEngine(Engine):
     """One MjData per run, ``mj_step(m, d, nstep=k)``; also wraps MjData made elsewhere (dm_control)."""
 
     def __init__(self, model: mujoco.MjModel, n: int, datas: list[mujoco.MjData] | None = None):
@@ -233,7 +256,7 @@ class _LoopEngine(_Engine):
         return self._errors
 
 
-class _BatchEngine(_Engine):
+class BatchEngine(Engine):
     """``mujoco.batch.Batch``: the N state rows stepped on C threads."""
 
     def __init__(self, model: mujoco.MjModel, n: int, threads: int):
@@ -270,12 +293,13 @@ class _BatchEngine(_Engine):
         return self._errors
 
 
-def make_engine(model: mujoco.MjModel, n: int, physics: PhysicsOptions) -> _Engine:
+def make_engine(model: mujoco.MjModel, n: int, physics: PhysicsOptions) -> Engine:
+    """The engine of ``physics.engine`` for ``n`` runs (``auto``: one MjData for n = 1, else a batch)."""
     use_batch = physics.engine == "batch" or (physics.engine == "auto" and n > 1)
-    return _BatchEngine(model, n, physics.threads) if use_batch else _LoopEngine(model, n)
+    return BatchEngine(model, n, physics.threads) if use_batch else LoopEngine(model, n)
 
 
-def settle(engine: _Engine, reader: VehicleState, servo: Servo, q0: np.ndarray,
+def settle(engine: Engine, reader: VehicleState, servo: Servo, q0: np.ndarray,
            steps: int) -> tuple[np.ndarray, dict[int, str]]:
     """Put every run at rest in kinematic state ``q0`` (N, n) on the ground: place it
     (``VehicleState.initial_qpos``), simulate ``steps`` physics steps with the wheels held and the
@@ -492,7 +516,7 @@ def simulate_physics(ctrl: Controller, q0: Any, *, options: SimOptions | None = 
     return assemble_result(ctrl, opt, t, Q, U, stop, status, reason, extra=extra, extra_metrics=extra_metrics)
 
 
-def _step_recorded(engine: _Engine, active: np.ndarray, chunks: list[int], recorder: StateRecorder,
+def _step_recorded(engine: Engine, active: np.ndarray, chunks: list[int], recorder: StateRecorder,
                    t0: float, timestep: float) -> tuple[dict[int, str], np.ndarray, np.ndarray]:
     """One control period as ``chunks`` physics steps, recording the state after each; a run with a
     MuJoCo error is not stepped further. Returns {run: error} (as ``engine.sim_error``) and the final
