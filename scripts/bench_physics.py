@@ -43,6 +43,7 @@ import numpy as np
 
 from nh_mujoco.controllers import make_controller
 from nh_mujoco.ideal import SimOptions
+from nh_mujoco.ideal.ledger import RunLedger
 from nh_mujoco.physics import runner
 from nh_mujoco.physics import state as state_mod
 from nh_mujoco.servo import servos as servo_mod
@@ -86,12 +87,13 @@ STAGES = {
     "engine get/set/warnings (copies to/from MuJoCo)": tuple(
         (cls, name) for cls in (runner.LoopEngine, runner.BatchEngine)
         for name in ("get", "set", "warnings", "set_time")),
-    "singular-set check (mark_singular)": ((runner, "mark_singular"),),
+    "singular-set check (RunLedger.mark_singular)": ((RunLedger, "mark_singular"),),
     "physics (engine.step: mj_step / Batch.step)": ((runner.LoopEngine, "step"), (runner.BatchEngine, "step")),
     "setup (build_model, readers, servo, engine, settle)": (
         (runner, "build_model"), (runner, "settle"), (runner, "servo_plant"), (runner, "make_servo"),
         (runner, "make_engine"), (state_mod.VehicleState, "__init__"), (state_mod.WheelContacts, "__init__")),
-    "result assembly (assemble_result, _outputs)": ((runner, "assemble_result"), (runner, "_outputs")),
+    "result assembly (assemble_result, PhysicsLoop.outputs)": (
+        (runner, "assemble_result"), (runner.PhysicsLoop, "outputs")),
 }
 LOOP_BODY = "runner loop body (checks, np.where bookkeeping, history)"
 

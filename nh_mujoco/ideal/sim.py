@@ -22,7 +22,8 @@ from scipy.integrate import solve_ivp
 
 from nh_mujoco import errors
 from nh_mujoco.controllers.base import Controller
-from nh_mujoco.kinematics import Model
+from nh_mujoco.ideal.ledger import RunLedger
+from nh_mujoco.kinematics import Model, SingularSet
 
 STATUSES = ("converged", "practical", "not_converged", "singular", "diverged")
 MAX_SAMPLES = 1e7   # control periods per run (memory: (N, K+1, n) floats)
@@ -165,25 +166,12 @@ def check_not_singular(ctrl: Controller, q0: np.ndarray) -> None:
                 f"{ctrl.model.name}: {ss.description}")
 
 
-def mark_singular(sets, params, q, q_next, candidates, row, t_row, status, stop, reason) -> np.ndarray:
-    """Stop, as ``singular`` at ``row``, every candidate run whose step ``q -> q_next`` entered or
-    crossed a singular set; fills ``status``/``stop``/``reason`` in place, returns the hit mask."""
-    hit_any = np.zeros(len(q), dtype=bool)
-    for ss in sets:
-        hit = candidates & ~hit_any & ss.crossed(q, q_next, params)
-        for i in np.flatnonzero(hit):
-            status[i], stop[i] = "singular", row
-            reason[i] = f"entered singular set {ss.name!r} ({ss.description}) at t={t_row:.6g}"
-        hit_any |= hit
-    return hit_any
-
-
-def singular_sets_of(ctrl: Controller):
+def singular_sets_of(ctrl: Controller) -> tuple[SingularSet, ...]:
     """The model's own singular sets and those of the maps the law uses."""
     return tuple(ctrl.model.singular_sets.values()) + tuple(ctrl.singular_sets())
 
 
-def _rk4(model: Model, params, t: float, q: np.ndarray, u: np.ndarray, h: float, n: int) -> np.ndarray:
+def _rk4(model: Model, params: Any, t: float, q: np.ndarray, u: np.ndarray, h: float, n: int) -> np.ndarray:
     f = model.rhs
     for i in range(n):
         ti = t + i * h
@@ -230,11 +218,7 @@ def _simulate_sampled(ctrl: Controller, q0: np.ndarray, opt: SimOptions) -> Batc
     Q = np.empty((N, K + 1, model.n))
     U = np.zeros((N, K + 1, model.m))
     Q[:, 0] = q0
-    stop = np.full(N, K)
-    last_cmd = np.full(N, K - 1)   # row of the last command each run applied
-    active = np.ones(N, dtype=bool)
-    status = np.array([""] * N, dtype=object)
-    reason = [""] * N
+    ledger = RunLedger(N, K)
     sets = singular_sets_of(ctrl)
     ctrl.reset(q0, opt.dt)
     q = q0.copy()
@@ -244,30 +228,22 @@ def _simulate_sampled(ctrl: Controller, q0: np.ndarray, opt: SimOptions) -> Batc
             u = ctrl.step(t[k], q)
             U[:, k] = u
             q_next = _rk4(model, params, t[k], q, u, h, opt.substeps)
-            bad_u = active & ~np.all(np.isfinite(u), axis=1)
-            bad_q = active & ~bad_u & ~np.all(np.isfinite(q_next) & (np.abs(q_next) <= opt.blowup), axis=1)
-            for i in np.flatnonzero(bad_u):
-                status[i], reason[i], stop[i], last_cmd[i] = "diverged", f"non-finite input at t={t[k]:.6g}", k, k - 1
-            for i in np.flatnonzero(bad_q):
-                status[i], stop[i], last_cmd[i] = "diverged", k, k   # the command that blew it up is kept
-                reason[i] = f"state non-finite or beyond {opt.blowup:g} at t={t[k + 1]:.6g}"
-            still = active & ~bad_u & ~bad_q
-            hit_any = mark_singular(sets, params, q, q_next, still, k + 1, t[k + 1], status, stop, reason)
-            last_cmd[hit_any] = k
+            bad_u = ledger.active & ~np.all(np.isfinite(u), axis=1)
+            if bad_u.any():
+                ledger.stop(bad_u, k, "diverged", f"non-finite input at t={t[k]:.6g}")
+            bad_q = ledger.active & ~np.all(np.isfinite(q_next) & (np.abs(q_next) <= opt.blowup), axis=1)
+            if bad_q.any():   # the command that blew it up is kept
+                ledger.stop(bad_q, k, "diverged", f"state non-finite or beyond {opt.blowup:g} at t={t[k + 1]:.6g}",
+                            keep_command=True)
+            still = ledger.active.copy()   # the runs whose step is valid: row k+1 is q_next
+            ledger.mark_singular(sets, params, q, q_next, k + 1, t[k + 1])
             q = np.where(still[:, None], q_next, q)   # stopped runs hold their last valid state
             Q[:, k + 1] = q
-            active = still & ~hit_any
-            if not active.any():
+            if not ledger.any_active():
                 Q[:, k + 2:] = q[:, None]
                 break
-    hold_last_command(U, last_cmd)
-    return assemble_result(ctrl, opt, t, Q, U, stop, status, reason)
-
-
-def hold_last_command(U: np.ndarray, last_cmd: np.ndarray) -> None:
-    """Rows after each run's last applied command repeat it (0 if it applied none), in place."""
-    for i, r in enumerate(last_cmd):
-        U[i, r + 1:] = U[i, r] if r >= 0 else 0.0
+    ledger.hold_last_command(U)
+    return assemble_result(ctrl, opt, t, Q, U, ledger.stop_index, ledger.status, ledger.reason)
 
 
 def _simulate_continuous(ctrl: Controller, q0: np.ndarray, opt: SimOptions) -> BatchResult:
@@ -297,33 +273,31 @@ def _simulate_continuous(ctrl: Controller, q0: np.ndarray, opt: SimOptions) -> B
             XI[i, : m_ok[i]] = sol.y[n:].T
             messages.append(sol.message)
     U = np.zeros((N, K + 1, model.m))
-    stop = np.full(N, K)
-    last_cmd = np.full(N, K - 1)
-    status = np.array([""] * N, dtype=object)
-    reason = [""] * N
+    ledger = RunLedger(N, K)
     sets = singular_sets_of(ctrl)
     with np.errstate(all="ignore"):
         for k in range(K + 1):
             U[:, k] = ctrl.output(t[k], Q[:, k], XI[:, k])
         for i in range(N):
             ok = np.all(np.isfinite(Q[i]) & (np.abs(Q[i]) <= opt.blowup), axis=1)
-            last = K
+            last, status, reason = K, "", ""
             if not ok.all():
                 last = int(np.argmin(ok)) - 1
-                status[i] = "diverged"
-                reason[i] = (f"solver stopped at t={t_end[i]:.6g}: {messages[i]}" if last + 1 >= m_ok[i]
-                             else f"state non-finite or beyond {opt.blowup:g} at t={t[last + 1]:.6g}")
-            for ss in sets:
-                hit = np.flatnonzero(ss.crossed(Q[i, :last], Q[i, 1:last + 1], params)) if last > 0 else []
+                status = "diverged"
+                reason = (f"solver stopped at t={t_end[i]:.6g}: {messages[i]}" if last + 1 >= m_ok[i]
+                          else f"state non-finite or beyond {opt.blowup:g} at t={t[last + 1]:.6g}")
+            for ss in sets:   # the earliest singular set crossed before the divergence stops the run
+                hit = np.flatnonzero(ss.crossed(Q[i, :last], Q[i, 1:last + 1], params)) if last > 0 else np.zeros(0)
                 if len(hit) and hit[0] + 1 <= last:
                     last = int(hit[0]) + 1
-                    status[i] = "singular"
-                    reason[i] = f"entered singular set {ss.name!r} ({ss.description}) at t={t[last]:.6g}"
-            stop[i] = max(last, 0)
-            last_cmd[i] = stop[i] - 1 if status[i] else K - 1
-            Q[i, stop[i] + 1:] = Q[i, stop[i]]
-    hold_last_command(U, last_cmd)
-    return assemble_result(ctrl, opt, t, Q, U, stop, status, reason)
+                    status = "singular"
+                    reason = f"entered singular set {ss.name!r} ({ss.description}) at t={t[last]:.6g}"
+            j = max(last, 0)
+            if status:
+                ledger.stop(i, j, status, reason)   # the command of row j-1 is the last applied
+            Q[i, j + 1:] = Q[i, j]
+    ledger.hold_last_command(U)
+    return assemble_result(ctrl, opt, t, Q, U, ledger.stop_index, ledger.status, ledger.reason)
 
 
 def classify(err: np.ndarray, t: np.ndarray, opt: SimOptions) -> tuple[str, float, float]:

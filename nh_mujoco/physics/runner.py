@@ -39,16 +39,8 @@ import numpy as np
 
 from nh_mujoco import errors
 from nh_mujoco.controllers.base import Controller
-from nh_mujoco.ideal.sim import (
-    BatchResult,
-    SimOptions,
-    assemble_result,
-    check_not_singular,
-    check_q0,
-    hold_last_command,
-    mark_singular,
-    singular_sets_of,
-)
+from nh_mujoco.ideal.ledger import RunLedger
+from nh_mujoco.ideal.sim import BatchResult, SimOptions, assemble_result, check_not_singular, check_q0, singular_sets_of
 from nh_mujoco.physics.models import LAYOUTS, load_spec, parameter_names
 from nh_mujoco.physics.record import StateRecorder
 from nh_mujoco.physics.state import VehicleState, WheelContacts, add_contact_sensors, servo_plant
@@ -376,144 +368,212 @@ def simulate_physics(ctrl: Controller, q0: Any, *, options: SimOptions | None = 
     if not kin.vehicle or kin.name not in LAYOUTS:
         raise errors.BadParameterError(f"model {kin.name!r} has no MuJoCo vehicle")
     phy.validate(kin.state_names)
-    nstep = steps_per_period(opt.dt, phy.timestep)
+    steps_per_period(opt.dt, phy.timestep)
     q0 = check_q0(kin, q0)
     check_not_singular(ctrl, q0)
+    return PhysicsLoop(ctrl, q0, opt, phy, recorder).run()
 
-    model, spec = _build(kin.name, phy, ctrl.model_params)
-    reader, contacts = VehicleState(model), WheelContacts(model)
-    servo = make_servo(servo_plant(model), phy.servo)
-    N, K, n, m = len(q0), opt.n_samples, kin.n, kin.m
-    engine = make_engine(model, N, phy)
-    servo.reset(q0, opt.dt)
-    q, unsettled = settle(engine, reader, servo, q0, int(round(phy.settle_time / phy.timestep)))
 
-    std = np.array([float(phy.noise_std.get(name, 0.0)) for name in kin.state_names])
-    noise = np.stack([np.random.default_rng([phy.seed, i]).standard_normal((K, n)) for i in range(N)], axis=1) * std \
-        if np.any(std > 0) else np.zeros((K, N, n))
-    history = [q] * (phy.latency + 1)   # measured states, newest last
+class PhysicsLoop:
+    """One call of :func:`simulate_physics` (validated inputs): the model, servo, engine and settled
+    initial state (``__init__``), then per control period ``k`` the phases :meth:`measure`,
+    :meth:`command`, :meth:`step`, :meth:`check`; :meth:`result` decodes the per-period records.
+    Stops go through :attr:`ledger` (a :class:`~nh_mujoco.ideal.ledger.RunLedger`, as the ideal loop).
+    """
 
-    t = np.arange(K + 1) * opt.dt
-    Q = np.empty((N, K + 1, n))
-    U = np.zeros((N, K + 1, m))
-    Q[:, 0] = q
-    limit_names = servo.all_limits
-    applied = np.zeros((N, K + 1, m))
-    # per-period raw records, decoded after the loop (_held): servo flags, which runs were still
-    # running after the step, the servo's steering command states and the contact sensor columns
-    flags_rec = np.zeros((K + 1, len(limit_names), N), dtype=bool)
-    still_rec = np.zeros((K, N), dtype=bool)
-    steer_col = {name: c for c, name in enumerate(kin.steering_states)}
-    steer_rec = np.zeros((K, len(steer_col), N))
-    contact_rec = np.zeros((K, N, len(contacts.columns)))
-    done = 0   # periods whose physics step ran (records 0 .. done-1 are filled)
-    slip0, normal0 = contacts.read(engine.get("sensordata"))
-    steer0 = np.stack([kin.get(q0, name) for name in kin.steering_states]) if steer_col else np.zeros((0, N))
-    stop = np.full(N, K)
-    last_cmd = np.full(N, K - 1)   # last control period each run stepped (its command is kept)
-    active = np.ones(N, dtype=bool)
-    status = np.array([""] * N, dtype=object)
-    reason = [""] * N
-    sets = singular_sets_of(ctrl)
-    params = ctrl.model_params
-    for i, why in unsettled.items():
-        status[i], stop[i], last_cmd[i] = "diverged", 0, -1
-        reason[i] = f"{why} while settling the initial state on the ground"
-        active[i] = False
-    warn0 = engine.warnings()
-    chunks = [nstep]
-    if recorder is not None:
-        recorder.start(kin.name, spec.to_xml())
-        recorder.append(0.0, engine.get("qpos"), engine.get("qvel"))
-        chunks = recorder.chunks(nstep, phy.timestep)
-    ctrl.reset(q, opt.dt)
-    upright_min = math.cos(math.radians(TIP_LIMIT_DEG))
-    ctrl_mj = np.zeros((N, model.nu))
-    qvel = engine.get("qvel")
+    def __init__(self, ctrl: Controller, q0: np.ndarray, opt: SimOptions, phy: PhysicsOptions,
+                 recorder: StateRecorder | None):
+        kin = self.kin = ctrl.model
+        self.ctrl, self.opt, self.phy, self.recorder = ctrl, opt, phy, recorder
+        self.nstep = steps_per_period(opt.dt, phy.timestep)
+        model, spec = _build(kin.name, phy, ctrl.model_params)
+        self.reader, self.contacts = VehicleState(model), WheelContacts(model)
+        self.servo = servo = make_servo(servo_plant(model), phy.servo)
+        N, K, n, m = len(q0), opt.n_samples, kin.n, kin.m
+        self.engine = engine = make_engine(model, N, phy)
+        servo.reset(q0, opt.dt)
+        q, unsettled = settle(engine, self.reader, servo, q0, int(round(phy.settle_time / phy.timestep)))
+        self.q = q   # the true measured state after the last period stepped (N, n)
 
-    with np.errstate(all="ignore"):
-        for k in range(K):
-            q_seen = history[0] + noise[k]
-            u = ctrl.step(t[k], q_seen)
-            U[:, k] = u
-            bad_u = active & ~np.all(np.isfinite(u), axis=1)
-            for i in bad_u.nonzero()[0]:
-                status[i], reason[i], stop[i] = "diverged", f"non-finite input from the controller at t={t[k]:.6g}", k
-                last_cmd[i] = k - 1
-            active &= ~bad_u
-            ctrl_new = servo.command(t[k], q_seen, np.where(active[:, None], u, 0.0),
-                                     wheel_speeds=reader.wheel_speeds(qvel))
-            ctrl_mj = np.where(active[:, None], ctrl_new, ctrl_mj)
-            applied[:, k] = servo.applied
-            flags_rec[k] = servo.flags_array
-            engine.set("ctrl", ctrl_mj, active.nonzero()[0])
-            if not active.any():
-                Q[:, k + 1:] = q[:, None]
-                break
-            if recorder is None:
-                engine.step(active, nstep)
-                errs = engine.sim_error()
-                qpos, qvel = engine.get("qpos"), engine.get("qvel")
-            else:   # the state after the last chunk is the state after the period
-                errs, qpos, qvel = _step_recorded(engine, active, chunks, recorder, t[k], phy.timestep)
-            q_next = reader.read(qpos, previous=q)
-            warn = engine.warnings()
-            new_warn = np.any(warn > warn0, axis=1)
-            finite = np.all(np.isfinite(np.concatenate([qpos, qvel, q_next], axis=1)), axis=1)
-            huge = ~np.all(np.abs(q_next) <= opt.blowup, axis=1)
-            tipped = reader.uprightness(qpos) < upright_min
-            bad = new_warn | ~finite | huge | tipped
-            if errs:
-                bad[list(errs)] = True
-            bad &= active
-            for i in bad.nonzero()[0]:
-                status[i], stop[i], last_cmd[i] = "diverged", k, k   # the period that diverged was stepped
-                if i in errs:
-                    why = f"MuJoCo error: {errs[i]}"
-                elif new_warn[i]:
-                    why = f"{_warning_names(warn[i] - warn0[i])} (MuJoCo resets a diverged state silently)"
-                elif not finite[i]:
-                    why = "non-finite physics state"
-                elif huge[i]:
-                    why = f"state beyond {opt.blowup:g}"
-                else:
-                    why = f"the vehicle tipped over (chassis tilted more than {TIP_LIMIT_DEG:g} deg)"
-                reason[i] = f"{why} during [{t[k]:.6g}, {t[k + 1]:.6g}] s"
-            still = active & ~bad
-            hit_any = mark_singular(sets, params, q, q_next, still, k + 1, t[k + 1], status, stop, reason)
-            last_cmd[hit_any] = k
-            q = np.where(still[:, None], q_next, q)
-            Q[:, k + 1] = q
-            contact_rec[k] = engine.get("sensordata")[:, contacts.columns]
-            for name, val in servo.steering_command.items():
-                steer_rec[k, steer_col[name]] = val
-            still_rec[k] = still
-            done = k + 1
-            active = still & ~hit_any
-            history = history[1:] + [q]
-            if not active.any():
-                Q[:, k + 2:] = q[:, None]
-                break
-        sat = {name: flags_rec[:, c].T.astype(float, order="C") for c, name in enumerate(limit_names)}
-        steer = _held(steer0.T, steer_rec.transpose(0, 2, 1), still_rec, done, K)
-        steer_cmd = {name: np.ascontiguousarray(steer[:, :, c]) for name, c in steer_col.items()}
-        slip_rec, normal_rec = contacts.decode(contact_rec[:done])
-        slip = _held(slip0, slip_rec, still_rec, done, K)
-        normal = _held(normal0, normal_rec, still_rec, done, K)
-        hold_last_command(U, last_cmd)
-        hold_last_command(applied, last_cmd)
-        for i, r in enumerate(last_cmd):
-            for d in sat.values():          # no limit acts in periods that were not stepped
-                d[i, r + 1:] = 0.0
-        for i in np.flatnonzero(stop < K):
-            j = stop[i]
-            for arr in (slip, normal):
-                arr[i, j + 1:] = arr[i, j]
-            for d in steer_cmd.values():
-                d[i, j + 1:] = d[i, j]
+        std = np.array([float(phy.noise_std.get(name, 0.0)) for name in kin.state_names])
+        self.noise: np.ndarray   # (K, N, n): period k's noise of every run
+        if np.any(std > 0):
+            draws = [np.random.default_rng([phy.seed, i]).standard_normal((K, n)) for i in range(N)]
+            self.noise = np.stack(draws, axis=1) * std
+        else:
+            self.noise = np.zeros((K, N, n))
+        self.history: list[np.ndarray] = [q] * (phy.latency + 1)   # measured states, newest last
 
-    extra, extra_metrics = _outputs(kin, contacts, applied, sat, steer_cmd, slip, normal, stop, last_cmd, nstep)
-    return assemble_result(ctrl, opt, t, Q, U, stop, status, reason, extra=extra, extra_metrics=extra_metrics)
+        self.t = np.arange(K + 1) * opt.dt
+        self.Q = np.empty((N, K + 1, n))
+        self.U = np.zeros((N, K + 1, m))
+        self.Q[:, 0] = q
+        self.applied = np.zeros((N, K + 1, m))
+        # per-period raw records, decoded after the loop (_held): servo flags, which runs were still
+        # running after the step, the servo's steering command states and the contact sensor columns
+        self.flags_rec = np.zeros((K + 1, len(servo.all_limits), N), dtype=bool)
+        self.still_rec = np.zeros((K, N), dtype=bool)
+        self.steer_col = {name: c for c, name in enumerate(kin.steering_states)}
+        self.steer_rec = np.zeros((K, len(self.steer_col), N))
+        self.contact_rec = np.zeros((K, N, len(self.contacts.columns)))
+        self.done = 0   # periods whose physics step ran (records 0 .. done-1 are filled)
+        self.slip0, self.normal0 = self.contacts.read(engine.get("sensordata"))
+        self.steer0 = np.stack([kin.get(q0, name) for name in kin.steering_states]) if self.steer_col \
+            else np.zeros((0, N))
+        self.ledger = RunLedger(N, K)
+        self.sets, self.params = singular_sets_of(ctrl), ctrl.model_params
+        for i, why in unsettled.items():
+            self.ledger.stop(i, 0, "diverged", f"{why} while settling the initial state on the ground")
+        self.warn0 = engine.warnings()
+        self.chunks = [self.nstep]
+        if recorder is not None:
+            recorder.start(kin.name, spec.to_xml())
+            recorder.append(0.0, engine.get("qpos"), engine.get("qvel"))
+            self.chunks = recorder.chunks(self.nstep, phy.timestep)
+        ctrl.reset(q, opt.dt)
+        self.upright_min = math.cos(math.radians(TIP_LIMIT_DEG))
+        self.ctrl_mj = np.zeros((N, model.nu))
+        self.qvel = engine.get("qvel")
+
+    def run(self) -> BatchResult:
+        """All K periods (until every run has stopped), then the result."""
+        ledger, Q = self.ledger, self.Q
+        with np.errstate(all="ignore"):
+            for k in range(self.opt.n_samples):
+                self.command(k, self.measure(k))
+                if not ledger.any_active():
+                    Q[:, k + 1:] = self.q[:, None]
+                    break
+                errs, qpos, qvel = self.step(k)
+                self.check(k, errs, qpos, qvel)
+                if not ledger.any_active():
+                    Q[:, k + 2:] = self.q[:, None]
+                    break
+            return self.result()
+
+    def measure(self, k: int) -> np.ndarray:
+        """The state the controller and the servo see in period ``k``: the measured state ``latency``
+        periods old, plus the noise (N, n)."""
+        q_seen: np.ndarray = self.history[0] + self.noise[k]
+        return q_seen
+
+    def command(self, k: int, q_seen: np.ndarray) -> None:
+        """Period ``k``'s command from the controller, through the servo layer into the actuator
+        controls of the active runs; a run whose command is not finite stops as ``diverged`` at row
+        ``k`` (its period is not stepped)."""
+        ledger, t, servo = self.ledger, self.t, self.servo
+        u = self.ctrl.step(t[k], q_seen)
+        self.U[:, k] = u
+        bad_u = ledger.active & ~np.all(np.isfinite(u), axis=1)
+        if bad_u.any():
+            ledger.stop(bad_u, k, "diverged", f"non-finite input from the controller at t={t[k]:.6g}")
+        active = ledger.active
+        ctrl_new = servo.command(t[k], q_seen, np.where(active[:, None], u, 0.0),
+                                 wheel_speeds=self.reader.wheel_speeds(self.qvel))
+        self.ctrl_mj = np.where(active[:, None], ctrl_new, self.ctrl_mj)
+        self.applied[:, k] = servo.applied
+        self.flags_rec[k] = servo.flags_array
+        self.engine.set("ctrl", self.ctrl_mj, active.nonzero()[0])
+
+    def step(self, k: int) -> tuple[dict[int, str], np.ndarray, np.ndarray]:
+        """MuJoCo advances the active runs by one control period (recording the states after each chunk
+        if a recorder is given). Returns {run: MuJoCo error} and qpos, qvel after the period."""
+        engine, active = self.engine, self.ledger.active
+        if self.recorder is None:
+            engine.step(active, self.nstep)
+            errs = engine.sim_error()
+            qpos, qvel = engine.get("qpos"), engine.get("qvel")
+        else:   # the state after the last chunk is the state after the period
+            errs, qpos, qvel = _step_recorded(engine, active, self.chunks, self.recorder, self.t[k], self.phy.timestep)
+        self.qvel = qvel
+        return errs, qpos, qvel
+
+    def check(self, k: int, errs: dict[int, str], qpos: np.ndarray, qvel: np.ndarray) -> None:
+        """Stop the runs that diverged in period ``k`` (at row ``k``: a MuJoCo error or warning, a
+        non-finite or huge state, a tipped chassis) or entered a singular set (at row ``k + 1``); write
+        row ``k + 1`` (stopped runs repeat their last valid state) and the period's records."""
+        ledger, t, engine, reader = self.ledger, self.t, self.engine, self.reader
+        q = self.q
+        q_next = reader.read(qpos, previous=q)
+        warn = engine.warnings()
+        new_warn = np.any(warn > self.warn0, axis=1)
+        finite = np.all(np.isfinite(np.concatenate([qpos, qvel, q_next], axis=1)), axis=1)
+        huge = ~np.all(np.abs(q_next) <= self.opt.blowup, axis=1)
+        tipped = reader.uprightness(qpos) < self.upright_min
+        bad = new_warn | ~finite | huge | tipped
+        if errs:
+            bad[list(errs)] = True
+        bad &= ledger.active
+        for i in bad.nonzero()[0]:
+            if i in errs:
+                why = f"MuJoCo error: {errs[i]}"
+            elif new_warn[i]:
+                why = f"{_warning_names(warn[i] - self.warn0[i])} (MuJoCo resets a diverged state silently)"
+            elif not finite[i]:
+                why = "non-finite physics state"
+            elif huge[i]:
+                why = f"state beyond {self.opt.blowup:g}"
+            else:
+                why = f"the vehicle tipped over (chassis tilted more than {TIP_LIMIT_DEG:g} deg)"
+            # the period that diverged was stepped: its command is kept
+            ledger.stop(i, k, "diverged", f"{why} during [{t[k]:.6g}, {t[k + 1]:.6g}] s", keep_command=True)
+        still = ledger.active.copy()   # the runs whose step is valid: row k+1 is q_next
+        ledger.mark_singular(self.sets, self.params, q, q_next, k + 1, t[k + 1])
+        self.q = q = np.where(still[:, None], q_next, q)
+        self.Q[:, k + 1] = q
+        self.contact_rec[k] = engine.get("sensordata")[:, self.contacts.columns]
+        for name, val in self.servo.steering_command.items():
+            self.steer_rec[k, self.steer_col[name]] = val
+        self.still_rec[k] = still
+        self.done = k + 1
+        self.history = self.history[1:] + [q]
+
+    def result(self) -> BatchResult:
+        """The :class:`BatchResult`: the records decoded into the ``extra`` columns (values of periods
+        not stepped held or zeroed), the commands held after each run's last, the metrics."""
+        K, done, ledger = self.opt.n_samples, self.done, self.ledger
+        sat = {name: self.flags_rec[:, c].T.astype(float, order="C") for c, name in enumerate(self.servo.all_limits)}
+        steer = _held(self.steer0.T, self.steer_rec.transpose(0, 2, 1), self.still_rec, done, K)
+        steer_cmd = {name: np.ascontiguousarray(steer[:, :, c]) for name, c in self.steer_col.items()}
+        slip_rec, normal_rec = self.contacts.decode(self.contact_rec[:done])
+        slip = _held(self.slip0, slip_rec, self.still_rec, done, K)
+        normal = _held(self.normal0, normal_rec, self.still_rec, done, K)
+        ledger.hold_last_command(self.U)
+        ledger.hold_last_command(self.applied)
+        for d in sat.values():          # no limit acts in periods that were not stepped
+            ledger.zero_after_last_command(d)
+        for arr in (slip, normal, *steer_cmd.values()):
+            ledger.hold_after_stop(arr)
+        extra, extra_metrics = self.outputs(sat, steer_cmd, slip, normal)
+        return assemble_result(self.ctrl, self.opt, self.t, self.Q, self.U, ledger.stop_index, ledger.status,
+                               ledger.reason, extra=extra, extra_metrics=extra_metrics)
+
+    def outputs(self, sat: dict[str, np.ndarray], steer_cmd: dict[str, np.ndarray], slip: np.ndarray,
+                normal: np.ndarray) -> tuple[dict[str, np.ndarray], dict[str, list[Any]]]:
+        """Extra columns {name: (N, K+1)} and per-run metrics {name: list of N}."""
+        kin, contacts, stop, last_cmd = self.kin, self.contacts, self.ledger.stop_index, self.ledger.last_command
+        extra = {f"{name}_applied": self.applied[:, :, c] for c, name in enumerate(kin.input_names)}
+        extra.update({f"{name}_command": arr for name, arr in steer_cmd.items()})
+        extra.update({f"sat_{name}": arr for name, arr in sat.items()})
+        extra.update({f"slip_{w}": slip[:, :, c] for c, w in enumerate(contacts.wheels)})
+        extra["normal_force_max"] = normal.max(axis=2)
+        metrics: dict[str, list[Any]] = {key: [] for key in (
+            "saturation_count", "saturation_fraction", "max_slip_speed", "rms_slip_speed",
+            "max_normal_force_over_weight", "physics_steps")}
+        for i in range(len(stop)):
+            j = int(stop[i])
+            stepped = int(last_cmd[i]) + 1            # control periods actually stepped
+            periods = max(stepped, 1)
+            counts = {name: int(arr[i, :stepped].sum()) for name, arr in sat.items()}
+            metrics["saturation_count"].append(counts)
+            metrics["saturation_fraction"].append({name: c / periods for name, c in counts.items()})
+            s = slip[i, 1:j + 1] if j > 0 else slip[i, :1]
+            metrics["max_slip_speed"].append({w: float(s[:, c].max()) for c, w in enumerate(contacts.wheels)})
+            metrics["rms_slip_speed"].append({w: float(np.sqrt(np.mean(s[:, c] ** 2)))
+                                              for c, w in enumerate(contacts.wheels)})
+            metrics["max_normal_force_over_weight"].append(float(normal[i, :j + 1].max() / contacts.weight))
+            metrics["physics_steps"].append(stepped * self.nstep)
+        return extra, metrics
 
 
 def _step_recorded(engine: Engine, active: np.ndarray, chunks: list[int], recorder: StateRecorder,
@@ -548,27 +608,3 @@ def _held(first: np.ndarray, rec: np.ndarray, still: np.ndarray, done: int, K: i
         src = np.maximum.accumulate(np.where(still[:done], np.arange(1, done + 1)[:, None], 0), axis=0)
         out[:, 1:done + 1] = full[src, np.arange(N)].swapaxes(0, 1)
     return out
-
-
-def _outputs(kin, contacts, applied, sat, steer_cmd, slip, normal, stop, last_cmd, nstep):
-    """Extra columns {name: (N, K+1)} and per-run metrics {name: list of N}."""
-    extra = {f"{name}_applied": applied[:, :, c] for c, name in enumerate(kin.input_names)}
-    extra.update({f"{name}_command": arr for name, arr in steer_cmd.items()})
-    extra.update({f"sat_{name}": arr for name, arr in sat.items()})
-    extra.update({f"slip_{w}": slip[:, :, c] for c, w in enumerate(contacts.wheels)})
-    extra["normal_force_max"] = normal.max(axis=2)
-    metrics = {key: [] for key in ("saturation_count", "saturation_fraction", "max_slip_speed", "rms_slip_speed",
-                                   "max_normal_force_over_weight", "physics_steps")}
-    for i in range(len(stop)):
-        j = int(stop[i])
-        stepped = int(last_cmd[i]) + 1            # control periods actually stepped
-        periods = max(stepped, 1)
-        counts = {name: int(arr[i, :stepped].sum()) for name, arr in sat.items()}
-        metrics["saturation_count"].append(counts)
-        metrics["saturation_fraction"].append({name: c / periods for name, c in counts.items()})
-        s = slip[i, 1:j + 1] if j > 0 else slip[i, :1]
-        metrics["max_slip_speed"].append({w: float(s[:, c].max()) for c, w in enumerate(contacts.wheels)})
-        metrics["rms_slip_speed"].append({w: float(np.sqrt(np.mean(s[:, c] ** 2))) for c, w in enumerate(contacts.wheels)})
-        metrics["max_normal_force_over_weight"].append(float(normal[i, :j + 1].max() / contacts.weight))
-        metrics["physics_steps"].append(stepped * nstep)
-    return extra, metrics

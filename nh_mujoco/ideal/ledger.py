@@ -1,0 +1,97 @@
+"""Stop bookkeeping of a batch of closed-loop runs, shared by the ideal and the physics loop.
+
+    ledger = RunLedger(n_runs=N, n_periods=K)
+    ledger.stop(bad_rows, k, "diverged", "state beyond 1e+06", keep_command=True)
+    ledger.mark_singular(sets, params, q, q_next, k + 1, t[k + 1])
+    ...
+    ledger.hold_last_command(U)
+    assemble_result(ctrl, opt, t, Q, U, ledger.stop_index, ledger.status, ledger.reason)
+
+Every run of a batch stops on its own, once: the first stop of a run is the one recorded (its
+status, row and reason); a later stop of the same run is ignored.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+import numpy as np
+
+from nh_mujoco.kinematics import SingularSet
+
+
+class RunLedger:
+    """Per-run status, stop row, stop reason and last applied command of N runs over K periods.
+
+    Attributes (arrays are changed in place by :meth:`stop`):
+      status: (N,) object array; ``""`` while a run has not stopped, else ``"diverged"`` or
+        ``"singular"`` (the verdict of a complete run is left to ``assemble_result``).
+      reason: list of N strings, why each run stopped (``""`` if it did not).
+      stop_index: (N,) last valid row of each run (K if it did not stop).
+      last_command: (N,) row of the last command each run applied (K - 1 if it did not stop;
+        -1 if it applied none).
+      active: (N,) bool, the runs still going.
+    """
+
+    def __init__(self, n_runs: int, n_periods: int):
+        self.n_periods = n_periods
+        self.status = np.array([""] * n_runs, dtype=object)
+        self.reason = [""] * n_runs
+        self.stop_index = np.full(n_runs, n_periods)
+        self.last_command = np.full(n_runs, n_periods - 1)
+        self.active = np.ones(n_runs, dtype=bool)
+
+    def __len__(self) -> int:
+        return len(self.active)
+
+    def any_active(self) -> bool:
+        return bool(self.active.any())
+
+    def stop(self, rows: np.ndarray | Sequence[int] | int, row: int, status: str, reason: str, *,
+             keep_command: bool = False) -> np.ndarray:
+        """Stop the runs ``rows`` (a bool mask of N, or run indices) at ``row`` (their last valid
+        row) with ``status`` and ``reason``. Their last command is that of period ``row - 1``, or of
+        period ``row`` itself if ``keep_command`` (the command that was applied in the period that
+        went wrong). Runs already stopped keep their first stop. Returns the indices newly stopped."""
+        idx = np.asarray(rows)
+        idx = np.flatnonzero(idx) if idx.dtype == bool else np.atleast_1d(idx).astype(int)
+        new = idx[self.active[idx]]
+        if new.size:
+            self.status[new] = status
+            self.stop_index[new] = row
+            self.last_command[new] = row if keep_command else row - 1
+            self.active[new] = False
+            for i in new:
+                self.reason[i] = reason
+        return new
+
+    def mark_singular(self, sets: Sequence[SingularSet], params: Any, q: np.ndarray, q_next: np.ndarray,
+                      row: int, t_row: float) -> np.ndarray:
+        """Stop, as ``singular`` at ``row`` (time ``t_row``), every active run whose step
+        ``q -> q_next`` entered or crossed one of ``sets`` (the first such set names the reason); the
+        command of the step is kept. Returns the (N,) mask of the runs it stopped."""
+        hit_any = np.zeros(len(q), dtype=bool)
+        for ss in sets:
+            hit = self.active & ss.crossed(q, q_next, params)
+            if hit.any():
+                self.stop(hit, row, "singular", f"entered singular set {ss.name!r} ({ss.description}) at t={t_row:.6g}")
+                hit_any |= hit
+        return hit_any
+
+    def hold_last_command(self, U: np.ndarray) -> None:
+        """Rows of ``U`` (N, K+1, ...) after each run's last applied command repeat it (0 if the run
+        applied none), in place."""
+        for i, r in enumerate(self.last_command):
+            U[i, r + 1:] = U[i, r] if r >= 0 else 0.0
+
+    def zero_after_last_command(self, arr: np.ndarray) -> None:
+        """Rows of ``arr`` (N, K+1, ...) after each run's last applied command set to 0, in place
+        (per-period flags of periods that were not stepped)."""
+        for i, r in enumerate(self.last_command):
+            arr[i, r + 1:] = 0.0
+
+    def hold_after_stop(self, arr: np.ndarray) -> None:
+        """Rows of ``arr`` (N, K+1, ...) after each stopped run's last valid row repeat it, in place."""
+        for i in np.flatnonzero(self.stop_index < self.n_periods):
+            j = self.stop_index[i]
+            arr[i, j + 1:] = arr[i, j]

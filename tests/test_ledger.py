@@ -1,0 +1,77 @@
+"""The stop ledger shared by the ideal and the physics loop (nh_mujoco.ideal.ledger.RunLedger)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from nh_mujoco.ideal.ledger import RunLedger
+from nh_mujoco.kinematics import SingularSet
+
+
+def test_a_fresh_ledger_has_every_run_active_and_unstopped():
+    led = RunLedger(3, 10)
+    assert len(led) == 3 and led.any_active() and led.active.tolist() == [True] * 3
+    assert led.status.tolist() == ["", "", ""] and led.reason == ["", "", ""]
+    assert led.stop_index.tolist() == [10] * 3 and led.last_command.tolist() == [9] * 3
+
+
+def test_stop_is_recorded_once_and_the_first_reason_wins():
+    led = RunLedger(3, 10)
+    new = led.stop(np.array([False, True, False]), 4, "diverged", "first")
+    assert new.tolist() == [1]
+    assert led.active.tolist() == [True, False, True]
+    assert (led.status[1], led.reason[1], led.stop_index[1], led.last_command[1]) == ("diverged", "first", 4, 3)
+    # a later stop of the same run (by mask or by index) changes nothing
+    assert led.stop(np.array([False, True, False]), 7, "singular", "second").size == 0
+    assert led.stop(1, 8, "singular", "third", keep_command=True).size == 0
+    assert (led.status[1], led.reason[1], led.stop_index[1], led.last_command[1]) == ("diverged", "first", 4, 3)
+    # stopping a mix stops only the runs still going
+    assert led.stop([0, 1], 6, "singular", "fourth", keep_command=True).tolist() == [0]
+    assert (led.status[0], led.reason[0], led.stop_index[0], led.last_command[0]) == ("singular", "fourth", 6, 6)
+    assert led.active.tolist() == [False, False, True] and led.any_active()
+    led.stop(2, 0, "diverged", "at the start")
+    assert not led.any_active() and led.last_command[2] == -1
+
+
+def _set(name: str, column: int) -> SingularSet:
+    return SingularSet(name, lambda q, p: q[:, column] - 1.0, f"q{column} = 1")
+
+
+def test_mark_singular_stops_active_runs_that_cross_and_names_the_first_set():
+    led = RunLedger(4, 10)
+    led.stop(3, 2, "diverged", "earlier")
+    q = np.zeros((4, 2))
+    q_next = np.array([[2.0, 0.0], [2.0, 2.0], [0.0, 0.5], [2.0, 2.0]])   # run 1 crosses both sets, run 3 stopped
+    hit = led.mark_singular((_set("a", 0), _set("b", 1)), None, q, q_next, 5, 0.05)
+    assert hit.tolist() == [True, True, False, False]
+    assert led.status.tolist() == ["singular", "singular", "", "diverged"]
+    assert led.reason[1] == "entered singular set 'a' (q0 = 1) at t=0.05" and led.reason[3] == "earlier"
+    assert led.stop_index.tolist() == [5, 5, 10, 2] and led.last_command.tolist() == [4, 4, 9, 1]
+
+
+def test_the_last_command_is_held_on_stopped_rows():
+    led = RunLedger(3, 4)
+    U = np.arange(3 * 5 * 2, dtype=float).reshape(3, 5, 2) + 1.0
+    led.stop(0, 2, "diverged", "non-finite input")                       # last command: row 1
+    led.stop(1, 3, "diverged", "blew up", keep_command=True)             # last command: row 3
+    expect = U.copy()
+    led.hold_last_command(U)
+    assert np.array_equal(U[0, :2], expect[0, :2]) and np.all(U[0, 2:] == expect[0, 1])
+    assert np.array_equal(U[1, :4], expect[1, :4]) and np.all(U[1, 4:] == expect[1, 3])
+    assert np.array_equal(U[2, :4], expect[2, :4]) and np.all(U[2, 4] == expect[2, 3])   # ran to the end
+    led = RunLedger(1, 4)
+    led.stop(0, 0, "diverged", "while settling")
+    V = np.ones((1, 5, 2))
+    led.hold_last_command(V)
+    assert np.all(V == 0.0)                                               # no command applied: zeros
+
+
+def test_values_after_the_stop_are_held_and_flags_after_the_last_command_zeroed():
+    led = RunLedger(2, 4)
+    led.stop(0, 1, "singular", "s")
+    arr = np.arange(10, dtype=float).reshape(2, 5)
+    led.hold_after_stop(arr)
+    assert arr.tolist() == [[0, 1, 1, 1, 1], [5, 6, 7, 8, 9]]
+    flags = np.ones((2, 5))
+    led.zero_after_last_command(flags)
+    assert flags.tolist() == [[1, 0, 0, 0, 0], [1, 1, 1, 1, 0]]
