@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -81,7 +81,8 @@ class SimOptions:
             raise errors.BadParameterError(f"mode must be 'sampled' or 'continuous', got {self.mode!r}")
 
     @classmethod
-    def from_kwargs(cls, *, exclude: tuple[str, ...] = (), kind: str = "simulation option", **kwargs) -> "SimOptions":
+    def from_kwargs(cls, *, exclude: tuple[str, ...] = (), kind: str = "simulation option",
+                    **kwargs: Any) -> "SimOptions":
         """Options from keyword arguments; an unknown (or excluded) name raises, listing the allowed ones."""
         fields = {f.name for f in dataclasses.fields(cls)} - set(exclude)
         for key in kwargs:
@@ -183,7 +184,7 @@ def _rk4(model: Model, params: Any, t: float, q: np.ndarray, u: np.ndarray, h: f
     return q
 
 
-def simulate(ctrl: Controller, q0: Any, *, options: SimOptions | None = None, **kwargs) -> BatchResult:
+def simulate(ctrl: Controller, q0: Any, *, options: SimOptions | None = None, **kwargs: Any) -> BatchResult:
     """Closed loop of ``ctrl`` on its ideal model from ``q0`` ((n,) or (N, n), physical order).
 
     Keyword arguments are :class:`SimOptions` fields (``t_final``, ``dt``, ...).
@@ -252,9 +253,10 @@ def _simulate_continuous(ctrl: Controller, q0: np.ndarray, opt: SimOptions) -> B
     t = np.arange(K + 1) * opt.dt
     ctrl.reset(q0, opt.dt)
     xi0 = ctrl.xi
+    assert xi0 is not None   # set by reset
     n, k_xi = model.n, xi0.shape[1]
 
-    def rhs(tt, y):
+    def rhs(tt: float, y: np.ndarray) -> np.ndarray:
         q = y[None, :n]
         xi = y[None, n:]
         u = ctrl.output(tt, q, xi)
@@ -327,7 +329,10 @@ def classify(err: np.ndarray, t: np.ndarray, opt: SimOptions) -> tuple[str, floa
     return "not_converged", math.nan, wmax
 
 
-def assemble_result(ctrl, opt, t, Q, U, stop, status, reason, *, extra=None, extra_metrics=None) -> BatchResult:
+def assemble_result(ctrl: Controller, opt: SimOptions, t: np.ndarray, Q: np.ndarray, U: np.ndarray,
+                    stop: np.ndarray, status: np.ndarray, reason: list[str], *,
+                    extra: Mapping[str, np.ndarray] | None = None,
+                    extra_metrics: Mapping[str, Sequence[Any]] | None = None) -> BatchResult:
     """Verdicts and metrics of a batch from its raw arrays (shared with the physics runner).
 
     ``Q`` (N, K+1, n) states, ``U`` (N, K+1, m) commands, ``stop`` (N,) last valid row,
@@ -338,7 +343,7 @@ def assemble_result(ctrl, opt, t, Q, U, stop, status, reason, *, extra=None, ext
     model = ctrl.model
     goal = model.goal(ctrl.model_params)
     info = ctrl.run_info()
-    metrics = []
+    metrics: list[dict[str, Any]] = []
     for i in range(len(Q)):
         j = int(stop[i])
         err_vec = model.state_error(Q[i, : j + 1], goal)
@@ -353,17 +358,18 @@ def assemble_result(ctrl, opt, t, Q, U, stop, status, reason, *, extra=None, ext
         else:
             settle, wmax = math.nan, math.nan
         u_seen = U[i, : max(j, 1)]
-        met = {
+        peak_state = {name: float(np.max(np.abs(Q[i, : j + 1, c]))) for c, name in enumerate(model.state_names)}
+        met: dict[str, Any] = {
             "final_error_norm": float(err[-1]),
             "final_error": {name: float(err_vec[-1, c]) for c, name in enumerate(model.state_names)},
             "settling_time": settle,
             "final_window_max_error": wmax,
             "peak_abs_input": {name: float(np.max(np.abs(u_seen[:, c]))) for c, name in enumerate(model.input_names)},
-            "peak_abs_state": {name: float(np.max(np.abs(Q[i, : j + 1, c]))) for c, name in enumerate(model.state_names)},
+            "peak_abs_state": peak_state,
             "t_stop": float(t[j]),
         }
         if model.steering_states:
-            met["peak_abs_steering"] = {s: met["peak_abs_state"][s] for s in model.steering_states}
+            met["peak_abs_steering"] = {s: peak_state[s] for s in model.steering_states}
         for key, arr in info.items():
             met[key] = float(np.asarray(arr)[i])
         for key, vals in (extra_metrics or {}).items():

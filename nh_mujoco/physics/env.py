@@ -29,6 +29,7 @@ from __future__ import annotations
 import collections
 import math
 import os
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
@@ -40,13 +41,13 @@ from dm_control.mujoco import wrapper  # noqa: E402
 from dm_control.rl import control  # noqa: E402
 from dm_control.suite import base  # noqa: E402
 from dm_control.utils import containers  # noqa: E402
-from dm_env import specs
+from dm_env import specs  # type: ignore[import-untyped]
 
 from nh_mujoco import errors
 from nh_mujoco.kinematics import get_model
 from nh_mujoco.physics.runner import TIP_LIMIT_DEG, LoopEngine, PhysicsOptions, build_model, settle, steps_per_period
 from nh_mujoco.physics.state import VehicleState, WheelContacts, servo_plant
-from nh_mujoco.servo import make_servo
+from nh_mujoco.servo import Servo, make_servo
 
 SUITE = containers.TaggedTasks()
 
@@ -56,10 +57,10 @@ DEFAULT_CONTROL_TIMESTEP = 0.01
 _SPREAD = {"x": 1.0, "y": 1.0, "theta": 0.5, "theta0": 0.5, "phi": 0.3, "phi0": 0.3, "theta1": 0.3, "phi1": 0.3}
 
 
-class VehiclePhysics(dm_mujoco.Physics):
+class VehiclePhysics(dm_mujoco.Physics):  # type: ignore[misc]
     """A vehicle's physics with named accessors for its kinematic state (``nh_mujoco.physics.state``)."""
 
-    def _reload_from_data(self, data):
+    def _reload_from_data(self, data: Any) -> None:
         super()._reload_from_data(data)
         self.vehicle_state = VehicleState(self.model.ptr)
         self.contacts = WheelContacts(self.model.ptr)
@@ -71,7 +72,8 @@ class VehiclePhysics(dm_mujoco.Physics):
         """Measured kinematic state (n,), in the kinematic model's order; headings continuous against
         ``previous`` (n,) if given, else in [-pi, pi)."""
         prev = None if previous is None else np.asarray(previous, dtype=float)[None]
-        return self.vehicle_state.read(self._qpos(), previous=prev)[0]
+        q: np.ndarray = self.vehicle_state.read(self._qpos(), previous=prev)[0]
+        return q
 
     def position(self) -> np.ndarray:
         """(x, y) of site ``ref`` [m]."""
@@ -105,7 +107,8 @@ class VehiclePhysics(dm_mujoco.Physics):
 
     def wheel_speeds(self) -> np.ndarray:
         """Driven-wheel spin rates (left, right) [rad/s]."""
-        return self.vehicle_state.wheel_speeds(np.array(self.data.qvel)[None])[0]
+        speeds: np.ndarray = self.vehicle_state.wheel_speeds(np.array(self.data.qvel)[None])[0]
+        return speeds
 
     def wheel_slip(self) -> dict[str, float]:
         """Slip speed of every wheel's contact point [m/s] (last physics step), by wheel name."""
@@ -116,7 +119,7 @@ class VehiclePhysics(dm_mujoco.Physics):
         return float(self.vehicle_state.uprightness(self._qpos())[0])
 
 
-class Stabilise(base.Task):
+class Stabilise(base.Task):  # type: ignore[misc]
     """Drive the vehicle to the origin (x = y = 0, headings and steering 0) from ``q0``.
 
     Args:
@@ -128,17 +131,17 @@ class Stabilise(base.Task):
       random: seed or ``numpy.random.RandomState`` (dm_control convention).
     """
 
-    def __init__(self, vehicle: str, control_timestep: float, q0=None, physics_options: PhysicsOptions | None = None,
-                 random=None):
+    def __init__(self, vehicle: str, control_timestep: float, q0: Any = None,
+                 physics_options: PhysicsOptions | None = None, random: Any = None):
         super().__init__(random=random)
         self.kin = get_model(vehicle)
         self.options = PhysicsOptions() if physics_options is None else physics_options
         self.control_timestep = float(control_timestep)
         self._q0 = None if q0 is None else self._check_q0(q0)
-        self.servo = None
-        self._q = None
+        self.servo: Servo | None = None     # made by initialize_episode
+        self._q: np.ndarray | None = None   # the measured state after the last step
 
-    def _check_q0(self, q0) -> np.ndarray:
+    def _check_q0(self, q0: Any) -> np.ndarray:
         q = np.asarray(q0, dtype=float)
         if q.shape != (self.kin.n,):
             raise errors.BadShapeError(f"q0 for {self.kin.name} must have {self.kin.n} values "
@@ -150,7 +153,7 @@ class Stabilise(base.Task):
     def sample_q0(self) -> np.ndarray:
         """A random initial state from the task's ``random`` (see the class docstring)."""
         half = np.array([_SPREAD[name] for name in self.kin.state_names])
-        q = self.random.uniform(-half, half)
+        q: np.ndarray = self.random.uniform(-half, half)
         if "theta1" in self.kin.state_names:  # the hitch angle is what is spread, not the trailer heading
             q[self.kin.index("theta1")] += q[self.kin.index(self.kin.state_names[2])]
         return q
@@ -158,17 +161,17 @@ class Stabilise(base.Task):
     def initialize_episode(self, physics: VehiclePhysics) -> None:
         q0 = self.sample_q0() if self._q0 is None else self._q0
         model = physics.model.ptr
-        self.servo = make_servo(servo_plant(model), self.options.servo)
-        self.servo.reset(q0[None], self.control_timestep)
+        self.servo = servo = make_servo(servo_plant(model), self.options.servo)
+        servo.reset(q0[None], self.control_timestep)
         engine = LoopEngine(model, 1, [physics.data.ptr])
         steps = int(round(self.options.settle_time / model.opt.timestep))
-        q, failed = settle(engine, physics.vehicle_state, self.servo, q0[None], steps)
+        q, failed = settle(engine, physics.vehicle_state, servo, q0[None], steps)
         if failed:
             raise control.PhysicsError(f"the initial state {q0.tolist()} does not settle: {failed[0]}")
         self._q = q[0]
         super().initialize_episode(physics)
 
-    def action_spec(self, physics) -> specs.BoundedArray:
+    def action_spec(self, physics: VehiclePhysics) -> specs.BoundedArray:
         """The kinematic inputs, bounded by the servo limits (the servo counts what exceeds them)."""
         lim = self.options.servo
         bound = {"v": lim.speed, "omega": lim.yaw_rate, "phi_rate": lim.steer_rate, "phi0_rate": lim.steer_rate,
@@ -177,8 +180,9 @@ class Stabilise(base.Task):
         return specs.BoundedArray(shape=(self.kin.m,), dtype=float, minimum=-hi, maximum=hi,
                                   name=",".join(self.kin.input_names))
 
-    def before_step(self, action, physics: VehiclePhysics) -> None:
+    def before_step(self, action: Any, physics: VehiclePhysics) -> None:
         action = np.asarray(getattr(action, "continuous_actions", action), dtype=float)
+        assert self.servo is not None and self._q is not None, "initialize_episode comes first"
         ctrl = self.servo.command(physics.data.time, self._q[None], action[None],
                                   wheel_speeds=physics.wheel_speeds()[None])
         physics.set_control(ctrl[0])
@@ -187,10 +191,10 @@ class Stabilise(base.Task):
         self._q = physics.kinematic_state(previous=self._q)
         super().after_step(physics)
 
-    def observation_spec(self, physics) -> collections.OrderedDict:
+    def observation_spec(self, physics: VehiclePhysics) -> collections.OrderedDict[str, Any]:
         return collections.OrderedDict(state=specs.Array((self.kin.n,), float, name=",".join(self.kin.state_names)))
 
-    def get_observation(self, physics: VehiclePhysics) -> collections.OrderedDict:
+    def get_observation(self, physics: VehiclePhysics) -> collections.OrderedDict[str, Any]:
         q = physics.kinematic_state() if self._q is None else self._q
         return collections.OrderedDict(state=q.copy())
 
@@ -199,14 +203,15 @@ class Stabilise(base.Task):
         err = self.kin.state_error(q[None], self.kin.goal())[0]
         return float(np.exp(-np.linalg.norm(err)))
 
-    def get_termination(self, physics: VehiclePhysics):
+    def get_termination(self, physics: VehiclePhysics) -> float | None:
         if physics.uprightness() < math.cos(math.radians(TIP_LIMIT_DEG)):
             return 0.0
         return None
 
 
-def _environment(vehicle: str, time_limit: float, control_timestep: float, q0, physics_options, random,
-                 environment_kwargs) -> control.Environment:
+def _environment(vehicle: str, time_limit: float, control_timestep: float, q0: Any,
+                 physics_options: PhysicsOptions | None, random: Any,
+                 environment_kwargs: Mapping[str, Any] | None) -> control.Environment:
     opts = PhysicsOptions() if physics_options is None else physics_options
     opts.validate(get_model(vehicle).state_names)
     if opts.latency or any(opts.noise_std.values()):
@@ -219,10 +224,10 @@ def _environment(vehicle: str, time_limit: float, control_timestep: float, q0, p
                                legacy_step=False, **(environment_kwargs or {}))
 
 
-def _task_factory(vehicle: str):
+def _task_factory(vehicle: str) -> Callable[..., control.Environment]:
     def factory(time_limit: float = DEFAULT_TIME_LIMIT, control_timestep: float = DEFAULT_CONTROL_TIMESTEP,
-                q0=None, physics_options: PhysicsOptions | None = None, random=None,
-                environment_kwargs=None) -> control.Environment:
+                q0: Any = None, physics_options: PhysicsOptions | None = None, random: Any = None,
+                environment_kwargs: Mapping[str, Any] | None = None) -> control.Environment:
         return _environment(vehicle, time_limit, control_timestep, q0, physics_options, random, environment_kwargs)
     factory.__name__ = factory.__qualname__ = vehicle
     factory.__doc__ = f"Stabilise the {vehicle} at the origin (see :class:`Stabilise`)."
@@ -235,7 +240,8 @@ car_trailer = SUITE.add("stabilise", "ackermann", "trailer")(_task_factory("car_
 firetruck = SUITE.add("stabilise", "ackermann", "trailer")(_task_factory("firetruck"))
 
 
-def load(vehicle: str, task_kwargs: dict | None = None, environment_kwargs: dict | None = None) -> control.Environment:
+def load(vehicle: str, task_kwargs: Mapping[str, Any] | None = None,
+         environment_kwargs: Mapping[str, Any] | None = None) -> control.Environment:
     """The stabilisation environment of ``vehicle``; ``task_kwargs``: ``time_limit``, ``control_timestep``,
     ``q0``, ``physics_options``, ``random``; ``environment_kwargs`` go to ``control.Environment``."""
     if vehicle not in SUITE:

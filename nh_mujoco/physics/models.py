@@ -95,7 +95,7 @@ class Layout:
         return self.drive + tuple(j for j in self.passive if not j.startswith("hitch"))
 
 
-_CAR = dict(drive=("wheel_rl", "wheel_rr"), steer=("steer_fl", "steer_fr"))
+_CAR: dict[str, Any] = dict(drive=("wheel_rl", "wheel_rr"), steer=("steer_fl", "steer_fr"))
 _FRONT_WHEELS = ("wheel_fl", "wheel_fr")
 _TRAILER_WHEELS = ("trailer_wheel_l", "trailer_wheel_r")
 _WHEELBASE = Stretch("chassis", "ref", "front_axle")
@@ -312,7 +312,8 @@ def geometry(model: mujoco.MjModel) -> dict[str, float]:
     mujoco.mj_kinematics(model, data)
 
     def site(name: str) -> np.ndarray:
-        return data.site(name).xpos
+        xpos: np.ndarray = data.site(name).xpos
+        return xpos
 
     def dist(a: np.ndarray, b: np.ndarray) -> float:
         return float(np.linalg.norm(a - b))

@@ -87,7 +87,7 @@ class StateRecorder:
             raise errors.BadParameterError("the recorder holds no states: pass it to simulate_physics first")
         return RecordedStates(self.vehicle, self.t, self.qpos[i], self.qvel[i], self.model_xml, _versions())
 
-    def save(self, path: os.PathLike | str, i: int = 0) -> Path:
+    def save(self, path: os.PathLike[str] | str, i: int = 0) -> Path:
         return self.states(i).save(path)
 
 
@@ -112,9 +112,9 @@ class RecordedStates:
     qpos: np.ndarray
     qvel: np.ndarray
     model_xml: str
-    versions: dict
+    versions: dict[str, str]
 
-    def save(self, path: os.PathLike | str) -> Path:
+    def save(self, path: os.PathLike[str] | str) -> Path:
         import json
         path = Path(path)
         with open(path, "wb") as fh:
@@ -125,7 +125,7 @@ class RecordedStates:
         return path
 
     @classmethod
-    def load(cls, path: os.PathLike | str) -> "RecordedStates":
+    def load(cls, path: os.PathLike[str] | str) -> "RecordedStates":
         """Read ``states.npz``; :class:`~nh_mujoco.errors.OutputError` naming the file and the problem
         when it is missing, not an npz, incomplete or of another format version."""
         import json

@@ -110,12 +110,14 @@ class PhysicsOptions:
         if self.friction is not None and not (math.isfinite(self.friction) and self.friction >= 0):
             raise errors.BadParameterError(f"friction must be a finite number >= 0, got {self.friction!r}")
         if "friction" in self.model_overrides:
-            raise errors.BadParameterError("give the ground friction as PhysicsOptions.friction, not in model_overrides")
+            raise errors.BadParameterError(
+                "give the ground friction as PhysicsOptions.friction, not in model_overrides")
         if not isinstance(self.servo, ServoLimits):
             raise errors.BadParameterError(f"servo must be a ServoLimits, got {self.servo!r}")
         self.servo.validate()
         if not (isinstance(self.latency, int) and not isinstance(self.latency, bool) and self.latency >= 0):
-            raise errors.BadParameterError(f"latency must be an integer number of control periods >= 0, got {self.latency!r}")
+            raise errors.BadParameterError(
+                f"latency must be an integer number of control periods >= 0, got {self.latency!r}")
         for name, std in self.noise_std.items():
             if state_names and name not in state_names:
                 raise errors.unknown_name("state for noise_std", name, state_names)
@@ -334,7 +336,8 @@ def settle(engine: Engine, reader: VehicleState, servo: Servo, q0: np.ndarray,
             c = int(np.argmax(gap[i]))
             raise errors.BadParameterError(
                 f"q0 = {q0[i].tolist()} cannot be realised in MuJoCo: after settling on the ground "
-                f"{reader.kin.state_names[c]} = {q[i, c]:.6g} (parts of the vehicle collide, e.g. a jackknifed trailer?)")
+                f"{reader.kin.state_names[c]} = {q[i, c]:.6g} "
+                f"(parts of the vehicle collide, e.g. a jackknifed trailer?)")
     return q, failed
 
 

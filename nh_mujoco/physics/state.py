@@ -117,7 +117,8 @@ class VehicleState:
     def uprightness(self, qpos: np.ndarray) -> np.ndarray:
         """World z component of the chassis z axis (N,): 1 level, 0 on its side, < 0 upside down."""
         w, x, y, z = self._quat(np.atleast_2d(qpos)).T
-        return 1 - 2 * (x * x + y * y)
+        up: np.ndarray = 1 - 2 * (x * x + y * y)
+        return up
 
     def wheel_speeds(self, qvel: np.ndarray) -> np.ndarray:
         """Driven-wheel spin rates (N, n_drive) [rad/s] from qvel (N, nv), left before right."""
@@ -149,8 +150,8 @@ class VehicleState:
         out[:, col[names[2]]] = heading
         lay = self.layout
         if lay.steer:
-            out[:, col[self.kin.steering_states[0]]] = bicycle_angle(qpos[:, adr[lay.steer[0]]], qpos[:, adr[lay.steer[1]]],
-                                                                     self.wheelbase, self.front_track)
+            out[:, col[self.kin.steering_states[0]]] = bicycle_angle(
+                qpos[:, adr[lay.steer[0]]], qpos[:, adr[lay.steer[1]]], self.wheelbase, self.front_track)
         if lay.hitch:
             out[:, col["theta1"]] = heading + qpos[:, adr[lay.hitch]]
         if lay.tiller:
@@ -172,7 +173,8 @@ class VehicleState:
         out[:, self._free + 2] = self.ride_height
         lay = self.layout
         if lay.steer:
-            left, right = ackermann_angles(self.kin.get(q, self.kin.steering_states[0]), self.wheelbase, self.front_track)
+            phi = self.kin.get(q, self.kin.steering_states[0])
+            left, right = ackermann_angles(phi, self.wheelbase, self.front_track)
             out[:, self._adr[lay.steer[0]]], out[:, self._adr[lay.steer[1]]] = left, right
         if lay.hitch:
             out[:, self._adr[lay.hitch]] = self.kin.get(q, "theta1") - theta
@@ -259,7 +261,8 @@ class WheelContacts:
         for wheel in self.wheels:
             s = model.sensor(f"contact_{wheel}")
             if int(s.dim[0]) != _CONTACT_DIM:
-                raise errors.BadParameterError(f"sensor contact_{wheel} must have {_CONTACT_DIM} values, got {int(s.dim[0])}")
+                raise errors.BadParameterError(
+                    f"sensor contact_{wheel} must have {_CONTACT_DIM} values, got {int(s.dim[0])}")
             self._adr.append(int(s.adr[0]))
         # the sensordata columns read per wheel: found, normal force, the two tangential velocities
         self.columns = np.array([a + c for a in self._adr for c in (0, 1, 5, 6)], dtype=np.intp)
