@@ -38,7 +38,7 @@ def test_every_vehicle_has_one_registered_task():
     assert set(env.SUITE.tagged("stabilise")) == set(VEHICLES)
     assert set(env.SUITE.tagged("trailer")) == {"car_trailer", "firetruck"}
     with pytest.raises(ValueError, match="already exists"):
-        env.SUITE.add("stabilise")(env._task_factory("car"))
+        env.SUITE.add("stabilise")(env.car)   # a second task named "car"
     with pytest.raises(errors.UnknownNameError, match="unknown environment 'boat'"):
         env.load("boat")
 
