@@ -43,6 +43,7 @@ import numpy as np
 
 from nh_mujoco.controllers import make_controller
 from nh_mujoco.ideal import SimOptions
+from nh_mujoco.ideal.ledger import RunLedger
 from nh_mujoco.physics import runner
 from nh_mujoco.physics import state as state_mod
 from nh_mujoco.servo import servos as servo_mod
@@ -84,13 +85,15 @@ STAGES = {
         (state_mod.VehicleState, "uprightness")),
     "contact sensors (WheelContacts.read)": ((state_mod.WheelContacts, "read"),),
     "engine get/set/warnings (copies to/from MuJoCo)": tuple(
-        (cls, name) for cls in (runner._LoopEngine, runner._BatchEngine) for name in ("get", "set", "warnings", "set_time")),
-    "singular-set check (mark_singular)": ((runner, "mark_singular"),),
-    "physics (engine.step: mj_step / Batch.step)": ((runner._LoopEngine, "step"), (runner._BatchEngine, "step")),
+        (cls, name) for cls in (runner.LoopEngine, runner.BatchEngine)
+        for name in ("get", "set", "warnings", "set_time")),
+    "singular-set check (RunLedger.mark_singular)": ((RunLedger, "mark_singular"),),
+    "physics (engine.step: mj_step / Batch.step)": ((runner.LoopEngine, "step"), (runner.BatchEngine, "step")),
     "setup (build_model, readers, servo, engine, settle)": (
         (runner, "build_model"), (runner, "settle"), (runner, "servo_plant"), (runner, "make_servo"),
         (runner, "make_engine"), (state_mod.VehicleState, "__init__"), (state_mod.WheelContacts, "__init__")),
-    "result assembly (assemble_result, _outputs)": ((runner, "assemble_result"), (runner, "_outputs")),
+    "result assembly (assemble_result, PhysicsLoop.outputs)": (
+        (runner, "assemble_result"), (runner.PhysicsLoop, "outputs")),
 }
 LOOP_BODY = "runner loop body (checks, np.where bookkeeping, history)"
 
@@ -136,7 +139,7 @@ def instrumented(timers: Timers, ctrl, record: dict | None = None):
             original = getattr(owner, name)
             saved.append((owner, name, original))
             fn = original
-            if record is not None and name == "step" and owner in (runner._LoopEngine, runner._BatchEngine):
+            if record is not None and name == "step" and owner in (runner.LoopEngine, runner.BatchEngine):
                 fn = _recording_step(original, record)
             setattr(owner, name, timers.wrap(stage, fn))
     ctrl.step = timers.wrap("controller (ctrl.step)", ctrl.step)
@@ -162,7 +165,7 @@ def _recording_step(step, record: dict):
 
 
 def full_state(engine) -> np.ndarray:
-    if isinstance(engine, runner._BatchEngine):
+    if isinstance(engine, runner.BatchEngine):
         return np.array(engine.batch.state)
     spec = mujoco.mjtState.mjSTATE_INTEGRATION
     out = np.empty((engine.n, mujoco.mj_stateSize(engine.model, spec)))

@@ -15,14 +15,15 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
 from nh_mujoco import errors
 from nh_mujoco.controllers.base import Controller
-from nh_mujoco.kinematics import Model
+from nh_mujoco.ideal.ledger import RunLedger
+from nh_mujoco.kinematics import Model, SingularSet
 
 STATUSES = ("converged", "practical", "not_converged", "singular", "diverged")
 MAX_SAMPLES = 1e7   # control periods per run (memory: (N, K+1, n) floats)
@@ -80,7 +81,8 @@ class SimOptions:
             raise errors.BadParameterError(f"mode must be 'sampled' or 'continuous', got {self.mode!r}")
 
     @classmethod
-    def from_kwargs(cls, *, exclude: tuple[str, ...] = (), kind: str = "simulation option", **kwargs) -> "SimOptions":
+    def from_kwargs(cls, *, exclude: tuple[str, ...] = (), kind: str = "simulation option",
+                    **kwargs: Any) -> "SimOptions":
         """Options from keyword arguments; an unknown (or excluded) name raises, listing the allowed ones."""
         fields = {f.name for f in dataclasses.fields(cls)} - set(exclude)
         for key in kwargs:
@@ -165,25 +167,12 @@ def check_not_singular(ctrl: Controller, q0: np.ndarray) -> None:
                 f"{ctrl.model.name}: {ss.description}")
 
 
-def mark_singular(sets, params, q, q_next, candidates, row, t_row, status, stop, reason) -> np.ndarray:
-    """Stop, as ``singular`` at ``row``, every candidate run whose step ``q -> q_next`` entered or
-    crossed a singular set; fills ``status``/``stop``/``reason`` in place, returns the hit mask."""
-    hit_any = np.zeros(len(q), dtype=bool)
-    for ss in sets:
-        hit = candidates & ~hit_any & ss.crossed(q, q_next, params)
-        for i in np.flatnonzero(hit):
-            status[i], stop[i] = "singular", row
-            reason[i] = f"entered singular set {ss.name!r} ({ss.description}) at t={t_row:.6g}"
-        hit_any |= hit
-    return hit_any
-
-
-def singular_sets_of(ctrl: Controller):
+def singular_sets_of(ctrl: Controller) -> tuple[SingularSet, ...]:
     """The model's own singular sets and those of the maps the law uses."""
     return tuple(ctrl.model.singular_sets.values()) + tuple(ctrl.singular_sets())
 
 
-def _rk4(model: Model, params, t: float, q: np.ndarray, u: np.ndarray, h: float, n: int) -> np.ndarray:
+def _rk4(model: Model, params: Any, t: float, q: np.ndarray, u: np.ndarray, h: float, n: int) -> np.ndarray:
     f = model.rhs
     for i in range(n):
         ti = t + i * h
@@ -195,7 +184,7 @@ def _rk4(model: Model, params, t: float, q: np.ndarray, u: np.ndarray, h: float,
     return q
 
 
-def simulate(ctrl: Controller, q0: Any, *, options: SimOptions | None = None, **kwargs) -> BatchResult:
+def simulate(ctrl: Controller, q0: Any, *, options: SimOptions | None = None, **kwargs: Any) -> BatchResult:
     """Closed loop of ``ctrl`` on its ideal model from ``q0`` ((n,) or (N, n), physical order).
 
     Keyword arguments are :class:`SimOptions` fields (``t_final``, ``dt``, ...).
@@ -230,11 +219,7 @@ def _simulate_sampled(ctrl: Controller, q0: np.ndarray, opt: SimOptions) -> Batc
     Q = np.empty((N, K + 1, model.n))
     U = np.zeros((N, K + 1, model.m))
     Q[:, 0] = q0
-    stop = np.full(N, K)
-    last_cmd = np.full(N, K - 1)   # row of the last command each run applied
-    active = np.ones(N, dtype=bool)
-    status = np.array([""] * N, dtype=object)
-    reason = [""] * N
+    ledger = RunLedger(N, K)
     sets = singular_sets_of(ctrl)
     ctrl.reset(q0, opt.dt)
     q = q0.copy()
@@ -244,30 +229,22 @@ def _simulate_sampled(ctrl: Controller, q0: np.ndarray, opt: SimOptions) -> Batc
             u = ctrl.step(t[k], q)
             U[:, k] = u
             q_next = _rk4(model, params, t[k], q, u, h, opt.substeps)
-            bad_u = active & ~np.all(np.isfinite(u), axis=1)
-            bad_q = active & ~bad_u & ~np.all(np.isfinite(q_next) & (np.abs(q_next) <= opt.blowup), axis=1)
-            for i in np.flatnonzero(bad_u):
-                status[i], reason[i], stop[i], last_cmd[i] = "diverged", f"non-finite input at t={t[k]:.6g}", k, k - 1
-            for i in np.flatnonzero(bad_q):
-                status[i], stop[i], last_cmd[i] = "diverged", k, k   # the command that blew it up is kept
-                reason[i] = f"state non-finite or beyond {opt.blowup:g} at t={t[k + 1]:.6g}"
-            still = active & ~bad_u & ~bad_q
-            hit_any = mark_singular(sets, params, q, q_next, still, k + 1, t[k + 1], status, stop, reason)
-            last_cmd[hit_any] = k
+            bad_u = ledger.active & ~np.all(np.isfinite(u), axis=1)
+            if bad_u.any():
+                ledger.stop(bad_u, k, "diverged", f"non-finite input at t={t[k]:.6g}")
+            bad_q = ledger.active & ~np.all(np.isfinite(q_next) & (np.abs(q_next) <= opt.blowup), axis=1)
+            if bad_q.any():   # the command that blew it up is kept
+                ledger.stop(bad_q, k, "diverged", f"state non-finite or beyond {opt.blowup:g} at t={t[k + 1]:.6g}",
+                            keep_command=True)
+            still = ledger.active.copy()   # the runs whose step is valid: row k+1 is q_next
+            ledger.mark_singular(sets, params, q, q_next, k + 1, t[k + 1])
             q = np.where(still[:, None], q_next, q)   # stopped runs hold their last valid state
             Q[:, k + 1] = q
-            active = still & ~hit_any
-            if not active.any():
+            if not ledger.any_active():
                 Q[:, k + 2:] = q[:, None]
                 break
-    hold_last_command(U, last_cmd)
-    return assemble_result(ctrl, opt, t, Q, U, stop, status, reason)
-
-
-def hold_last_command(U: np.ndarray, last_cmd: np.ndarray) -> None:
-    """Rows after each run's last applied command repeat it (0 if it applied none), in place."""
-    for i, r in enumerate(last_cmd):
-        U[i, r + 1:] = U[i, r] if r >= 0 else 0.0
+    ledger.hold_last_command(U)
+    return assemble_result(ctrl, opt, t, Q, U, ledger.stop_index, ledger.status, ledger.reason)
 
 
 def _simulate_continuous(ctrl: Controller, q0: np.ndarray, opt: SimOptions) -> BatchResult:
@@ -276,9 +253,10 @@ def _simulate_continuous(ctrl: Controller, q0: np.ndarray, opt: SimOptions) -> B
     t = np.arange(K + 1) * opt.dt
     ctrl.reset(q0, opt.dt)
     xi0 = ctrl.xi
+    assert xi0 is not None   # set by reset
     n, k_xi = model.n, xi0.shape[1]
 
-    def rhs(tt, y):
+    def rhs(tt: float, y: np.ndarray) -> np.ndarray:
         q = y[None, :n]
         xi = y[None, n:]
         u = ctrl.output(tt, q, xi)
@@ -297,33 +275,31 @@ def _simulate_continuous(ctrl: Controller, q0: np.ndarray, opt: SimOptions) -> B
             XI[i, : m_ok[i]] = sol.y[n:].T
             messages.append(sol.message)
     U = np.zeros((N, K + 1, model.m))
-    stop = np.full(N, K)
-    last_cmd = np.full(N, K - 1)
-    status = np.array([""] * N, dtype=object)
-    reason = [""] * N
+    ledger = RunLedger(N, K)
     sets = singular_sets_of(ctrl)
     with np.errstate(all="ignore"):
         for k in range(K + 1):
             U[:, k] = ctrl.output(t[k], Q[:, k], XI[:, k])
         for i in range(N):
             ok = np.all(np.isfinite(Q[i]) & (np.abs(Q[i]) <= opt.blowup), axis=1)
-            last = K
+            last, status, reason = K, "", ""
             if not ok.all():
                 last = int(np.argmin(ok)) - 1
-                status[i] = "diverged"
-                reason[i] = (f"solver stopped at t={t_end[i]:.6g}: {messages[i]}" if last + 1 >= m_ok[i]
-                             else f"state non-finite or beyond {opt.blowup:g} at t={t[last + 1]:.6g}")
-            for ss in sets:
-                hit = np.flatnonzero(ss.crossed(Q[i, :last], Q[i, 1:last + 1], params)) if last > 0 else []
+                status = "diverged"
+                reason = (f"solver stopped at t={t_end[i]:.6g}: {messages[i]}" if last + 1 >= m_ok[i]
+                          else f"state non-finite or beyond {opt.blowup:g} at t={t[last + 1]:.6g}")
+            for ss in sets:   # the earliest singular set crossed before the divergence stops the run
+                hit = np.flatnonzero(ss.crossed(Q[i, :last], Q[i, 1:last + 1], params)) if last > 0 else np.zeros(0)
                 if len(hit) and hit[0] + 1 <= last:
                     last = int(hit[0]) + 1
-                    status[i] = "singular"
-                    reason[i] = f"entered singular set {ss.name!r} ({ss.description}) at t={t[last]:.6g}"
-            stop[i] = max(last, 0)
-            last_cmd[i] = stop[i] - 1 if status[i] else K - 1
-            Q[i, stop[i] + 1:] = Q[i, stop[i]]
-    hold_last_command(U, last_cmd)
-    return assemble_result(ctrl, opt, t, Q, U, stop, status, reason)
+                    status = "singular"
+                    reason = f"entered singular set {ss.name!r} ({ss.description}) at t={t[last]:.6g}"
+            j = max(last, 0)
+            if status:
+                ledger.stop(i, j, status, reason)   # the command of row j-1 is the last applied
+            Q[i, j + 1:] = Q[i, j]
+    ledger.hold_last_command(U)
+    return assemble_result(ctrl, opt, t, Q, U, ledger.stop_index, ledger.status, ledger.reason)
 
 
 def classify(err: np.ndarray, t: np.ndarray, opt: SimOptions) -> tuple[str, float, float]:
@@ -353,7 +329,10 @@ def classify(err: np.ndarray, t: np.ndarray, opt: SimOptions) -> tuple[str, floa
     return "not_converged", math.nan, wmax
 
 
-def assemble_result(ctrl, opt, t, Q, U, stop, status, reason, *, extra=None, extra_metrics=None) -> BatchResult:
+def assemble_result(ctrl: Controller, opt: SimOptions, t: np.ndarray, Q: np.ndarray, U: np.ndarray,
+                    stop: np.ndarray, status: np.ndarray, reason: list[str], *,
+                    extra: Mapping[str, np.ndarray] | None = None,
+                    extra_metrics: Mapping[str, Sequence[Any]] | None = None) -> BatchResult:
     """Verdicts and metrics of a batch from its raw arrays (shared with the physics runner).
 
     ``Q`` (N, K+1, n) states, ``U`` (N, K+1, m) commands, ``stop`` (N,) last valid row,
@@ -364,7 +343,7 @@ def assemble_result(ctrl, opt, t, Q, U, stop, status, reason, *, extra=None, ext
     model = ctrl.model
     goal = model.goal(ctrl.model_params)
     info = ctrl.run_info()
-    metrics = []
+    metrics: list[dict[str, Any]] = []
     for i in range(len(Q)):
         j = int(stop[i])
         err_vec = model.state_error(Q[i, : j + 1], goal)
@@ -379,17 +358,18 @@ def assemble_result(ctrl, opt, t, Q, U, stop, status, reason, *, extra=None, ext
         else:
             settle, wmax = math.nan, math.nan
         u_seen = U[i, : max(j, 1)]
-        met = {
+        peak_state = {name: float(np.max(np.abs(Q[i, : j + 1, c]))) for c, name in enumerate(model.state_names)}
+        met: dict[str, Any] = {
             "final_error_norm": float(err[-1]),
             "final_error": {name: float(err_vec[-1, c]) for c, name in enumerate(model.state_names)},
             "settling_time": settle,
             "final_window_max_error": wmax,
             "peak_abs_input": {name: float(np.max(np.abs(u_seen[:, c]))) for c, name in enumerate(model.input_names)},
-            "peak_abs_state": {name: float(np.max(np.abs(Q[i, : j + 1, c]))) for c, name in enumerate(model.state_names)},
+            "peak_abs_state": peak_state,
             "t_stop": float(t[j]),
         }
         if model.steering_states:
-            met["peak_abs_steering"] = {s: met["peak_abs_state"][s] for s in model.steering_states}
+            met["peak_abs_steering"] = {s: peak_state[s] for s in model.steering_states}
         for key, arr in info.items():
             met[key] = float(np.asarray(arr)[i])
         for key, vals in (extra_metrics or {}).items():
