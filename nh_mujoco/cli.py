@@ -159,18 +159,6 @@ def _run_config(a: argparse.Namespace, *, backend: str | None = None) -> RunConf
         noise_std=noise)
 
 
-def _compare_kwargs(config) -> dict:
-    """Transitional: compare's keyword arguments from a RunConfig."""
-    keys, settings = config.keys(), config.settings()
-    opts = {k: v for k, v in settings.items() if keys[k].part == "options" and k != "mode"}
-    over = {k: v for k, v in settings.items() if keys[k].part not in ("options", "true_model", "noise")
-            and k != "friction" and v is not None}
-    over.update({"true_" + k: v for k, v in config.physics.true_lengths.items()})
-    q0 = config.q0[0].tolist() if config.q0_chained is None else None
-    xc = None if config.q0_chained is None else config.q0_chained[0].tolist()
-    return dict(q0=q0, q0_chained=xc, overrides=over, friction=config.physics.friction, **opts)
-
-
 def _integer(text: str, flag: str) -> int:
     x = _number(text, flag)
     if not math.isfinite(x) or x != int(x):
@@ -259,15 +247,14 @@ def _cmd_compare(a) -> int:
     from nh_mujoco import results
     from nh_mujoco.comparison import compare
     config = _run_config(a, backend="mujoco")
-    kw = _compare_kwargs(config)
     final = results.check_out(a.out, force=a.force)
     opt = _video_options(a) if a.video else None
     if opt is not None:
         _preflight_video(config.vehicle, opt)
-    cmp = compare(config.vehicle, config.controller, record_states=_record_rate(a, opt), **kw)
+    cmp = compare(config.with_recording(_record_rate(a, opt)))
     path = cmp.save(final, force=a.force)
     m = cmp.metrics
-    print(f"{a.controller} on {a.vehicle}: ideal {m['status']['b']}, MuJoCo {m['status']['e']}; "
+    print(f"{a.controller} on {a.vehicle}: ideal {m['status']['ideal']}, MuJoCo {m['status']['mujoco']}; "
           f"max position deviation {m['physics_vs_ideal']['max_position_deviation']:.4g} m; wrote {path}/")
     print(cmp.budget_table())
     if opt is not None:

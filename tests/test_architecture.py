@@ -50,6 +50,11 @@ def layer_of(module: str) -> str:
 MODULES = sorted(PKG.rglob("*.py"))
 
 
+def is_module(name: str) -> bool:
+    rel = Path(*name.split(".")[1:])
+    return (PKG / rel).is_dir() or (PKG / rel).with_suffix(".py").is_file()
+
+
 def imports_of(path: Path) -> list[tuple[int, str, list[str]]]:
     """``(line, imported module, imported names)`` of every package import in ``path``."""
     tree = ast.parse(path.read_text())
@@ -66,14 +71,12 @@ def imports_of(path: Path) -> list[tuple[int, str, list[str]]]:
                 base = ".".join(anchor + ([node.module] if node.module else []))
             if base.split(".")[0] != "nh_mujoco":
                 continue
-            names = [a.name for a in node.names]
-            if base == "nh_mujoco":     # from nh_mujoco import errors, runs: each is a module
-                out += [(node.lineno, f"nh_mujoco.{n}", []) for n in names if (PKG / n).exists()
-                        or (PKG / f"{n}.py").exists()]
-                out += [(node.lineno, base, [n]) for n in names if not ((PKG / n).exists()
-                                                                        or (PKG / f"{n}.py").exists())]
-            else:
-                out.append((node.lineno, base, names))
+            for a in node.names:        # a name that is a module is an import of that module
+                sub = f"{base}.{a.name}"
+                if is_module(sub):
+                    out.append((node.lineno, sub, []))
+                else:
+                    out.append((node.lineno, base, [a.name]))
         elif isinstance(node, ast.Call) and getattr(node.func, "attr", getattr(node.func, "id", "")) == "import_module":
             if node.args and isinstance(node.args[0], ast.Constant) and str(node.args[0].value).startswith("nh_mujoco"):
                 out.append((node.lineno, str(node.args[0].value), []))

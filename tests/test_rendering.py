@@ -32,6 +32,7 @@ from nh_mujoco.rendering import (
     replay_of,
 )
 from nh_mujoco.rendering.scene import decimate, project
+from nh_mujoco.runs import RUN_FORMAT
 
 SMALL = ["--width", "160", "--height", "120", "--fps", "10"]
 CAR = ["--vehicle", "car", "--controller", "astolfi", "--q0-chained=1,-2,3,-4"]
@@ -123,7 +124,7 @@ def test_run_video_decodes_with_expected_frames_and_is_not_blank(physics_dir):
     assert float(np.abs(last.astype(int) - first).mean()) > 1.0
     rec = json.loads((physics_dir / "run.json").read_text())
     ideal = api.simulate("car", "astolfi", q0_chained=(1, -2, 3, -4), t_final=3, dt=0.01)
-    assert rec["format"] == api.RUN_FORMAT and rec["ideal"]["status"] == ideal.status
+    assert rec["format"] == RUN_FORMAT and rec["ideal"]["status"] == ideal.status
     assert rec["ideal"]["final_error_norm"] == pytest.approx(ideal.metrics["final_error_norm"], rel=1e-12)
 
 
@@ -283,7 +284,7 @@ def test_format_1_comparison_directory_still_reads_and_renders(tmp_path):
     new = compare("car", "homogeneous_tv", q0_chained=[0.3, 0.4, 0.2, 0.5], t_final=1.0, dt=0.01,
                   record_states=10.0).save(tmp_path / "new")
     rec = json.loads((new / "comparison.json").read_text())
-    assert rec["format"] == api.RUN_FORMAT == 2
+    assert rec["format"] == RUN_FORMAT == 2
     old = tmp_path / "old"
     shutil.copytree(new, old)
     text = json.dumps(_as_format_1(rec), indent=2)

@@ -21,7 +21,7 @@ The error budget (each stage is the previous one with one more effect; :data:`ST
     ``servo_limits`` with a first-order lag per input fitted to the servo layer's MuJoCo step response
     (:mod:`nh_mujoco.comparison.lag`);
 ``mujoco``
-    the MuJoCo run (``nh_mujoco.api.simulate(backend="mujoco")``).
+    the MuJoCo run (:func:`nh_mujoco.runs.simulate` of a config with backend ``mujoco``).
 
 Each stage is a :class:`StageBuilder` (key, label, description, build function) that builds its run
 from a shared :class:`StageContext` (the vehicle, law, sorted overrides, physics and simulation
@@ -43,18 +43,18 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from nh_mujoco import api, errors, results
+from nh_mujoco import errors, results
 from nh_mujoco.comparison.fileformat import VS_FIRST, StageKeyed
 from nh_mujoco.comparison.lag import LagFit, fit_lag
 from nh_mujoco.comparison.stages import ServoAdapter, lag_substeps, lagged_model
-from nh_mujoco.controllers import make_controller
-from nh_mujoco.controllers.base import Controller, controller_class
+from nh_mujoco.controllers.base import Controller
 from nh_mujoco.ideal import RunResult, SimOptions
 from nh_mujoco.ideal import simulate as simulate_ideal
 from nh_mujoco.kinematics import Model, get_model, wrap_angle
 from nh_mujoco.physics.models import LAYOUTS
-from nh_mujoco.physics.runner import PhysicsOptions, build_model, steps_per_period
+from nh_mujoco.physics.runner import PhysicsOptions, build_model
 from nh_mujoco.physics.state import servo_plant
+from nh_mujoco.runs import RUN_FORMAT, Run, RunConfig, ideal_reference, simulate, to_plain, versions
 from nh_mujoco.servo import ServoPlant, make_servo
 
 FINE_FACTOR = 10
@@ -63,23 +63,6 @@ REFERENCE, PHYSICS = "ideal", "mujoco"
 """The ideal reference and the MuJoCo run among the stages (the two runs of a video)."""
 FILES = ("comparison.json", "trajectory_ideal.csv", "trajectory_physics.csv", "overlay.png", "states.png",
          "lag_fit.png", "report.md")
-
-
-# --- the layer below: every call into nh_mujoco.api that runs or resolves something ----------------
-
-
-def _resolve(controller: str, vehicle: str, overrides: Mapping[str, Any],
-             friction: float | None) -> tuple[dict[str, dict[str, Any]], PhysicsOptions, dict[str, Any]]:
-    """``(groups, physics, servo_record)``: ``overrides`` sorted into groups (gains, model, servo, mjcf,
-    physics, true_model), the MuJoCo run's physics options and its servo limits as a record."""
-    groups = api.split_overrides(controller, vehicle, overrides, backend="mujoco")
-    phy = api.physics_options(vehicle, groups, friction=friction)
-    return groups, phy, api.to_record(phy.servo)
-
-
-def _simulate(vehicle: str, controller: str, q0: Any, **kwargs: Any) -> api.Run:
-    """One closed-loop run through the api (the ideal loops and the MuJoCo run of the budget)."""
-    return api.simulate(vehicle, controller, q0, **kwargs)
 
 
 # --- stages -------------------------------------------------------------------------------------
@@ -141,52 +124,64 @@ def deviation(a: Stage, b: Stage, heading: str, model: Model) -> dict[str, float
 class StageContext:
     """What the stage builders share.
 
-    ``groups``: the overrides sorted by name (``gains``, ``model``, ``servo``, ...); ``physics``: the
-    MuJoCo run's options; ``opt``: the :class:`~nh_mujoco.ideal.SimOptions` at ``dt``; ``options``: the
-    SimOptions fields given to :func:`compare`; ``reference``: the ideal sampled loop at ``dt`` (run
-    when the context is made: it converts ``q0`` / ``q0_chained`` and checks them); ``stages``: the
-    stages built so far, in budget order; ``runs``: the api runs of the stages run through the api
-    (their records go into comparison.json); ``lag``: the lag fit (set by stage ``actuator_lag``).
+    ``config``: the MuJoCo run of the comparison (:class:`~nh_mujoco.runs.RunConfig`, one initial
+    state); ``reference``: its ideal sampled loop at ``dt`` (run when the context is made: it checks
+    the initial state, singular sets included); ``stages``: the stages built so far, in budget order;
+    ``runs``: the runs of the stages that are configured runs (their records go into comparison.json);
+    ``lag``: the lag fit (set by stage ``actuator_lag``).
     """
 
-    vehicle: str
-    controller: str
-    model: Model
-    q0: Any
-    q0_chained: Any
-    overrides: dict[str, Any]
-    friction: float | None
-    groups: dict[str, dict[str, Any]]
-    physics: PhysicsOptions
-    servo_limits: dict[str, Any]
-    opt: SimOptions
-    options: dict[str, Any]
+    config: RunConfig
     lag_tau: Mapping[str, float] | None
-    record_states: float | None
-    smooth: bool
-    reference: api.Run
+    reference: Run
     stages: dict[str, Stage] = dataclasses.field(default_factory=dict)
-    runs: dict[str, api.Run] = dataclasses.field(default_factory=dict)
+    runs: dict[str, Run] = dataclasses.field(default_factory=dict)
     lag: LagFit | None = None
     _plant: ServoPlant | None = None
+
+    @property
+    def vehicle(self) -> str:
+        return self.config.vehicle
+
+    @property
+    def controller(self) -> str:
+        return self.config.controller
+
+    @property
+    def model(self) -> Model:
+        return get_model(self.config.vehicle)
+
+    @property
+    def physics(self) -> PhysicsOptions:
+        phy: PhysicsOptions = self.config.physics
+        return phy
+
+    @property
+    def opt(self) -> SimOptions:
+        return self.config.options
 
     @property
     def dt(self) -> float:
         return self.opt.dt
 
     @property
-    def q0_phys(self) -> np.ndarray:
-        """The initial state in physical order (as the reference run converted it)."""
-        return np.array(self.reference.result.q[0, 0], dtype=float)
+    def smooth(self) -> bool:
+        """Smoothness is a property of the configured law (e.g. aicardi with a goal tolerance is not smooth)."""
+        return bool(self.make_law().smooth)
 
-    def ideal_kwargs(self) -> dict[str, Any]:
-        """Keyword arguments of an ideal api run: the law's gains and model parameters and the options."""
-        return dict(gains=self.groups["gains"], model_params=self.groups["model"], **self.options)
+    @property
+    def q0_phys(self) -> np.ndarray:
+        """The initial state in physical order."""
+        return np.array(self.config.q0[0], dtype=float)
+
+    def ideal(self, **options: Any) -> RunConfig:
+        """The ideal run of the comparison's law, gains, model parameters and q0 with changed options."""
+        ref = ideal_reference(self.config)
+        return dataclasses.replace(ref, options=dataclasses.replace(ref.options, **options))
 
     def make_law(self) -> Controller:
         """A fresh instance of the law with the comparison's gains and model parameters."""
-        return make_controller(self.controller, self.vehicle, gains=self.groups["gains"],
-                               model_params=self.groups["model"])
+        return self.config.make_controller()
 
     def plant(self, law: Controller) -> ServoPlant:
         """The servo plant measured from the compiled MuJoCo model (made once)."""
@@ -195,7 +190,7 @@ class StageContext:
         return self._plant
 
     def servo_record(self, law: Controller) -> dict[str, Any]:
-        return {"servo_limits": self.servo_limits, "servo_plant": dataclasses.asdict(self.plant(law))}
+        return {"servo_limits": to_plain(self.physics.servo), "servo_plant": dataclasses.asdict(self.plant(law))}
 
 
 @dataclasses.dataclass
@@ -241,15 +236,13 @@ def _on_grid(r: RunResult, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarra
 
 
 def _build_ideal_fine(ctx: StageContext) -> Built:
-    t_final, dt = ctx.opt.t_final, ctx.dt
+    dt = ctx.dt
     if ctx.smooth:
-        run = _simulate(ctx.vehicle, ctx.controller, ctx.q0_phys, t_final=t_final, dt=dt, mode="continuous",
-                        **ctx.ideal_kwargs())
+        run = simulate(ctx.ideal(mode="continuous"))
         return Built(run.run(0), run.record()["config"], name="continuous", label="continuous-time ideal",
                      description="plant and law integrated together in continuous time (solve_ivp DOP853, "
                                  "rtol 1e-10), sampled at t = k dt")
-    run = _simulate(ctx.vehicle, ctx.controller, ctx.q0_phys, t_final=t_final, dt=dt / FINE_FACTOR,
-                    **ctx.ideal_kwargs())
+    run = simulate(ctx.ideal(dt=dt / FINE_FACTOR))
     return Built(run.run(0), run.record()["config"], name=f"sampled_dt/{FINE_FACTOR}",
                  label=f"ideal sampled at dt/{FINE_FACTOR}",
                  description=f"the law is discontinuous ({ctx.controller} has smooth = False), so it has no "
@@ -291,10 +284,7 @@ def _build_actuator_lag(ctx: StageContext) -> Built:
 
 
 def _build_mujoco(ctx: StageContext) -> Built:
-    opt = ctx.opt
-    run = _simulate(ctx.vehicle, ctx.controller, ctx.q0, q0_chained=ctx.q0_chained, overrides=ctx.overrides,
-                    friction=ctx.friction, backend="mujoco", t_final=opt.t_final, dt=opt.dt,
-                    record_states=ctx.record_states, **ctx.options)
+    run = simulate(ctx.config)
     ctx.runs[PHYSICS] = run
     r = run.run(0)
     applied = np.stack([r.extra[f"{name}_applied"] for name in ctx.model.input_names], axis=1)
@@ -338,7 +328,7 @@ class Comparison:
 
     def record(self) -> dict[str, Any]:
         """The comparison.json content."""
-        return {"format": api.RUN_FORMAT, "config": self.config, "versions": api.versions(),
+        return {"format": RUN_FORMAT, "config": self.config, "versions": versions(),
                 "stages": [s.summary() | {"config": s.config} for s in self.stages.values()],
                 "budget": self.budget, "metrics": self.metrics, "lag_fit": self.lag.record(),
                 "files": list(FILES) + (["states.npz"] if self.states is not None else [])}
@@ -387,59 +377,54 @@ def budget_markdown(budget: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def _context(vehicle: str, controller: str, q0: Any, q0_chained: Any, overrides: Mapping[str, Any] | None,
-             friction: float | None, t_final: float, dt: float, lag_tau: Mapping[str, float] | None,
-             record_states: float | None, options: dict[str, Any]) -> StageContext:
+def _context(config: RunConfig, lag_tau: Mapping[str, float] | None) -> StageContext:
     """The shared context of the stage builders; checks every input before any MuJoCo run (compare)."""
-    model = get_model(vehicle)
-    controller_class(controller, vehicle)
-    if vehicle not in LAYOUTS:
+    if config.vehicle not in LAYOUTS:
         raise errors.BadParameterError(f"compare needs a vehicle with a MuJoCo model ({', '.join(sorted(LAYOUTS))}); "
-                                       f"{vehicle!r} is a kinematic plant only")
-    SimOptions.from_kwargs(exclude=("t_final", "dt", "mode"), **options,
-                           kind="comparison option (SimOptions field; mode is set per stage)")
-    for label, val in (("q0", q0), ("q0_chained", q0_chained)):
-        if val is not None and np.ndim(val) > 1 and np.shape(val)[0] != 1:
-            raise errors.BadShapeError(f"compare takes one initial state; {label} has shape {np.shape(val)}")
-    overrides = dict(overrides or {})
-    groups, phy, servo_limits = _resolve(controller, vehicle, overrides, friction)
-    opt = SimOptions(t_final=t_final, dt=dt, **options)
-    opt.validate()
-    steps_per_period(opt.dt, phy.timestep)
+                                       f"{config.vehicle!r} is a kinematic plant only")
+    if config.backend != "mujoco":
+        raise errors.BadParameterError("compare compares a MuJoCo run with its ideal references: give a config "
+                                       "with backend 'mujoco'")
+    if config.n_runs != 1:
+        label = "q0" if config.q0_chained is None else "q0_chained"
+        raise errors.BadShapeError(f"compare takes one initial state; {label} has shape "
+                                   f"{np.shape(config.q0 if config.q0_chained is None else config.q0_chained)}")
+    if config.options.mode != "sampled":
+        raise errors.BadParameterError("compare sets the mode per stage: give a config with mode 'sampled'")
     if lag_tau is not None:
-        lagged_model(model, lag_tau)   # validates the names and values before anything runs
-    # the reference first: it converts q0 / q0_chained and checks them (shape, finiteness, singular sets)
-    reference = _simulate(vehicle, controller, q0, q0_chained=q0_chained, t_final=t_final, dt=dt,
-                          gains=groups["gains"], model_params=groups["model"], **options)
-    # smoothness is a property of the configured law (e.g. aicardi with a goal tolerance is not smooth)
-    smooth = make_controller(controller, vehicle, gains=groups["gains"], model_params=groups["model"]).smooth
-    return StageContext(vehicle, controller, model, q0, q0_chained, overrides, friction, groups, phy, servo_limits,
-                        opt, dict(options), lag_tau, record_states, smooth, reference)
+        lagged_model(get_model(config.vehicle), lag_tau)   # validates the names and values before anything runs
+    # the reference first: it checks the initial state (singular sets) before MuJoCo runs
+    reference = simulate(ideal_reference(config))
+    return StageContext(config, lag_tau, reference)
 
 
-def compare(vehicle: str, controller: str, q0: Any = None, *, q0_chained: Any = None,
+def compare(config: RunConfig | str, controller: str | None = None, q0: Any = None, *, q0_chained: Any = None,
             overrides: Mapping[str, Any] | None = None, friction: float | None = None,
-            t_final: float, dt: float, lag_tau: Mapping[str, float] | None = None,
-            record_states: float | None = None, **options: Any) -> Comparison:
-    """Run ``controller`` on ``vehicle`` from ``q0`` (physical order; or ``q0_chained``) in the five stages
-    of the error budget (module docstring) and compare them.
+            lag_tau: Mapping[str, float] | None = None, record_states: float | None = None,
+            **options: Any) -> Comparison:
+    """Run a MuJoCo run's law in the five stages of the error budget (module docstring) and compare them.
 
-    ``overrides``: ``name=value`` pairs as ``nh-mujoco run --backend mujoco --set`` (gains, model
-    parameters, servo limits, MJCF and physics parameters; each stage uses those that apply to it);
-    ``friction``: ground mu of the MuJoCo run; ``t_final``, ``dt``: horizon and control period [s]
-    (``dt`` an integer multiple of the physics timestep); ``lag_tau``: {input: tau [s]} for stage
-    ``actuator_lag`` instead of the fitted lag; ``record_states``: record the MuJoCo run's full state at
-    this rate [Hz] or faster (``Comparison.states``, saved as ``states.npz`` for videos); further keyword
-    arguments are :class:`~nh_mujoco.ideal.SimOptions` fields (``substeps``, ``tol``, ...) for every stage
-    (``mode`` is set per stage).
+    ``config``: the MuJoCo run (:class:`~nh_mujoco.runs.RunConfig`, backend ``mujoco``, one initial
+    state); or the vehicle's name, with ``controller``, ``q0`` (physical order; or ``q0_chained``),
+    ``overrides`` (run keys as ``nh-mujoco run --backend mujoco --set``: gains, model parameters, servo
+    limits, MJCF and physics parameters; each stage uses those that apply to it), ``friction`` (ground
+    mu of the MuJoCo run), ``record_states`` (record the MuJoCo run's full state at this rate [Hz] or
+    faster: ``Comparison.states``, saved as ``states.npz`` for videos) and further
+    :class:`~nh_mujoco.ideal.SimOptions` fields (``t_final``, ``dt``, ``substeps``, ``tol``, ...; ``mode``
+    is set per stage).  ``lag_tau``: {input: tau [s]} for stage ``actuator_lag`` instead of the fitted lag.
 
     Raises typed errors (subclasses of ``ValueError``) for bad input before any MuJoCo run: unknown
     vehicle, law, parameter or option names, a plant without a MuJoCo model, friction < 0, a batch q0,
-    a dt the physics cannot step; a q0 of the wrong shape, not finite or in a singular set (checked by
-    the first, ideal reference, run).
+    a dt the physics cannot step; a q0 of the wrong shape, not finite or in a singular set.
     """
-    ctx = _context(vehicle, controller, q0, q0_chained, overrides, friction, t_final, dt, lag_tau, record_states,
-                   options)
+    if not isinstance(config, RunConfig):
+        SimOptions.from_kwargs(exclude=("mode",), **options,
+                               kind="comparison option (SimOptions field; mode is set per stage)")
+        if controller is None:
+            raise errors.BadParameterError("compare needs a vehicle and a controller (or a RunConfig)")
+        config = RunConfig.build(config, controller, q0=q0, q0_chained=q0_chained, backend="mujoco",
+                                 settings=overrides, friction=friction, record_states=record_states, **options)
+    ctx = _context(config, lag_tau)
     for builder in STAGES:
         ctx.stages[builder.key] = builder(ctx)
     stages, model = ctx.stages, ctx.model
@@ -472,13 +457,20 @@ def compare(vehicle: str, controller: str, q0: Any = None, *, q0_chained: Any = 
         "max_normal_force_over_weight": pm["max_normal_force_over_weight"],
         "lag_tau": stages["actuator_lag"].config["lag_tau"],
     }
-    config = {
-        "vehicle": vehicle, "controller": controller, "controller_title": controller_class(controller, vehicle).title,
-        "q0": ctx.q0_phys.tolist(),
-        "q0_chained": None if q0_chained is None else np.asarray(q0_chained, dtype=float).tolist(),
-        "t_final": t_final, "dt": dt, "options": dict(options), "overrides": ctx.overrides,
-        "friction": friction, "smooth_law": ctx.smooth,
-        "ideal_fine": "continuous" if ctx.smooth else f"sampled at dt/{FINE_FACTOR}",
-        "runs": {"ideal": ctx.runs[REFERENCE].record(), "physics": ctx.runs[PHYSICS].record()},
-    }
-    return Comparison(config, stages, budget, metrics, ctx.lag, ctx.runs[PHYSICS].states(0))
+    record = _comparison_config(ctx)
+    return Comparison(record, stages, budget, metrics, ctx.lag, ctx.runs[PHYSICS].states(0))
+
+
+def _comparison_config(ctx: StageContext) -> dict[str, Any]:
+    """comparison.json's ``config``: the run keys set away from their defaults, and the full records of the
+    ideal reference and the MuJoCo run (``nh-mujoco compare --config`` replays the latter)."""
+    cfg = ctx.config
+    keys = cfg.keys()
+    changed = {k: v for k, v in cfg.settings().items() if v != keys[k].default and keys[k].part != "options"}
+    return {"vehicle": cfg.vehicle, "controller": cfg.controller, "controller_title": cfg.law.title,
+            "run_id": cfg.run_id(), "q0": ctx.q0_phys.tolist(),
+            "q0_chained": None if cfg.q0_chained is None else cfg.q0_chained[0].tolist(),
+            "t_final": cfg.options.t_final, "dt": cfg.options.dt, "options": to_plain(cfg.options),
+            "overrides": changed, "lag_tau": None if ctx.lag_tau is None else dict(ctx.lag_tau),
+            "smooth_law": ctx.smooth, "ideal_fine": "continuous" if ctx.smooth else f"sampled at dt/{FINE_FACTOR}",
+            "runs": {"ideal": ctx.runs[REFERENCE].record(), "physics": ctx.runs[PHYSICS].record()}}

@@ -1,6 +1,6 @@
 """The layout of ``comparison.json`` across versions, and reading it.
 
-``format`` (``nh_mujoco.api.RUN_FORMAT``, also in run.json) is the layout version of an output
+``format`` (:data:`nh_mujoco.runs.RUN_FORMAT`, also in run.json) is the layout version of an output
 directory.  Format 2 names the error budget's stages (``ideal_fine``, ``ideal``, ``servo_limits``,
 ``actuator_lag``, ``mujoco``: :data:`nh_mujoco.comparison.compare.STAGE_KEYS`) where format 1
 lettered them ``a`` .. ``e``; otherwise the two are the same (run.json did not change).  Readers take
@@ -9,8 +9,8 @@ both: :func:`upgrade_comparison` maps a format-1 record to format 2 (the stage k
 ``t_stop``, ``vs_a`` -> ``vs_ideal_fine``, ``config.stage_a`` -> ``config.ideal_fine``, and the
 ``(a)`` .. ``(e)`` prefixes of the stage labels); any other format is refused with a message.
 
-Only the standard library and :mod:`nh_mujoco.errors`: the rendering reads comparison directories
-through this module.
+Light (the standard library, :mod:`nh_mujoco.errors` and the format constants of
+:mod:`nh_mujoco.runs`): the rendering reads comparison directories through this module.
 """
 
 from __future__ import annotations
@@ -22,8 +22,9 @@ from pathlib import Path
 from typing import Any
 
 from nh_mujoco import errors
+from nh_mujoco.runs.execute import READABLE_FORMATS
 
-READ_FORMATS = (1, 2)
+READ_FORMATS = READABLE_FORMATS
 """Output-directory formats this version reads (``format`` in run.json / comparison.json)."""
 LEGACY_STAGE_KEYS = {"a": "ideal_fine", "b": "ideal", "c": "servo_limits", "d": "actuator_lag", "e": "mujoco"}
 """Format 1's stage letters -> the stage names of format 2, in budget order."""

@@ -177,13 +177,13 @@ def fit_lag(vehicle: str, model_params: Any = None, physics: Any = None, dt: flo
 
     Raises :class:`~nh_mujoco.errors.BadParameterError` if the test run stops early (diverged or
     singular): no lag can be fitted from it."""
-    from nh_mujoco.api import to_record
     from nh_mujoco.physics.runner import PhysicsOptions, simulate_physics
+    from nh_mujoco.runs import to_plain
     model = get_model(vehicle)
     params = model.params() if model_params is None else model_params
     phy = dataclasses.replace(PhysicsOptions() if physics is None else physics, noise_std={}, latency=0,
                               friction=None)
-    key = json.dumps([vehicle, dataclasses.asdict(params), to_record(phy), dt], sort_keys=True, default=str)
+    key = json.dumps([vehicle, dataclasses.asdict(params), to_plain(phy), dt], sort_keys=True, default=str)
     if key in _CACHE:
         return _CACHE[key]
     u_of_t, duration = step_schedule(model)

@@ -9,7 +9,6 @@ from __future__ import annotations
 from nh_mujoco.rendering.gl import BACKENDS, RenderBackendError, make_renderer
 from nh_mujoco.rendering.scene import CAMERAS
 from nh_mujoco.rendering.video import (
-                                       RUN_FORMAT,
                                        FrameRenderer,
                                        Replay,
                                        VideoOptions,
@@ -20,5 +19,5 @@ from nh_mujoco.rendering.video import (
                                        replay_of,
 )
 
-__all__ = ["BACKENDS", "CAMERAS", "RUN_FORMAT", "FrameRenderer", "RenderBackendError", "Replay", "VideoOptions",
+__all__ = ["BACKENDS", "CAMERAS", "FrameRenderer", "RenderBackendError", "Replay", "VideoOptions",
            "check_video_path", "load_replay", "make_renderer", "n_frames", "render_video", "replay_of"]

@@ -40,13 +40,10 @@ from nh_mujoco.rendering import scene as sc
 from nh_mujoco.rendering.gl import make_renderer
 
 if TYPE_CHECKING:
-    from nh_mujoco.api import Run
+    from nh_mujoco.runs import Run
 
 RGB = tuple[int, int, int]
 
-RUN_FORMAT = 2
-"""Output-directory format this version writes (``format`` in run.json / comparison.json); it reads
-:data:`~nh_mujoco.comparison.fileformat.READ_FORMATS` (format 1's comparison.json is mapped to 2)."""
 X264_PRESET = "veryfast"
 """x264 speed preset: encoding ~3x cheaper than the default "medium" for these simple scenes (files
 ~20 % larger); the encoder runs in its own process, beside the renderer."""
@@ -243,9 +240,9 @@ def _model(vehicle: str, states: RecordedStates | None, model_params: dict[str, 
 
 
 def replay_of(run: Run, *, ideal: Run | None = None, states: RecordedStates | None = None) -> Replay:
-    """The replay of an in-memory :class:`nh_mujoco.api.Run` (run 0), with its ideal reference run
-    ``ideal`` (an ``api.Run``) for the ghost and, for a MuJoCo run, its recorded ``states``."""
-    cfg = run.config
+    """The replay of an in-memory :class:`nh_mujoco.runs.Run` (run 0), with its ideal reference run
+    ``ideal`` (a ``Run``) for the ghost and, for a MuJoCo run, its recorded ``states``."""
+    cfg = run.config.record(0)
     vehicle = cfg["vehicle"]
     r = run.run(0)
     main = Path2(r.t, r.q)
