@@ -7,8 +7,10 @@ results, and reports with the boundary where each law stops working.
     nh-mujoco sweep-report results/friction --out reports/studies/friction
 
 (``python -m nh_mujoco.studies`` takes the same arguments.)  Modules, bottom up:
-:mod:`~nh_mujoco.studies.spec` (study files: load, validate, expand, run-ids),
-:mod:`~nh_mujoco.studies.execute` (one run or a batch -> rows), :mod:`~nh_mujoco.studies.store`
+:mod:`~nh_mujoco.studies.canon` (canonical JSON, run-ids), :mod:`~nh_mujoco.studies.keys` (run keys:
+namespace, normalisation, routing, checks), :mod:`~nh_mujoco.studies.parse` (study files -> a validated
+description), :mod:`~nh_mujoco.studies.expand` (the runs), :mod:`~nh_mujoco.studies.spec` (the entry:
+``load_study``, ``parse_study``), :mod:`~nh_mujoco.studies.execute` (one run or a batch -> rows), :mod:`~nh_mujoco.studies.store`
 (the Parquet dataset), :mod:`~nh_mujoco.studies.sweep` (Dask execution, resume),
 :mod:`~nh_mujoco.studies.report` (plots, Markdown), :mod:`~nh_mujoco.studies.cli`.  This package sits
 on top of the api, the physics runner and the comparison (imports flow one way: nothing below
@@ -47,7 +49,7 @@ imports it).
     threshold = 0.5                           # a level works when >= this fraction succeeds
     bins = 6                                  # quantile bins of continuous axes
 
-Run keys, their routing and the run-id: :mod:`nh_mujoco.studies.spec`.  Runs = cases x initial
+Run keys, their routing and the run-id: :mod:`nh_mujoco.studies.spec` (:mod:`~nh_mujoco.studies.keys`).  Runs = cases x initial
 states x grid x zip groups x samples x seeds, each with the run config ``{vehicle, controller, q0,
 q0_chained, params}``; run-id = the first 16 hex digits of the SHA-256 of its canonical JSON.  Two runs
 with the same config are refused (a study lists every run once).  A key that is both set and swept, or

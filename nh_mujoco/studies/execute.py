@@ -13,7 +13,7 @@ used, :data:`IDEAL_CACHE_SIZE` entries): a friction or servo sweep computes it o
 and worker.
 
 **Batching.** Runs of one chunk whose configs differ only in the initial state (same
-:func:`~nh_mujoco.studies.spec.batch_key`) go through one :func:`~nh_mujoco.api.simulate` call with
+:func:`~nh_mujoco.studies.expand.batch_key`) go through one :func:`~nh_mujoco.api.simulate` call with
 an (N, n) q0: one ``mujoco.batch.Batch`` (one Batch thread per worker) and the vectorised controller;
 their ideal references are one vectorised ideal batch too.  Both are bit-for-bit equal to N single runs
 (tested in ``tests/test_studies.py``), so a row does not depend on how runs were chunked.  Runs with
@@ -61,7 +61,9 @@ from nh_mujoco.comparison import Stage, deviation
 from nh_mujoco.ideal import RunResult
 from nh_mujoco.kinematics import get_model
 from nh_mujoco.results import to_jsonable
-from nh_mujoco.studies import spec
+from nh_mujoco.studies.canon import canonical_json
+from nh_mujoco.studies.expand import batch_key, ideal_key
+from nh_mujoco.studies.keys import route
 
 IDEAL_CACHE_SIZE = 256
 _IDEAL: collections.OrderedDict[str, RunResult] = collections.OrderedDict()
@@ -82,14 +84,14 @@ def clear_cache() -> None:
 
 
 def execute_chunk(payloads: list[Mapping[str, Any]], batch: bool = True) -> list[dict[str, Any]]:
-    """Rows of the runs ``payloads`` (:meth:`~nh_mujoco.studies.spec.RunSpec.payload`), in their order.
+    """Rows of the runs ``payloads`` (:meth:`~nh_mujoco.studies.expand.RunSpec.payload`), in their order.
 
     Never raises for a run: a run that raises gives a row with status ``error`` and the message.
     ``batch``: group runs that differ only in q0 into one MuJoCo batch (no effect on the values).
     """
     groups: collections.OrderedDict[Any, list] = collections.OrderedDict()
     for p in payloads:
-        key = spec.batch_key(p["config"]) if batch else None
+        key = batch_key(p["config"]) if batch else None
         groups.setdefault(key if key is not None else ("single", p["run_id"]), []).append(p)
     rows: dict[str, dict] = {}
     for group in groups.values():
@@ -113,7 +115,7 @@ def _run_single(p: Mapping[str, Any]) -> dict[str, Any]:
         ideal = _ideal_runs([p])[0]
         if isinstance(ideal, BaseException):
             raise ideal
-        r = spec.route(cfg)
+        r = route(cfg)
         run = api.simulate(cfg["vehicle"], cfg["controller"], cfg["q0"], q0_chained=cfg["q0_chained"],
                            **_simulate_kwargs(r))
         return _row(p, run, 0, ideal, time.perf_counter() - t0)
@@ -131,7 +133,7 @@ def _run_batch(group: list[Mapping[str, Any]]) -> list[dict[str, Any]]:
         if any(isinstance(x, BaseException) for x in ideals):
             raise RuntimeError("an ideal reference raised")
         cfg = group[0]["config"]
-        r = spec.route(cfg)
+        r = route(cfg)
         stacked = np.array([p["config"]["q0"] if cfg["q0"] is not None else p["config"]["q0_chained"]
                             for p in group], dtype=float)
         kw = _simulate_kwargs(r)
@@ -151,7 +153,7 @@ def _run_batch(group: list[Mapping[str, Any]]) -> list[dict[str, Any]]:
 def _ideal_runs(group: list[Mapping[str, Any]]) -> list[RunResult | BaseException]:
     """The ideal sampled reference of each run (cached; the missing ones of a group sharing gains,
     model and options run as one vectorised batch, or one by one if that raises)."""
-    keys = [spec.ideal_key(p["config"]) for p in group]
+    keys = [ideal_key(p["config"]) for p in group]
     out: dict[str, RunResult | BaseException] = {}
     for k in keys:
         if k in _IDEAL:
@@ -164,7 +166,7 @@ def _ideal_runs(group: list[Mapping[str, Any]]) -> list[RunResult | BaseExceptio
     by_setting: collections.OrderedDict[str, list] = collections.OrderedDict()
     for k, p in missing.items():
         d = json.loads(k)
-        setting = spec.canonical_json({kk: v for kk, v in d.items() if kk not in ("q0", "q0_chained")}
+        setting = canonical_json({kk: v for kk, v in d.items() if kk not in ("q0", "q0_chained")}
                                       | {"form": "q0" if d["q0"] is not None else "q0_chained"})
         by_setting.setdefault(setting, []).append((k, p))
     for items in by_setting.values():
@@ -191,7 +193,7 @@ def _ideal_runs(group: list[Mapping[str, Any]]) -> list[RunResult | BaseExceptio
 
 def _ideal_simulate(group: list[Mapping[str, Any]]):
     cfg = group[0]["config"]
-    r = spec.route(cfg)
+    r = route(cfg)
     kw = dict(gains=r["groups"]["gains"], model_params=r["groups"]["model"], **r["options"])
     if cfg["q0"] is not None:
         q0 = np.array([p["config"]["q0"] for p in group], dtype=float)
@@ -206,7 +208,7 @@ def _ideal_simulate(group: list[Mapping[str, Any]]):
 def versions_json() -> str:
     global _VERSIONS
     if _VERSIONS is None:
-        _VERSIONS = spec.canonical_json(api.versions())
+        _VERSIONS = canonical_json(api.versions())
     return _VERSIONS
 
 
@@ -229,10 +231,10 @@ def base_row(p: Mapping[str, Any]) -> dict[str, Any]:
     if cfg["q0_chained"] is not None:
         for i, v in enumerate(cfg["q0_chained"]):
             row[f"q0_chained.x{i + 1}"] = float(v)
-    mp = spec.route(cfg)["groups"]["model"]
+    mp = route(cfg)["groups"]["model"]
     goal = model.goal(model.params(**mp))
     row["q0_norm"] = float(np.linalg.norm(model.state_error(q0[None], goal)[0]))
-    row["config_json"] = spec.canonical_json(cfg)
+    row["config_json"] = canonical_json(cfg)
     row["versions_json"] = versions_json()
     return row
 
@@ -242,7 +244,7 @@ def _error_row(p: Mapping[str, Any], exc: BaseException, wall: float) -> dict[st
         row = base_row(p)
     except Exception:   # the labels themselves are broken: keep the identity at least
         row = {"run_id": p["run_id"], "study": p["study"], "run_index": int(p["index"]),
-               "config_json": spec.canonical_json(p["config"])}
+               "config_json": canonical_json(p["config"])}
     message = " ".join(f"{type(exc).__name__}: {exc}".split())
     detail = "" if isinstance(exc, errors.NhMujocoError) else traceback.format_exc()[-4000:]
     row.update({"resolved_json": "", "status": "error", "stop_reason": "", "error": message,

@@ -43,8 +43,8 @@ import uuid
 from pathlib import Path
 
 from nh_mujoco import api, errors
-from nh_mujoco.studies import spec
 from nh_mujoco.studies.execute import execute_chunk
+from nh_mujoco.studies.expand import RunSpec, Study, batch_key, ideal_key
 from nh_mujoco.studies.store import ResultStore
 
 MAX_AUTO_CHUNK = 32
@@ -100,32 +100,32 @@ def auto_chunk_size(pending: int, workers: int) -> int:
     return max(1, min(MAX_AUTO_CHUNK, math.ceil(pending / (4 * max(workers, 1)))))
 
 
-def make_chunks(runs: list[spec.RunSpec], size: int, batch: bool = True,
-                min_batch: int = 1) -> list[list[spec.RunSpec]]:
-    """Chunks of ``size`` runs (batchable groups, same :func:`~nh_mujoco.studies.spec.batch_key`: of
+def make_chunks(runs: list[RunSpec], size: int, batch: bool = True,
+                min_batch: int = 1) -> list[list[RunSpec]]:
+    """Chunks of ``size`` runs (batchable groups, same :func:`~nh_mujoco.studies.expand.batch_key`: of
     ``max(size, min_batch)``), each group chunked on its own; the rest ordered by ideal reference, then
     by run index."""
     groups: collections.OrderedDict[str, list] = collections.OrderedDict()
-    rest: list[spec.RunSpec] = []
+    rest: list[RunSpec] = []
     for r in runs:
-        key = spec.batch_key(r.config) if batch else None
+        key = batch_key(r.config) if batch else None
         if key is None:
             rest.append(r)
         else:
             groups.setdefault(key, []).append(r)
-    chunks: list[list[spec.RunSpec]] = []
+    chunks: list[list[RunSpec]] = []
     for g in groups.values():
         if len(g) == 1:
             rest.append(g[0])
             continue
         step = max(size, min(len(g), min_batch))   # a batch of a few runs is much cheaper than singles
         chunks.extend(g[i:i + step] for i in range(0, len(g), step))
-    rest.sort(key=lambda r: (spec.ideal_key(r.config), r.index))
+    rest.sort(key=lambda r: (ideal_key(r.config), r.index))
     chunks.extend(rest[i:i + size] for i in range(0, len(rest), size))
     return chunks
 
 
-def prepare_out(study: spec.Study, out: str | os.PathLike, *, resume: bool) -> ResultStore:
+def prepare_out(study: Study, out: str | os.PathLike, *, resume: bool) -> ResultStore:
     """Check ``out`` for this study (typed OutputError naming the problem) and return its store."""
     root = Path(out)
     if root.exists() and not root.is_dir():
@@ -156,7 +156,7 @@ def prepare_out(study: spec.Study, out: str | os.PathLike, *, resume: bool) -> R
     return store
 
 
-def run_sweep(study: spec.Study, out: str | os.PathLike, *, workers: int | None = None,
+def run_sweep(study: Study, out: str | os.PathLike, *, workers: int | None = None,
               scheduler: str | None = None, resume: bool = False, chunk_size: int | None = None,
               batch: bool = True, max_runs: int | None = None, progress: bool = True,
               command: str | None = None) -> SweepSummary:
@@ -218,7 +218,7 @@ def _sweep(study, store, t_start, *, workers, scheduler, chunk_size, batch, max_
         return summary
 
 
-def _bar(study: spec.Study, summary: SweepSummary, progress: bool):
+def _bar(study: Study, summary: SweepSummary, progress: bool):
     from tqdm import tqdm
     return tqdm(total=summary.total, initial=summary.already_done, unit="run", desc=study.name,
                 disable=not progress, file=sys.stderr, dynamic_ncols=True, smoothing=0.05)
