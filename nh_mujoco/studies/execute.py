@@ -205,6 +205,11 @@ def _ideal_simulate(group: list[Mapping[str, Any]]):
 # --- rows ----------------------------------------------------------------------------------------------
 
 
+def versions() -> dict[str, str]:
+    """The versions a row records (:func:`nh_mujoco.api.versions`)."""
+    return api.versions()
+
+
 def versions_json() -> str:
     global _VERSIONS
     if _VERSIONS is None:
@@ -212,7 +217,8 @@ def versions_json() -> str:
     return _VERSIONS
 
 
-def _column(key: str) -> str:
+def column_name(key: str) -> str:
+    """The row column of run key ``key`` (``param.<key>`` where it would clash with a reserved column)."""
     return f"param.{key}" if key in RESERVED else key
 
 
@@ -223,7 +229,7 @@ def base_row(p: Mapping[str, Any]) -> dict[str, Any]:
                            "case": lab["case"], "vehicle": cfg["vehicle"], "controller": cfg["controller"],
                            "ic": int(lab["ic"]), "ic_label": lab["ic_label"], "sample": int(lab["sample"])}
     for key, val in cfg["params"].items():
-        row[_column(key)] = json.dumps(val) if isinstance(val, list) else val
+        row[column_name(key)] = json.dumps(val) if isinstance(val, list) else val
     model = get_model(cfg["vehicle"])
     q0 = np.asarray(lab["q0_physical"], dtype=float)
     for name, v in zip(model.state_names, q0, strict=False):

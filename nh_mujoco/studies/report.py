@@ -49,7 +49,7 @@ import pandas as pd
 import pyarrow.parquet as pq
 
 from nh_mujoco import errors, results
-from nh_mujoco.studies.execute import _column
+from nh_mujoco.studies.execute import column_name
 from nh_mujoco.studies.store import ResultStore
 
 RESULTS_COPY_LIMIT = 1_000_000
@@ -319,7 +319,7 @@ def axis_columns(study: Mapping[str, Any], df: pd.DataFrame) -> list[str]:
                     [c for c in df.columns if c.startswith("q0.")]
                 cols.extend(coords)
         else:
-            cols.append(_column(ax["key"]))
+            cols.append(column_name(ax["key"]))
     out = []
     for c in cols:
         if c in df.columns and c not in out and df[c].dropna().astype(str).nunique() > 1:

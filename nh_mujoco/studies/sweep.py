@@ -42,7 +42,8 @@ import time
 import uuid
 from pathlib import Path
 
-from nh_mujoco import api, errors
+from nh_mujoco import errors
+from nh_mujoco.studies import execute
 from nh_mujoco.studies.execute import execute_chunk
 from nh_mujoco.studies.expand import RunSpec, Study, batch_key, ideal_key
 from nh_mujoco.studies.store import ResultStore
@@ -194,7 +195,7 @@ def _sweep(study, store, t_start, *, workers, scheduler, chunk_size, batch, max_
         record = study.record()
         previous = store.read_study() or {}
         now = datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
-        record.update({"versions": api.versions(), "command": previous.get("command") or command,
+        record.update({"versions": execute.versions(), "command": previous.get("command") or command,
                        "created": previous.get("created", now),
                        "sessions": previous.get("sessions", []) + [{"started": now, "command": command,
                                                                     "workers": workers, "scheduler": scheduler}]})
