@@ -342,37 +342,47 @@ def analyse(df: pd.DataFrame, study: Mapping[str, Any], *, heatmap: Sequence[str
         in_case = df["case"] == case
         for a in axes:
             bounds.append(boundary(case, levels[a], rates_of(df, levels[a], in_case), threshold))
-    # heatmap axes
-    chosen = tuple(heatmap) if heatmap else tuple(rep.get("heatmap") or ())
+    chosen, note = heatmap_axes(tuple(heatmap) if heatmap else tuple(rep.get("heatmap") or ()), axes, len(cases))
+    cond = []
+    if chosen and "case" not in chosen:
+        cond = _conditional(df, cases, levels, chosen, threshold)
+    if chosen and "case" in chosen:
+        levels["case"] = levels_of(df, "case", bins)
+    return Analysis(dict(study), df, axes, chosen, threshold, bins, levels, bounds, cond, note)
+
+
+def heatmap_axes(chosen: tuple[str, ...], axes: list[str], n_cases: int) -> tuple[tuple[str, str] | None, str]:
+    """The two heatmap axes (``chosen``, checked, else the first two axes, else the axis and ``case``) and,
+    when there are none, why."""
     allowed = axes + ["case"]
-    note = ""
     if chosen:
         if len(chosen) != 2 or chosen[0] == chosen[1]:
             raise errors.BadParameterError(f"--heatmap takes two different axes, got {','.join(chosen)!r}")
         for a in chosen:
             if a not in allowed:
                 raise errors.unknown_name("heatmap axis (a swept axis with more than one value, or case)", a, allowed)
-    elif len(axes) >= 2:
-        chosen = (axes[0], axes[1])
-    elif len(axes) == 1 and len(cases) > 1:
-        chosen = (axes[0], "case")
-    else:
-        chosen = None
-        note = "one swept axis and one case: no two axes for a heatmap"
+        return (chosen[0], chosen[1]), ""
+    if len(axes) >= 2:
+        return (axes[0], axes[1]), ""
+    if len(axes) == 1 and n_cases > 1:
+        return (axes[0], "case"), ""
+    return None, "one swept axis and one case: no two axes for a heatmap"
+
+
+def _conditional(df: pd.DataFrame, cases: list[str], levels: Mapping[str, Levels], chosen: tuple[str, str],
+                 threshold: float) -> list[Boundary]:
+    """The boundary along each heatmap axis at every level of the other, per case."""
+    a, b = chosen
     cond = []
-    if chosen and "case" not in chosen:
-        a, b = chosen
-        for case in cases:
-            in_case = df["case"] == case
-            for x, y in ((a, b), (b, a)):
-                for lev in levels[y].levels:
-                    mask = in_case & (levels[y].codes == lev.index)
-                    if mask.any():
-                        cond.append(boundary(case, levels[x], rates_of(df, levels[x], mask), threshold,
-                                             condition=f"{y} = {lev.label}"))
-    if chosen and "case" in chosen:
-        levels["case"] = levels_of(df, "case", bins)
-    return Analysis(dict(study), df, axes, chosen, threshold, bins, levels, bounds, cond, note)
+    for case in cases:
+        in_case = df["case"] == case
+        for x, y in ((a, b), (b, a)):
+            for lev in levels[y].levels:
+                mask = in_case & (levels[y].codes == lev.index)
+                if mask.any():
+                    cond.append(boundary(case, levels[x], rates_of(df, levels[x], mask), threshold,
+                                         condition=f"{y} = {lev.label}"))
+    return cond
 
 
 # --- reading a results directory ----------------------------------------------------------------------

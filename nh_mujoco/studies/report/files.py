@@ -7,8 +7,9 @@ from __future__ import annotations
 import json
 import shutil
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import pyarrow.parquet as pq
 
@@ -41,51 +42,80 @@ def write_report(results_dir: str | Path, out: str | Path, *, heatmap: Sequence[
         print(f"nh-mujoco: warning: the sweep is incomplete: {missing} of {len(study['run_ids'])} runs have no row "
               f"(resume it with --resume); the report covers the {len(df)} that do", file=sys.stderr)
     an = analyse(df, study, heatmap=heatmap, threshold=threshold, bins=bins)
-    sweep_cmd = study.get("command") or f"nh-mujoco sweep {study.get('path')} --out {results_dir}"
-    report_cmd = command or f"nh-mujoco sweep-report {results_dir} --out {out}"
-    commands = [sweep_cmd, report_cmd, "# the same without the nh-mujoco entry point:",
-                "# python -m nh_mujoco.studies " + sweep_cmd.removeprefix("nh-mujoco "),
-                "# python -m nh_mujoco.studies " + report_cmd.removeprefix("nh-mujoco ")]
+    commands = _commands(study, results_dir, out, command)
     final, tmp = results.prepare_out(final, force=force)
     try:
-        images = []
-        if an.heatmap:
-            plot_heatmap(an, tmp / "heatmap.png")
-            images.append((f"Success rate over `{an.heatmap[0]}` × `{an.heatmap[1]}`", "heatmap.png"))
-        for axis in an.axes:
-            name = f"vs_{safe_name(axis)}.png"
-            plot_vs_axis(an, axis, tmp / name)
-            images.append((f"Final error and max deviation against `{axis}`", name))
-        plot_deviations(an, tmp / "deviations.png")
-        images.append(("Distribution of the deviations", "deviations.png"))
-        store = ResultStore(results_dir)
-        size = sum(f.stat().st_size for f in store.part_files())
-        copied = size < RESULTS_COPY_LIMIT
-        if copied:
-            pq.write_table(store.read_table(), tmp / "results.parquet", compression="zstd")
+        images = _plots(an, tmp)
+        copied, size = _copy_rows(ResultStore(results_dir), tmp)
         text = markdown(an, commands=commands, images=images, results_note=results_note(copied, size))
-        n_versions = int(df["versions_json"].nunique()) if "versions_json" in df.columns else 1
-        if n_versions > 1:
-            head, rest = text.split("\n", 1)
-            text = (f"{head}\n\n**The rows come from {n_versions} different sets of versions** (a sweep resumed "
-                    f"after an upgrade?); `versions_json` of each row in the results names them.\n{rest}")
-            print(f"nh-mujoco: warning: the rows come from {n_versions} different sets of versions", file=sys.stderr)
-        if missing:
-            head, rest = text.split("\n", 1)
-            text = (f"{head}\n\n**INCOMPLETE: {missing} of {len(study['run_ids'])} runs of this study have no row** "
-                    f"(an interrupted sweep; `nh-mujoco sweep ... --resume` runs them). Boundaries below are "
-                    f"of the {len(df)} runs that finished and may move.\n{rest}")
-        (tmp / "report.md").write_text(text)
-        summary = {"study": study.get("name"), "commands": commands[:2], "threshold": an.threshold,
-                   "missing_runs": missing,
-                   "axes": an.axes, "heatmap": list(an.heatmap) if an.heatmap else None,
-                   "n_runs": int(len(df)), "statuses": {k: int(v) for k, v in df["status"].value_counts().items()},
-                   "boundaries": [b.record() for b in an.boundaries],
-                   "conditional_boundaries": [b.record() for b in an.conditional],
-                   "files": ["report.md", "summary.json"] + [n for _, n in images]
-                   + (["results.parquet"] if copied else [])}
+        (tmp / "report.md").write_text(_banners(text, an, missing))
+        files = ["report.md", "summary.json"] + [n for _, n in images] + (["results.parquet"] if copied else [])
+        summary = _summary(an, commands, missing, files)
         (tmp / "summary.json").write_text(json.dumps(results.to_jsonable(summary), indent=1, allow_nan=False) + "\n")
         return results.commit_out(final, tmp), an
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+
+
+def _commands(study: Mapping[str, Any], results_dir: str | Path, out: str | Path, command: str | None) -> list[str]:
+    """The commands that regenerate the results and the report (and the same through ``python -m``)."""
+    sweep_cmd = study.get("command") or f"nh-mujoco sweep {study.get('path')} --out {results_dir}"
+    report_cmd = command or f"nh-mujoco sweep-report {results_dir} --out {out}"
+    return [sweep_cmd, report_cmd, "# the same without the nh-mujoco entry point:",
+            "# python -m nh_mujoco.studies " + sweep_cmd.removeprefix("nh-mujoco "),
+            "# python -m nh_mujoco.studies " + report_cmd.removeprefix("nh-mujoco ")]
+
+
+def _plots(an: Analysis, tmp: Path) -> list[tuple[str, str]]:
+    """Write the plots into ``tmp``; their (title, file name)."""
+    images = []
+    if an.heatmap:
+        plot_heatmap(an, tmp / "heatmap.png")
+        images.append((f"Success rate over `{an.heatmap[0]}` × `{an.heatmap[1]}`", "heatmap.png"))
+    for axis in an.axes:
+        name = f"vs_{safe_name(axis)}.png"
+        plot_vs_axis(an, axis, tmp / name)
+        images.append((f"Final error and max deviation against `{axis}`", name))
+    plot_deviations(an, tmp / "deviations.png")
+    images.append(("Distribution of the deviations", "deviations.png"))
+    return images
+
+
+def _copy_rows(store: ResultStore, tmp: Path) -> tuple[bool, int]:
+    """Copy the rows to ``tmp/results.parquet`` when the part files total less than the limit:
+    (copied, their size)."""
+    size = sum(f.stat().st_size for f in store.part_files())
+    copied = size < RESULTS_COPY_LIMIT
+    if copied:
+        pq.write_table(store.read_table(), tmp / "results.parquet", compression="zstd")
+    return copied, size
+
+
+def _banners(text: str, an: Analysis, missing: int) -> str:
+    """``text`` with a banner under its title for rows of several versions and for an incomplete sweep."""
+    df = an.df
+    n_versions = int(df["versions_json"].nunique()) if "versions_json" in df.columns else 1
+    if n_versions > 1:
+        head, rest = text.split("\n", 1)
+        text = (f"{head}\n\n**The rows come from {n_versions} different sets of versions** (a sweep resumed "
+                f"after an upgrade?); `versions_json` of each row in the results names them.\n{rest}")
+        print(f"nh-mujoco: warning: the rows come from {n_versions} different sets of versions", file=sys.stderr)
+    if missing:
+        head, rest = text.split("\n", 1)
+        text = (f"{head}\n\n**INCOMPLETE: {missing} of {len(an.study['run_ids'])} runs of this study have no row** "
+                f"(an interrupted sweep; `nh-mujoco sweep ... --resume` runs them). Boundaries below are "
+                f"of the {len(df)} runs that finished and may move.\n{rest}")
+    return text
+
+
+def _summary(an: Analysis, commands: Sequence[str], missing: int, files: list[str]) -> dict[str, Any]:
+    """What ``summary.json`` holds: the numbers of the Markdown."""
+    df = an.df
+    return {"study": an.study.get("name"), "commands": list(commands[:2]), "threshold": an.threshold,
+            "missing_runs": missing,
+            "axes": an.axes, "heatmap": list(an.heatmap) if an.heatmap else None,
+            "n_runs": int(len(df)), "statuses": {k: int(v) for k, v in df["status"].value_counts().items()},
+            "boundaries": [b.record() for b in an.boundaries],
+            "conditional_boundaries": [b.record() for b in an.conditional],
+            "files": files}

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import json
 import re
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -17,7 +17,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from nh_mujoco.studies.report.analysis import SUCCESS, VERDICTS, Analysis, rates_of
+from nh_mujoco.studies.report.analysis import SUCCESS, VERDICTS, Analysis, Boundary, Levels, rates_of
 
 RESULTS_COPY_LIMIT = 1_000_000
 """The rows are copied into the report (``results.parquet``) when the part files total less [bytes]."""
@@ -77,63 +77,78 @@ def _tolerances(df: pd.DataFrame) -> tuple[float, float]:
 def plot_vs_axis(an: Analysis, axis: str, path: Path) -> None:
     """Final error and max position deviation against ``axis``, per case (median, IQR, range, runs)."""
     df, lv = an.df, an.levels[axis]
-    metrics = [("final_error_norm", "final ‖q − q*‖"), ("max_position_deviation", "max position deviation vs ideal [m]")]
+    metrics = [("final_error_norm", "final ‖q − q*‖"),
+               ("max_position_deviation", "max position deviation vs ideal [m]")]
     fig, axs = plt.subplots(1, 2, figsize=(12, 4.5))
     fig.subplots_adjust(left=0.07, right=0.98, bottom=0.14, top=0.9, wspace=0.22)
-    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    verdict = df["status"].isin(VERDICTS)
-    succ = df["status"].isin(SUCCESS)
-    xs_of = {lev.index: (lev.value if lv.numeric else lev.index) for lev in lv.levels}
-    n_cases = len(an.cases)
     for ax, (metric, label) in zip(axs, metrics, strict=False):
         if metric not in df.columns:
             ax.set_visible(False)
             continue
         for c, case in enumerate(an.cases):
-            color = colors[c % len(colors)]
-            sel_case = verdict & (df["case"] == case) & (lv.codes >= 0)
-            vals = df.loc[sel_case, metric].to_numpy(dtype=float)
-            xs = np.array([xs_of[i] for i in lv.codes[sel_case]], dtype=float)
-            if not lv.numeric:
-                xs = xs + (c - (n_cases - 1) / 2) * 0.08
-            floor = 1e-6
-            vals_plot = np.maximum(vals, floor)
-            ok = succ[sel_case].to_numpy()
-            ax.scatter(xs[ok], vals_plot[ok], s=12, color=color, alpha=0.45, marker="o")
-            ax.scatter(xs[~ok], vals_plot[~ok], s=18, color=color, alpha=0.7, marker="x")
-            stats = []
-            for lev in lv.levels:
-                v = df.loc[sel_case & (lv.codes == lev.index), metric].to_numpy(dtype=float)
-                v = v[np.isfinite(v)]
-                if len(v):
-                    x = xs_of[lev.index] + (0 if lv.numeric else (c - (n_cases - 1) / 2) * 0.08)
-                    stats.append((x, *np.maximum(np.percentile(v, [0, 25, 50, 75, 100]), floor)))
-            if stats:
-                st = np.array(stats)
-                ax.plot(st[:, 0], st[:, 3], "-", color=color, lw=1.8, label=f"{case} (median)")
-                ax.fill_between(st[:, 0], st[:, 2], st[:, 4], color=color, alpha=0.18, lw=0)
-                ax.vlines(st[:, 0], st[:, 1], st[:, 5], color=color, lw=0.8, alpha=0.6)
+            _vs_case(ax, an, lv, metric, c, case)
         if metric == "final_error_norm":
-            tol, rad = _tolerances(df)
-            ax.axhline(tol, color="k", ls=":", lw=0.8)
-            ax.axhline(rad, color="k", ls="--", lw=0.8)
-            ax.text(0.005, tol, f"tol {tol:g}", va="bottom", fontsize=7, transform=ax.get_yaxis_transform())
-            ax.text(0.005, rad, f"practical {rad:g}", va="bottom", fontsize=7, transform=ax.get_yaxis_transform())
-        ax.set_yscale("log")
-        if lv.log:
-            ax.set_xscale("log")
-        elif lv.symlog is not None:
-            ax.set_xscale("symlog", linthresh=lv.symlog)
-            ax.set_xlim(-0.5 * lv.symlog, 1.5 * max(x.value for x in lv.levels))
-        if not lv.numeric:
-            ax.set_xticks(range(len(lv.levels)), [x.label for x in lv.levels], rotation=30, ha="right", fontsize=8)
-        ax.set(xlabel=axis + (" (bin medians)" if lv.binned else ""), ylabel=label)
-        ax.grid(True, alpha=0.25)
+            _tolerance_lines(ax, df)
+        _vs_style(ax, lv, axis, label)
     axs[0].legend(fontsize=7, loc="best")
     fig.suptitle(f"{an.study.get('name', '')}: against {axis} (o success, x failure; band 25-75 %, line "
                  f"median, bar min-max)", fontsize=10)
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def _vs_case(ax: Any, an: Analysis, lv: Levels, metric: str, c: int, case: str) -> None:
+    """Case number ``c``'s runs (o success, x failure) and its per-level percentiles of ``metric``."""
+    df = an.df
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    color = colors[c % len(colors)]
+    verdict = df["status"].isin(VERDICTS)
+    succ = df["status"].isin(SUCCESS)
+    xs_of = {lev.index: (lev.value if lv.numeric else lev.index) for lev in lv.levels}
+    n_cases = len(an.cases)
+    sel_case = verdict & (df["case"] == case) & (lv.codes >= 0)
+    vals = df.loc[sel_case, metric].to_numpy(dtype=float)
+    xs = np.array([xs_of[i] for i in lv.codes[sel_case]], dtype=float)
+    if not lv.numeric:
+        xs = xs + (c - (n_cases - 1) / 2) * 0.08
+    floor = 1e-6
+    vals_plot = np.maximum(vals, floor)
+    ok = succ[sel_case].to_numpy()
+    ax.scatter(xs[ok], vals_plot[ok], s=12, color=color, alpha=0.45, marker="o")
+    ax.scatter(xs[~ok], vals_plot[~ok], s=18, color=color, alpha=0.7, marker="x")
+    stats = []
+    for lev in lv.levels:
+        v = df.loc[sel_case & (lv.codes == lev.index), metric].to_numpy(dtype=float)
+        v = v[np.isfinite(v)]
+        if len(v):
+            x = xs_of[lev.index] + (0 if lv.numeric else (c - (n_cases - 1) / 2) * 0.08)
+            stats.append((x, *np.maximum(np.percentile(v, [0, 25, 50, 75, 100]), floor)))
+    if stats:
+        st = np.array(stats)
+        ax.plot(st[:, 0], st[:, 3], "-", color=color, lw=1.8, label=f"{case} (median)")
+        ax.fill_between(st[:, 0], st[:, 2], st[:, 4], color=color, alpha=0.18, lw=0)
+        ax.vlines(st[:, 0], st[:, 1], st[:, 5], color=color, lw=0.8, alpha=0.6)
+
+
+def _tolerance_lines(ax: Any, df: pd.DataFrame) -> None:
+    tol, rad = _tolerances(df)
+    ax.axhline(tol, color="k", ls=":", lw=0.8)
+    ax.axhline(rad, color="k", ls="--", lw=0.8)
+    ax.text(0.005, tol, f"tol {tol:g}", va="bottom", fontsize=7, transform=ax.get_yaxis_transform())
+    ax.text(0.005, rad, f"practical {rad:g}", va="bottom", fontsize=7, transform=ax.get_yaxis_transform())
+
+
+def _vs_style(ax: Any, lv: Levels, axis: str, label: str) -> None:
+    ax.set_yscale("log")
+    if lv.log:
+        ax.set_xscale("log")
+    elif lv.symlog is not None:
+        ax.set_xscale("symlog", linthresh=lv.symlog)
+        ax.set_xlim(-0.5 * lv.symlog, 1.5 * max(x.value for x in lv.levels))
+    if not lv.numeric:
+        ax.set_xticks(range(len(lv.levels)), [x.label for x in lv.levels], rotation=30, ha="right", fontsize=8)
+    ax.set(xlabel=axis + (" (bin medians)" if lv.binned else ""), ylabel=label)
+    ax.grid(True, alpha=0.25)
 
 
 def plot_deviations(an: Analysis, path: Path) -> None:
@@ -176,6 +191,25 @@ def results_note(copied: bool, size: int) -> str:
 
 def markdown(an: Analysis, *, commands: Sequence[str], images: Sequence[tuple[str, str]],
              results_note: str = "") -> str:
+    """The text of ``report.md``."""
+    lines = _md_head(an, commands) + _md_cases(an) + _md_boundaries(an) + _md_levels(an) + _md_errors(an)
+    lines += ["## Plots", ""]
+    if an.heatmap_note:
+        lines += [f"(No heatmap: {an.heatmap_note}.)", ""]
+    for title, name in images:
+        lines += [f"{title}", "", f"![{title}]({name})", ""]
+    st = an.study
+    vers = st.get("versions", {})
+    lines += ["## Provenance", "",
+              f"Study file `{st.get('path')}` ({st.get('n_runs')} runs, results created {st.get('created', '?')}); "
+              f"versions: " + ", ".join(f"{k} {v}" for k, v in vers.items()) + ". Every row of the results holds its "
+              "full config (`config_json`, hashed into `run_id`; `resolved_json` with every default). "
+              + results_note, ""]
+    return "\n".join(lines)
+
+
+def _md_head(an: Analysis, commands: Sequence[str]) -> list[str]:
+    """Title, description, the commands and the run counts (with notes on zip groups and seeds)."""
     df, st = an.df, an.study
     lines = [f"# Study `{st.get('name', '?')}`", ""]
     if st.get("description"):
@@ -193,16 +227,21 @@ def markdown(an: Analysis, *, commands: Sequence[str], images: Sequence[tuple[st
     for keys in groups.values():
         if len(keys) > 1:
             notes.append(f"`{keys[0]}` stands for its zip group ({', '.join(f'`{k}`' for k in keys)} move together)")
-    lines += [f"**{n} runs** ({n - n_err} with a verdict, {n_err} raised an error), "
-              f"{len(an.cases)} case(s), axes: {', '.join(f'`{a}`' for a in an.axes) or 'none'}. "
-              f"Success = `converged` or `practical`; a level *works* when at least "
-              f"{an.threshold:.0%} of its runs succeed. Deviation = the MuJoCo run against the ideal sampled run "
-              f"of the same law at the same dt (reference point, over the time both last)."
-              + "".join(f" Note: {x}." for x in notes), ""]
-    # per case
-    lines += ["## Cases", "", "| case | vehicle | law | runs | " + " | ".join(VERDICTS) + " | error | success | "
-              "median final ‖q−q*‖ | median max position dev. [m] | median saturation (any limit) | median max slip [m/s] |",
-              "|---|---|---|---|" + "---|" * len(VERDICTS) + "---|---|---|---|---|---|"]
+    return lines + [f"**{n} runs** ({n - n_err} with a verdict, {n_err} raised an error), "
+                    f"{len(an.cases)} case(s), axes: {', '.join(f'`{a}`' for a in an.axes) or 'none'}. "
+                    f"Success = `converged` or `practical`; a level *works* when at least "
+                    f"{an.threshold:.0%} of its runs succeed. Deviation = the MuJoCo run against the ideal sampled "
+                    f"run of the same law at the same dt (reference point, over the time both last)."
+                    + "".join(f" Note: {x}." for x in notes), ""]
+
+
+def _md_cases(an: Analysis) -> list[str]:
+    """One table row per case: run counts per status, success, medians."""
+    df = an.df
+    lines = ["## Cases", "",
+             "| case | vehicle | law | runs | " + " | ".join(VERDICTS) + " | error | success | median final ‖q−q*‖ | "
+             "median max position dev. [m] | median saturation (any limit) | median max slip [m/s] |",
+             "|---|---|---|---|" + "---|" * len(VERDICTS) + "---|---|---|---|---|---|"]
     for case in an.cases:
         d = df[df["case"] == case]
         counts = d["status"].value_counts()
@@ -215,49 +254,51 @@ def markdown(an: Analysis, *, commands: Sequence[str], images: Sequence[tuple[st
                      + f" | {int(counts.get('error', 0))} | {k}/{m} | {med['final_error_norm']} | "
                      f"{med['max_position_deviation']} | {med['saturation_any']} | {med['slip_max']} |")
     lines.append("")
-    # boundaries
-    def per_case(bounds, item) -> list[str]:
-        out = []
-        for case in an.cases:
-            out += [f"**{case}**", ""] + [item(bd) for bd in bounds if bd.case == case] + [""]
-        return out
+    return lines
 
-    lines += ["## Where each law stops working", ""]
-    lines += per_case(an.boundaries, lambda bd: f"- `{bd.axis}`: {bd.text()}")
-    if an.conditional:
+
+def _md_per_case(an: Analysis, bounds: Sequence[Boundary], item: Callable[[Boundary], str]) -> list[str]:
+    out: list[str] = []
+    for case in an.cases:
+        out += [f"**{case}**", ""] + [item(bd) for bd in bounds if bd.case == case] + [""]
+    return out
+
+
+def _md_boundaries(an: Analysis) -> list[str]:
+    lines = ["## Where each law stops working", ""]
+    lines += _md_per_case(an, an.boundaries, lambda bd: f"- `{bd.axis}`: {bd.text()}")
+    if an.conditional and an.heatmap:
         a, b = an.heatmap
         lines += [f"### Along each heatmap axis at every level of the other (`{a}` × `{b}`)", ""]
-        lines += per_case(an.conditional, lambda bd: f"- `{bd.axis}` at {bd.condition}: {bd.text()}")
-    # per-level tables
-    lines += ["## Success per level", ""]
+        lines += _md_per_case(an, an.conditional, lambda bd: f"- `{bd.axis}` at {bd.condition}: {bd.text()}")
+    return lines
+
+
+def _md_levels(an: Analysis) -> list[str]:
+    """Per axis: a table of successes per level and case."""
+    df = an.df
+    lines = ["## Success per level", ""]
     for axis in an.axes:
         lv = an.levels[axis]
         lines += [f"`{axis}`" + (" (quantile bins)" if lv.binned else ""), "",
                   f"| {axis} | " + " | ".join(an.cases) + " |", "|---|" + "---|" * len(an.cases)]
-        per_case = {c: rates_of(df, lv, df["case"] == c) for c in an.cases}
+        rates = {c: rates_of(df, lv, df["case"] == c) for c in an.cases}
         for i, level in enumerate(lv.levels):
             cells = []
             for c in an.cases:
-                r = per_case[c][i]
+                r = rates[c][i]
                 cells.append(f"{r.succeeded}/{r.n}" if r.n else "—")
             lines.append(f"| {level.label} | " + " | ".join(cells) + " |")
         lines.append("")
-    # errors
-    err = df[df["status"] == "error"]
-    if len(err):
-        lines += ["## Runs that raised", ""]
-        for msg, cnt in err["error"].value_counts().head(10).items():
-            lines.append(f"- {cnt} × {msg}")
-        lines.append("")
-    lines += ["## Plots", ""]
-    if an.heatmap_note:
-        lines += [f"(No heatmap: {an.heatmap_note}.)", ""]
-    for title, name in images:
-        lines += [f"{title}", "", f"![{title}]({name})", ""]
-    vers = st.get("versions", {})
-    lines += ["## Provenance", "",
-              f"Study file `{st.get('path')}` ({st.get('n_runs')} runs, results created {st.get('created', '?')}); "
-              f"versions: " + ", ".join(f"{k} {v}" for k, v in vers.items()) + ". Every row of the results holds its "
-              "full config (`config_json`, hashed into `run_id`; `resolved_json` with every default). "
-              + results_note, ""]
-    return "\n".join(lines)
+    return lines
+
+
+def _md_errors(an: Analysis) -> list[str]:
+    err = an.df[an.df["status"] == "error"]
+    if not len(err):
+        return []
+    lines = ["## Runs that raised", ""]
+    for msg, cnt in err["error"].value_counts().head(10).items():
+        lines.append(f"- {cnt} × {msg}")
+    lines.append("")
+    return lines
