@@ -10,11 +10,11 @@ results, and reports with the boundary where each law stops working.
 :mod:`~nh_mujoco.studies.canon` (canonical JSON, run-ids), :mod:`~nh_mujoco.studies.keys` (run keys:
 namespace, normalisation, routing, checks), :mod:`~nh_mujoco.studies.parse` (study files -> a validated
 description), :mod:`~nh_mujoco.studies.expand` (the runs), :mod:`~nh_mujoco.studies.spec` (the entry:
-``load_study``, ``parse_study``), :mod:`~nh_mujoco.studies.execute` (one run or a batch -> rows), :mod:`~nh_mujoco.studies.store`
-(the Parquet dataset), :mod:`~nh_mujoco.studies.sweep` (Dask execution, resume),
-:mod:`~nh_mujoco.studies.report` (plots, Markdown), :mod:`~nh_mujoco.studies.cli`.  This package sits
-on top of the api, the physics runner and the comparison (imports flow one way: nothing below
-imports it).
+``load_study``, ``parse_study``), :mod:`~nh_mujoco.studies.execute` (one run or a batch -> rows),
+:mod:`~nh_mujoco.studies.store` (the Parquet dataset), :mod:`~nh_mujoco.studies.sweep` (Dask execution,
+resume), :mod:`~nh_mujoco.studies.report` (analysis; plots, Markdown), :mod:`~nh_mujoco.studies.cli`.
+This package sits on top of the api, the physics runner and the comparison
+(imports flow one way: nothing below imports it).
 
 **Study file** (TOML; a full example in ``studies/README.md``)::
 
@@ -49,12 +49,13 @@ imports it).
     threshold = 0.5                           # a level works when >= this fraction succeeds
     bins = 6                                  # quantile bins of continuous axes
 
-Run keys, their routing and the run-id: :mod:`nh_mujoco.studies.spec` (:mod:`~nh_mujoco.studies.keys`).  Runs = cases x initial
-states x grid x zip groups x samples x seeds, each with the run config ``{vehicle, controller, q0,
-q0_chained, params}``; run-id = the first 16 hex digits of the SHA-256 of its canonical JSON.  Two runs
-with the same config are refused (a study lists every run once).  A key that is both set and swept, or
-swept twice, is refused.  A model-parameter error is the key ``true_<length>`` (``true_l = 1.1``:
-the MJCF's wheelbase differs from the law's ``l``; ``PhysicsOptions.true_lengths``).
+Run keys, their routing and the run-id: :mod:`nh_mujoco.studies.spec`
+(:mod:`~nh_mujoco.studies.keys`).  Runs = cases x initial states x grid x zip groups x samples x seeds,
+each with the run config ``{vehicle, controller, q0, q0_chained, params}``; run-id = the first 16 hex
+digits of the SHA-256 of its canonical JSON.  Two runs with the same config are refused (a study lists
+every run once).  A key that is both set and swept, or swept twice, is refused.  A model-parameter error
+is the key ``true_<length>`` (``true_l = 1.1``: the MJCF's wheelbase differs from the law's ``l``;
+``PhysicsOptions.true_lengths``).
 
 **Seeds.** ``seed`` (a physics option; the ``seeds`` axis sets it) seeds the sensor noise of a run:
 its stream is ``numpy.random.default_rng([seed, 0])`` because runs with noise are run one at a time,

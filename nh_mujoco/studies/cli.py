@@ -14,6 +14,8 @@ import argparse
 import shlex
 import signal
 import sys
+from types import FrameType
+from typing import Any, NoReturn
 
 from nh_mujoco import errors
 
@@ -22,11 +24,11 @@ EXIT_INCOMPLETE = 1
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # one line, exit code 2 (as nh_mujoco.cli)
+    def error(self, message: str) -> NoReturn:  # one line, exit code 2 (as nh_mujoco.cli)
         self.exit(2, f"nh-mujoco: error: {message}\n")
 
 
-def add_parsers(subparsers) -> None:
+def add_parsers(subparsers: Any) -> None:
     """Add ``sweep`` and ``sweep-report`` to an ``argparse`` sub-parsers object."""
     s = subparsers.add_parser(
         "sweep", help="run a study file (TOML): every run in MuJoCo + its ideal reference, rows into a Parquet "
@@ -79,7 +81,7 @@ def _float(text: str | None, flag: str) -> float | None:
         raise errors.BadParameterError(f"{flag} must be a number, got {text!r}") from None
 
 
-def _sweep_command(a) -> str:
+def _sweep_command(a: argparse.Namespace) -> str:
     parts = ["nh-mujoco", "sweep", a.study, "--out", a.out]
     if a.scheduler:
         parts += ["--scheduler", a.scheduler]
@@ -96,11 +98,11 @@ class _Terminated(KeyboardInterrupt):
     """SIGTERM, handled as an interruption (the written parts stay; --resume continues)."""
 
 
-def _on_sigterm(signum, frame):
+def _on_sigterm(signum: int, frame: FrameType | None) -> NoReturn:
     raise _Terminated()
 
 
-def cmd_sweep(a) -> int:
+def cmd_sweep(a: argparse.Namespace) -> int:
     """``nh-mujoco sweep``: 0 when every run of the study has a row, 1 when some stay pending (failed
     tasks or --max-runs), 130 when interrupted (Ctrl-C, SIGTERM)."""
     from nh_mujoco.studies import spec
@@ -141,7 +143,7 @@ def cmd_sweep(a) -> int:
     return 0
 
 
-def cmd_sweep_report(a) -> int:
+def cmd_sweep_report(a: argparse.Namespace) -> int:
     """``nh-mujoco sweep-report``: 0 on success."""
     from nh_mujoco.studies import report
     heat = None

@@ -58,7 +58,7 @@ import numpy as np
 
 from nh_mujoco import api, errors
 from nh_mujoco.comparison import Stage, deviation
-from nh_mujoco.ideal import RunResult
+from nh_mujoco.ideal import BatchResult, RunResult
 from nh_mujoco.kinematics import get_model
 from nh_mujoco.results import to_jsonable
 from nh_mujoco.studies.canon import canonical_json
@@ -89,11 +89,11 @@ def execute_chunk(payloads: list[Mapping[str, Any]], batch: bool = True) -> list
     Never raises for a run: a run that raises gives a row with status ``error`` and the message.
     ``batch``: group runs that differ only in q0 into one MuJoCo batch (no effect on the values).
     """
-    groups: collections.OrderedDict[Any, list] = collections.OrderedDict()
+    groups: collections.OrderedDict[Any, list[Mapping[str, Any]]] = collections.OrderedDict()
     for p in payloads:
         key = batch_key(p["config"]) if batch else None
         groups.setdefault(key if key is not None else ("single", p["run_id"]), []).append(p)
-    rows: dict[str, dict] = {}
+    rows: dict[str, dict[str, Any]] = {}
     for group in groups.values():
         out = _run_batch(group) if len(group) > 1 else [_run_single(group[0])]
         rows.update({r["run_id"]: r for r in out})
@@ -129,8 +129,8 @@ def _run_batch(group: list[Mapping[str, Any]]) -> list[dict[str, Any]]:
     error lands on its own row and the other runs stay batched."""
     t0 = time.perf_counter()
     try:
-        ideals = _ideal_runs(group)
-        if any(isinstance(x, BaseException) for x in ideals):
+        ideals = [x for x in _ideal_runs(group) if not isinstance(x, BaseException)]
+        if len(ideals) != len(group):
             raise RuntimeError("an ideal reference raised")
         cfg = group[0]["config"]
         r = route(cfg)
@@ -159,11 +159,11 @@ def _ideal_runs(group: list[Mapping[str, Any]]) -> list[RunResult | BaseExceptio
         if k in _IDEAL:
             _IDEAL.move_to_end(k)
             out[k] = _IDEAL[k]
-    missing: collections.OrderedDict[str, Mapping] = collections.OrderedDict()
+    missing: collections.OrderedDict[str, Mapping[str, Any]] = collections.OrderedDict()
     for k, p in zip(keys, group, strict=False):
         if k not in out:
             missing.setdefault(k, p)
-    by_setting: collections.OrderedDict[str, list] = collections.OrderedDict()
+    by_setting: collections.OrderedDict[str, list[tuple[str, Mapping[str, Any]]]] = collections.OrderedDict()
     for k, p in missing.items():
         d = json.loads(k)
         setting = canonical_json({kk: v for kk, v in d.items() if kk not in ("q0", "q0_chained")}
@@ -191,7 +191,7 @@ def _ideal_runs(group: list[Mapping[str, Any]]) -> list[RunResult | BaseExceptio
     return [out[k] for k in keys]
 
 
-def _ideal_simulate(group: list[Mapping[str, Any]]):
+def _ideal_simulate(group: list[Mapping[str, Any]]) -> BatchResult:
     cfg = group[0]["config"]
     r = route(cfg)
     kw = dict(gains=r["groups"]["gains"], model_params=r["groups"]["model"], **r["options"])

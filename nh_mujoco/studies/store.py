@@ -23,12 +23,15 @@ import socket
 import time
 import uuid
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import pyarrow as pa
 import pyarrow.parquet as pq
 
 from nh_mujoco import errors
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 PARTS = "parts"
 STUDY_FILE = "study.json"
@@ -39,7 +42,7 @@ _counter = itertools.count()
 class ResultStore:
     """The Parquet dataset of one sweep, in directory ``root``."""
 
-    def __init__(self, root: str | os.PathLike):
+    def __init__(self, root: str | os.PathLike[str]):
         self.root = Path(root)
         self.parts_dir = self.root / PARTS
 
@@ -95,9 +98,10 @@ class ResultStore:
             return pa.table({"run_id": pa.array([], pa.string())})
         return pa.concat_tables(tables, promote_options="permissive")
 
-    def read(self):
+    def read(self) -> pd.DataFrame:
         """All rows as a pandas DataFrame (no de-duplication, see the module docstring)."""
-        return self.read_table().to_pandas()
+        df: pd.DataFrame = self.read_table().to_pandas()
+        return df
 
     def duplicates(self) -> dict[str, int]:
         """{run_id: count} of run-ids that appear more than once (should be empty)."""
@@ -112,9 +116,10 @@ class ResultStore:
         if not path.is_file():
             return None
         try:
-            return json.loads(path.read_text())
+            record: dict[str, Any] = json.loads(path.read_text())
         except (OSError, ValueError) as exc:
             raise errors.OutputError(f"{str(path)!r} cannot be read: {exc}") from None
+        return record
 
     def write_study(self, record: dict[str, Any]) -> None:
         self.root.mkdir(parents=True, exist_ok=True)
@@ -148,7 +153,8 @@ class Lock:
                     continue
                 raise errors.OutputError(
                     f"{str(self.path.parent)!r} is being written by another sweep (pid {other.get('pid')} on "
-                    f"{other.get('host')}); wait for it, or remove {str(self.path)!r} if that process is gone") from None
+                    f"{other.get('host')}); wait for it, or remove {str(self.path)!r} if that process is "
+                    f"gone") from None
             with os.fdopen(fd, "w") as fh:
                 fh.write(json.dumps(me))
             self.held = True
@@ -164,7 +170,7 @@ class Lock:
         self.acquire()
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.release()
 
 

@@ -50,12 +50,16 @@ class Levels:
     levels: tuple[Level, ...]
     codes: pd.Series   # level index of every row (-1: no value)
 
+    def numbers(self) -> list[float]:
+        """The values of the levels of a numeric axis."""
+        return [float(lv.value) for lv in self.levels]
+
     @property
     def log(self) -> bool:
         """Positive levels spanning a factor >= 10: logarithmic axis and interpolation."""
         if not self.numeric:
             return False
-        vals = [lv.value for lv in self.levels]
+        vals = self.numbers()
         return min(vals) > 0 and max(vals) / min(vals) >= 10
 
     @property
@@ -64,7 +68,7 @@ class Levels:
         axis, linear below it), else None."""
         if not self.numeric:
             return None
-        vals = [lv.value for lv in self.levels]
+        vals = self.numbers()
         pos = [v for v in vals if v > 0]
         if min(vals) == 0 and len(pos) >= 2 and max(pos) / min(pos) >= 10:
             return min(pos)
@@ -96,14 +100,14 @@ def levels_of(df: pd.DataFrame, axis: str, bins: int) -> Levels:
     edges = np.unique(np.quantile(present.to_numpy(dtype=float), np.linspace(0, 1, bins + 1)))
     inner = edges[1:-1]
     vals = col.to_numpy(dtype=float)
-    codes = pd.Series(np.where(np.isfinite(vals), np.searchsorted(inner, vals, side="right"), -1), index=df.index)
+    binned = pd.Series(np.where(np.isfinite(vals), np.searchsorted(inner, vals, side="right"), -1), index=df.index)
     lv = []
     for i in range(len(edges) - 1):
-        sel = present[(codes[present.index] == i)]
+        sel = present[(binned[present.index] == i)]
         med = float(np.median(sel)) if len(sel) else float(0.5 * (edges[i] + edges[i + 1]))
         lv.append(Level(i, f"[{edges[i]:.3g}, {edges[i + 1]:.3g}{']' if i == len(edges) - 2 else ')'}", med,
                         float(edges[i]), float(edges[i + 1])))
-    return Levels(axis, True, True, tuple(lv), codes.astype(int))
+    return Levels(axis, True, True, tuple(lv), binned.astype(int))
 
 
 # --- rates and boundaries --------------------------------------------------------------------------------
@@ -245,9 +249,10 @@ def boundary(case: str, lv: Levels, rates: Sequence[Rate], threshold: float, con
             wa, wb = a.rate >= threshold, b.rate >= threshold
             if wa == wb:
                 continue
-            x0, x1 = a.level.value, b.level.value
+            x0, x1 = float(a.level.value), float(b.level.value)
             use_log = (lv.log or lv.symlog is not None) and x0 > 0 and x1 > 0
             if lv.binned:
+                assert b.level.lo is not None   # bins have edges
                 at = float(b.level.lo)
             elif use_log:
                 at = math.sqrt(x0 * x1)
@@ -270,7 +275,7 @@ def axis_columns(study: Mapping[str, Any], df: pd.DataFrame) -> list[str]:
     seeds, which are replicates pooled in every level), and for initial-condition sets ``ic_label``
     (listed points) or ``q0_norm`` and the coordinates (grid or sample); only those with > 1 value."""
     cols: list[str] = []
-    zip_seen: set = set()
+    zip_seen: set[Any] = set()
     for ax in study.get("axes", []):
         if ax["kind"] == "seeds":       # replicates, not a condition: pooled in every level
             continue
@@ -398,8 +403,9 @@ def load(results_dir: str | Path) -> tuple[dict[str, Any], pd.DataFrame]:
         raise errors.BadParameterError(f"{str(store.root)!r} holds no study.json: not the --out of a sweep")
     dup = store.duplicates()
     if dup:
-        raise errors.BadParameterError(f"{str(store.root)!r} holds run-id(s) more than once ({', '.join(sorted(dup)[:5])}): "
-                                       f"two sweeps wrote into it at once? Re-run the study into a new directory")
+        raise errors.BadParameterError(f"{str(store.root)!r} holds run-id(s) more than once "
+                                       f"({', '.join(sorted(dup)[:5])}): two sweeps wrote into it at once? "
+                                       f"Re-run the study into a new directory")
     df = store.read()
     if df.empty:
         raise errors.BadParameterError(f"{str(store.root)!r} holds no rows yet: run the sweep first")

@@ -27,10 +27,13 @@ RESULTS_COPY_LIMIT = 1_000_000
 
 
 def safe_name(name: str) -> str:
+    """``name`` usable as a file name."""
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", name)
 
 
 def plot_heatmap(an: Analysis, path: Path) -> None:
+    """Success rate over the two heatmap axes (one panel per case unless an axis is ``case``)."""
+    assert an.heatmap is not None
     a, b = an.heatmap
     df = an.df
     verdict = df["status"].isin(VERDICTS)
@@ -104,7 +107,7 @@ def _vs_case(ax: Any, an: Analysis, lv: Levels, metric: str, c: int, case: str) 
     color = colors[c % len(colors)]
     verdict = df["status"].isin(VERDICTS)
     succ = df["status"].isin(SUCCESS)
-    xs_of = {lev.index: (lev.value if lv.numeric else lev.index) for lev in lv.levels}
+    xs_of = {lev.index: (float(lev.value) if lv.numeric else float(lev.index)) for lev in lv.levels}
     n_cases = len(an.cases)
     sel_case = verdict & (df["case"] == case) & (lv.codes >= 0)
     vals = df.loc[sel_case, metric].to_numpy(dtype=float)
@@ -144,7 +147,7 @@ def _vs_style(ax: Any, lv: Levels, axis: str, label: str) -> None:
         ax.set_xscale("log")
     elif lv.symlog is not None:
         ax.set_xscale("symlog", linthresh=lv.symlog)
-        ax.set_xlim(-0.5 * lv.symlog, 1.5 * max(x.value for x in lv.levels))
+        ax.set_xlim(-0.5 * lv.symlog, 1.5 * max(lv.numbers()))
     if not lv.numeric:
         ax.set_xticks(range(len(lv.levels)), [x.label for x in lv.levels], rotation=30, ha="right", fontsize=8)
     ax.set(xlabel=axis + (" (bin medians)" if lv.binned else ""), ylabel=label)
@@ -155,8 +158,9 @@ def plot_deviations(an: Analysis, path: Path) -> None:
     df = an.df[an.df["status"].isin(VERDICTS)]
     fig, axs = plt.subplots(1, 2, figsize=(12, 4.2))
     fig.subplots_adjust(left=0.07, right=0.98, bottom=0.13, top=0.9, wspace=0.2)
-    for ax, (metric, label) in zip(axs, [("max_position_deviation", "max position deviation vs ideal [m]"),
-                                         ("max_heading_deviation", "max heading deviation vs ideal [rad]")], strict=False):
+    metrics = [("max_position_deviation", "max position deviation vs ideal [m]"),
+               ("max_heading_deviation", "max heading deviation vs ideal [rad]")]
+    for ax, (metric, label) in zip(axs, metrics, strict=False):
         if metric not in df.columns or df[metric].dropna().empty:
             ax.set_visible(False)
             continue
