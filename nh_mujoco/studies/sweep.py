@@ -41,6 +41,7 @@ import sys
 import time
 import uuid
 from pathlib import Path
+from typing import Any
 
 from nh_mujoco import errors
 from nh_mujoco.studies import execute
@@ -88,13 +89,12 @@ every 10 ms, which slows this pure-Python closed loop (measured by ``scripts/ben
 existing cluster, set them in its Dask configuration."""
 
 
-def local_cluster(n_workers: int):
+def local_cluster(n_workers: int) -> Any:
     """``LocalCluster(n_workers, threads_per_worker=1)`` (processes) with :data:`WORKER_CONFIG`."""
     import dask
-    from distributed import LocalCluster
     with dask.config.set(WORKER_CONFIG):
-        return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, dashboard_address=":0",
-                            silence_logs=logging.ERROR)
+        return _distributed().LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                                           dashboard_address=":0", silence_logs=logging.ERROR)
 
 
 def auto_chunk_size(pending: int, workers: int) -> int:
@@ -106,7 +106,7 @@ def make_chunks(runs: list[RunSpec], size: int, batch: bool = True,
     """Chunks of ``size`` runs (batchable groups, same :func:`~nh_mujoco.studies.expand.batch_key`: of
     ``max(size, min_batch)``), each group chunked on its own; the rest ordered by ideal reference, then
     by run index."""
-    groups: collections.OrderedDict[str, list] = collections.OrderedDict()
+    groups: collections.OrderedDict[str, list[RunSpec]] = collections.OrderedDict()
     rest: list[RunSpec] = []
     for r in runs:
         key = batch_key(r.config) if batch else None
@@ -126,7 +126,7 @@ def make_chunks(runs: list[RunSpec], size: int, batch: bool = True,
     return chunks
 
 
-def prepare_out(study: Study, out: str | os.PathLike, *, resume: bool) -> ResultStore:
+def prepare_out(study: Study, out: str | os.PathLike[str], *, resume: bool) -> ResultStore:
     """Check ``out`` for this study (typed OutputError naming the problem) and return its store."""
     root = Path(out)
     if root.exists() and not root.is_dir():
@@ -157,7 +157,7 @@ def prepare_out(study: Study, out: str | os.PathLike, *, resume: bool) -> Result
     return store
 
 
-def run_sweep(study: Study, out: str | os.PathLike, *, workers: int | None = None,
+def run_sweep(study: Study, out: str | os.PathLike[str], *, workers: int | None = None,
               scheduler: str | None = None, resume: bool = False, chunk_size: int | None = None,
               batch: bool = True, max_runs: int | None = None, progress: bool = True,
               command: str | None = None) -> SweepSummary:
@@ -188,8 +188,9 @@ def run_sweep(study: Study, out: str | os.PathLike, *, workers: int | None = Non
         raise
 
 
-def _sweep(study, store, t_start, *, workers, scheduler, chunk_size, batch, max_runs, progress,
-           command) -> SweepSummary:
+def _sweep(study: Study, store: ResultStore, t_start: float, *, workers: int | None, scheduler: str | None,
+           chunk_size: int | None, batch: bool, max_runs: int | None, progress: bool,
+           command: str | None) -> SweepSummary:
     with store.lock():
         store.clean_tmp()
         record = study.record()
@@ -203,7 +204,8 @@ def _sweep(study, store, t_start, *, workers, scheduler, chunk_size, batch, max_
         dup = store.duplicates()
         if dup:
             raise errors.OutputError(f"--out {str(store.root)!r} holds run-id(s) twice: "
-                                     f"{', '.join(sorted(dup)[:5])}: not a dataset this sweep wrote; use another --out")
+                                     f"{', '.join(sorted(dup)[:5])}: not a dataset this sweep wrote; "
+                                     f"use another --out")
         done = set(store.run_ids())
         pending = [r for r in study.runs if r.run_id not in done]
         already = len(study.runs) - len(pending)
@@ -219,57 +221,85 @@ def _sweep(study, store, t_start, *, workers, scheduler, chunk_size, batch, max_
         return summary
 
 
-def _bar(study: Study, summary: SweepSummary, progress: bool):
+def _bar(study: Study, summary: SweepSummary, progress: bool) -> Any:
     from tqdm import tqdm
     return tqdm(total=summary.total, initial=summary.already_done, unit="run", desc=study.name,
                 disable=not progress, file=sys.stderr, dynamic_ncols=True, smoothing=0.05)
 
 
-def _record(store: ResultStore, rows: list[dict], summary: SweepSummary, bar) -> None:
+def _record(store: ResultStore, rows: list[dict[str, Any]], summary: SweepSummary, bar: Any) -> None:
     store.write_part(rows)
     summary.written += len(rows)
     summary.statuses.update(r["status"] for r in rows)
     bar.update(len(rows))
 
 
-def _execute(study, store, pending, summary, *, workers, scheduler, chunk_size, batch, progress) -> None:
-    n_workers = default_workers() if workers is None and scheduler is None else workers
+def _execute(study: Study, store: ResultStore, pending: list[RunSpec], summary: SweepSummary, *,
+             workers: int | None, scheduler: str | None, chunk_size: int | None, batch: bool,
+             progress: bool) -> None:
     if workers == 0:
-        size = chunk_size or auto_chunk_size(len(pending), 1)
-        chunks = make_chunks(pending, size, batch, 1 if chunk_size else MIN_BATCH)
-        bar = _bar(study, summary, progress)
-        try:
-            for chunk in chunks:
-                rows = execute_chunk([r.payload(study.name) for r in chunk], batch)
-                _record(store, rows, summary, bar)
-        except KeyboardInterrupt:
-            summary.interrupted = True
-        finally:
-            bar.close()
+        _execute_here(study, store, pending, summary, chunk_size=chunk_size, batch=batch, progress=progress)
         return
+    connected = _connect(workers, scheduler, summary)
+    if connected is not None:
+        client, cluster, n_workers = connected
+        _execute_dask(study, store, pending, summary, client, cluster, n_workers, chunk_size=chunk_size,
+                      batch=batch, progress=progress)
 
-    from distributed import Client, as_completed
+
+def _execute_here(study: Study, store: ResultStore, pending: list[RunSpec], summary: SweepSummary, *,
+                  chunk_size: int | None, batch: bool, progress: bool) -> None:
+    """Run the chunks one after the other in this process (``workers=0``)."""
+    size = chunk_size or auto_chunk_size(len(pending), 1)
+    chunks = make_chunks(pending, size, batch, 1 if chunk_size else MIN_BATCH)
+    bar = _bar(study, summary, progress)
+    try:
+        for chunk in chunks:
+            rows = execute_chunk([r.payload(study.name) for r in chunk], batch)
+            _record(store, rows, summary, bar)
+    except KeyboardInterrupt:
+        summary.interrupted = True
+    finally:
+        bar.close()
+
+
+def _distributed() -> Any:
+    """The ``distributed`` module (imported when a sweep uses Dask; its API is untyped)."""
+    import distributed
+    return distributed
+
+
+def _connect(workers: int | None, scheduler: str | None, summary: SweepSummary) -> tuple[Any, Any, int] | None:
+    """``(client, cluster, workers)``: a client of ``scheduler`` (cluster None) or of a new local cluster;
+    None when interrupted while starting (``summary.interrupted`` is set)."""
+    dd = _distributed()
     cluster = None
     try:
         if scheduler is not None:
             try:
-                client = Client(scheduler, timeout="10s")
+                client = dd.Client(scheduler, timeout="10s")
             except (OSError, TimeoutError, ValueError) as exc:   # ValueError: an unknown address scheme
                 raise errors.BadParameterError(f"--scheduler {scheduler!r}: cannot connect: {exc} "
                                                f"(expected an address such as tcp://HOST:8786)") from None
-            n_workers = max(len(client.scheduler_info().get("workers", {})), 1)
-        else:
-            cluster = local_cluster(n_workers)
-            client = Client(cluster)
+            return client, None, max(len(client.scheduler_info().get("workers", {})), 1)
+        n_workers = default_workers() if workers is None else workers
+        cluster = local_cluster(n_workers)
+        return dd.Client(cluster), cluster, n_workers
     except KeyboardInterrupt:
         if cluster is not None:
             cluster.close()
         summary.interrupted = True
-        return
+        return None
     except BaseException:
         if cluster is not None:
             cluster.close()
         raise
+
+
+def _execute_dask(study: Study, store: ResultStore, pending: list[RunSpec], summary: SweepSummary, client: Any,
+                  cluster: Any, n_workers: int, *, chunk_size: int | None, batch: bool, progress: bool) -> None:
+    """Submit the chunks to ``client`` and write their rows as they finish; closes the client (and the
+    cluster)."""
     size = chunk_size or auto_chunk_size(len(pending), n_workers)
     chunks = make_chunks(pending, size, batch, 1 if chunk_size else MIN_BATCH)
     token = uuid.uuid4().hex[:8]
@@ -280,7 +310,7 @@ def _execute(study, store, pending, summary, *, workers, scheduler, chunk_size, 
             futures.append(client.submit(execute_chunk, [r.payload(study.name) for r in chunk], batch,
                                          key=f"nh-sweep-{study.name}-{token}-{i:06d}", retries=2, pure=False))
         owner = {f.key: chunk for f, chunk in zip(futures, chunks, strict=False)}
-        for fut in as_completed(futures):
+        for fut in _distributed().as_completed(futures):
             try:
                 rows = fut.result()
             except Exception as exc:   # the task failed after its retries, or its workers kept dying
