@@ -25,6 +25,7 @@ import pytest
 
 import nh_mujoco
 from nh_mujoco import errors
+from nh_mujoco.runs import RunConfig
 from nh_mujoco.studies import cli as studies_cli
 from nh_mujoco.studies import execute, report, spec, store, sweep
 
@@ -193,11 +194,15 @@ def test_expansion_counts_axes_and_labels():
     assert s.runs[0].labels["q0_physical"] == [-1.0, 1.0, 2.0]
 
 
-def test_run_id_is_sha256_of_canonical_config_and_stable():
+def test_run_id_is_sha256_of_the_resolved_run_config_and_stable():
     s = parse(TINY)
     r = s.runs[0]
-    canon = json.dumps(r.config, sort_keys=True, separators=(",", ":"))
-    assert r.run_id == hashlib.sha256(canon.encode()).hexdigest()[:16]
+    cfg = RunConfig.build("car", "homogeneous_tv", q0_chained=[0.3, 0.4, 0.2, 0.5], backend="mujoco",
+                          settings={"friction": 0.1, "t_final": 2.0, "dt": 0.01})
+    canon = json.dumps(cfg.identity(), sort_keys=True, separators=(",", ":"))
+    assert r.run_id == cfg.run_id() == hashlib.sha256(canon.encode()).hexdigest()[:16]
+    # a study that spells out a package default is the same run
+    assert parse(TINY.replace("dt = 0.01", "dt = 0.01\nspeed = 2.0\nseed = 0")).runs[0].run_id == r.run_id
     # same config -> same id: key order, integer vs float spelling, case name and file name do not matter
     reordered = """
 [grid]
@@ -275,8 +280,9 @@ def test_sweep_writes_the_expected_rows(tiny_ref):
     assert row["max_position_deviation"] == float(dp.max()) and row["max_position_deviation"] > 0.01
     assert row["saturation_fraction.acceleration"] == phys.metrics["saturation_fraction"]["acceleration"]
     cfg = json.loads(row["config_json"])
-    assert spec.run_id(cfg) == row["run_id"] and cfg["params"]["friction"] == 0.1
+    assert spec.run_config(cfg).run_id() == row["run_id"] and cfg["params"]["friction"] == 0.1
     resolved = json.loads(row["resolved_json"])
+    assert RunConfig.from_record(resolved).run_id() == row["run_id"]
     assert resolved["physics"]["friction"] == 0.1 and resolved["gains"]["k_h"] == 5.0
     assert json.loads(row["versions_json"])["mujoco"] == nh_mujoco.api.versions()["mujoco"]
     # the parts are a plain Parquet dataset
@@ -310,14 +316,14 @@ def test_a_run_that_raises_is_an_error_row(tmp_path, monkeypatch):
     assert "cannot be realised in MuJoCo" in bad["error"] and "ctrlrange" in bad["error"]
     assert "final_error_norm" not in bad and bad["run_id"] == study.runs[1].run_id and bad["q0_chained.x2"] == 5.0
     # an unexpected exception inside the run: a row with the message and the traceback
-    real = nh_mujoco.api.simulate
+    real = execute.simulate
 
-    def boom(*a, **kw):
-        if kw.get("backend") == "mujoco":
+    def boom(config):
+        if config.backend == "mujoco":
             raise RuntimeError("solver exploded")
-        return real(*a, **kw)
+        return real(config)
 
-    monkeypatch.setattr(execute.api, "simulate", boom)
+    monkeypatch.setattr(execute, "simulate", boom)
     (row,) = execute.execute_chunk([study.runs[0].payload("err")])
     assert row["status"] == "error" and row["error"] == "RuntimeError: solver exploded"
     assert "Traceback" in row["error_detail"] and "boom" in row["error_detail"]

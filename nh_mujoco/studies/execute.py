@@ -4,7 +4,7 @@ flat row per run.
     from nh_mujoco.studies.execute import execute_chunk
     rows = execute_chunk([run.payload(study.name) for run in study.runs[:4]])
 
-Each run is :func:`nh_mujoco.api.simulate` with ``backend="mujoco"`` and, as its reference, the same
+Each run is :func:`nh_mujoco.runs.simulate` of its RunConfig (``backend="mujoco"``) and, as its reference, the same
 law in the ideal sampled-data loop at the same ``dt`` (stage (b) of ``nh-mujoco compare``); the
 deviation is :func:`nh_mujoco.comparison.deviation` of the physics run from that reference (reference
 point (x, y), heading, whole state, over the time both last).  The ideal reference depends only on the
@@ -13,7 +13,7 @@ used, :data:`IDEAL_CACHE_SIZE` entries): a friction or servo sweep computes it o
 and worker.
 
 **Batching.** Runs of one chunk whose configs differ only in the initial state (same
-:func:`~nh_mujoco.studies.expand.batch_key`) go through one :func:`~nh_mujoco.api.simulate` call with
+:func:`~nh_mujoco.studies.expand.batch_key`) go through one :func:`~nh_mujoco.runs.simulate` call with
 an (N, n) q0: one ``mujoco.batch.Batch`` (one Batch thread per worker) and the vectorised controller;
 their ideal references are one vectorised ideal batch too.  Both are bit-for-bit equal to N single runs
 (tested in ``tests/test_studies.py``), so a row does not depend on how runs were chunked.  Runs with
@@ -47,6 +47,7 @@ column that is not deterministic.
 from __future__ import annotations
 
 import collections
+import dataclasses
 import json
 import math
 import time
@@ -56,14 +57,16 @@ from typing import Any
 
 import numpy as np
 
-from nh_mujoco import api, errors
+from nh_mujoco import errors
 from nh_mujoco.comparison import Stage, deviation
 from nh_mujoco.ideal import BatchResult, RunResult
 from nh_mujoco.kinematics import get_model
 from nh_mujoco.results import to_jsonable
+from nh_mujoco.runs import Run, RunConfig, ideal_reference, simulate
+from nh_mujoco.runs import versions as runs_versions
 from nh_mujoco.studies.canon import canonical_json
 from nh_mujoco.studies.expand import batch_key, ideal_key
-from nh_mujoco.studies.keys import route
+from nh_mujoco.studies.keys import run_config
 
 IDEAL_CACHE_SIZE = 256
 _IDEAL: collections.OrderedDict[str, RunResult] = collections.OrderedDict()
@@ -74,8 +77,6 @@ RESERVED = ("run_id", "study", "run_index", "case", "vehicle", "controller", "ic
 NONDETERMINISTIC = ("wall_time_s",)
 """Row columns that differ between two executions of the same run."""
 SKIP_METRICS = ("saturation_count",)   # the fractions carry the same information
-BATCH_THREADS = 1
-"""``mujoco.batch`` threads per worker (a Dask worker runs one task per core)."""
 
 
 def clear_cache() -> None:
@@ -103,11 +104,6 @@ def execute_chunk(payloads: list[Mapping[str, Any]], batch: bool = True) -> list
 # --- running -------------------------------------------------------------------------------------------
 
 
-def _simulate_kwargs(r: Mapping[str, Any]) -> dict[str, Any]:
-    return dict(overrides={**r["overrides"], "threads": BATCH_THREADS}, friction=r["friction"],
-                noise_std=r["noise_std"], backend="mujoco", **r["options"])
-
-
 def _run_single(p: Mapping[str, Any]) -> dict[str, Any]:
     t0 = time.perf_counter()
     try:
@@ -115,9 +111,7 @@ def _run_single(p: Mapping[str, Any]) -> dict[str, Any]:
         ideal = _ideal_runs([p])[0]
         if isinstance(ideal, BaseException):
             raise ideal
-        r = route(cfg)
-        run = api.simulate(cfg["vehicle"], cfg["controller"], cfg["q0"], q0_chained=cfg["q0_chained"],
-                           **_simulate_kwargs(r))
+        run = simulate(run_config(cfg))
         return _row(p, run, 0, ideal, time.perf_counter() - t0)
     except Exception as exc:   # a run that raises is a row, not a dead sweep
         return _error_row(p, exc, time.perf_counter() - t0)
@@ -132,15 +126,7 @@ def _run_batch(group: list[Mapping[str, Any]]) -> list[dict[str, Any]]:
         ideals = [x for x in _ideal_runs(group) if not isinstance(x, BaseException)]
         if len(ideals) != len(group):
             raise RuntimeError("an ideal reference raised")
-        cfg = group[0]["config"]
-        r = route(cfg)
-        stacked = np.array([p["config"]["q0"] if cfg["q0"] is not None else p["config"]["q0_chained"]
-                            for p in group], dtype=float)
-        kw = _simulate_kwargs(r)
-        if cfg["q0"] is not None:
-            run = api.simulate(cfg["vehicle"], cfg["controller"], stacked, **kw)
-        else:
-            run = api.simulate(cfg["vehicle"], cfg["controller"], q0_chained=stacked, **kw)
+        run = simulate(_batch_config(group))
         wall = (time.perf_counter() - t0) / len(group)
         return [_row(p, run, i, ideals[i], wall) for i, p in enumerate(group)]
     except Exception:
@@ -191,29 +177,30 @@ def _ideal_runs(group: list[Mapping[str, Any]]) -> list[RunResult | BaseExceptio
     return [out[k] for k in keys]
 
 
-def _ideal_simulate(group: list[Mapping[str, Any]]) -> BatchResult:
+def _batch_config(group: list[Mapping[str, Any]]) -> RunConfig:
+    """One RunConfig for runs that differ only in their initial state (stacked in group order)."""
     cfg = group[0]["config"]
-    r = route(cfg)
-    kw = dict(gains=r["groups"]["gains"], model_params=r["groups"]["model"], **r["options"])
-    if cfg["q0"] is not None:
-        q0 = np.array([p["config"]["q0"] for p in group], dtype=float)
-        return api.simulate(cfg["vehicle"], cfg["controller"], q0, **kw).result
-    xc = np.array([p["config"]["q0_chained"] for p in group], dtype=float)
-    return api.simulate(cfg["vehicle"], cfg["controller"], q0_chained=xc, **kw).result
+    form = "q0" if cfg["q0"] is not None else "q0_chained"
+    stacked = np.array([p["config"][form] for p in group], dtype=float)
+    return run_config(cfg, **{form: stacked})
+
+
+def _ideal_simulate(group: list[Mapping[str, Any]]) -> BatchResult:
+    return simulate(ideal_reference(_batch_config(group))).result
 
 
 # --- rows ----------------------------------------------------------------------------------------------
 
 
 def versions() -> dict[str, str]:
-    """The versions a row records (:func:`nh_mujoco.api.versions`)."""
-    return api.versions()
+    """The versions a row records (:func:`nh_mujoco.runs.versions`)."""
+    return runs_versions()
 
 
 def versions_json() -> str:
     global _VERSIONS
     if _VERSIONS is None:
-        _VERSIONS = canonical_json(api.versions())
+        _VERSIONS = canonical_json(runs_versions())
     return _VERSIONS
 
 
@@ -237,7 +224,7 @@ def base_row(p: Mapping[str, Any]) -> dict[str, Any]:
     if cfg["q0_chained"] is not None:
         for i, v in enumerate(cfg["q0_chained"]):
             row[f"q0_chained.x{i + 1}"] = float(v)
-    mp = route(cfg)["groups"]["model"]
+    mp = dataclasses.asdict(run_config(cfg).model_params)
     goal = model.goal(model.params(**mp))
     row["q0_norm"] = float(np.linalg.norm(model.state_error(q0[None], goal)[0]))
     row["config_json"] = canonical_json(cfg)
@@ -262,12 +249,12 @@ def _num(v: Any) -> float:
     return float(v) if v is not None else math.nan
 
 
-def _resolved(run: api.Run, i: int) -> dict[str, Any]:
+def _resolved(run: Run, i: int) -> dict[str, Any]:
     """The config part of run ``i``'s run.json record (:meth:`nh_mujoco.runs.Run.record`)."""
     return run.config.record(i)
 
 
-def _row(p: Mapping[str, Any], run: api.Run, i: int, ideal: RunResult, wall: float) -> dict[str, Any]:
+def _row(p: Mapping[str, Any], run: Run, i: int, ideal: RunResult, wall: float) -> dict[str, Any]:
     res = run.run(i)
     model = res.model
     row = base_row(p)

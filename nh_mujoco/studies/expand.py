@@ -22,8 +22,9 @@ from typing import Any
 import numpy as np
 
 from nh_mujoco import errors
-from nh_mujoco.studies.canon import canonical_json, run_id
-from nh_mujoco.studies.keys import check_run, normalize, physical_q0, route
+from nh_mujoco.runs import ideal_reference
+from nh_mujoco.studies.canon import canonical_json
+from nh_mujoco.studies.keys import check_run, normalize, physical_q0, run_config
 from nh_mujoco.studies.parse import Axis, Case, Draw, Factor, InitialSet, ReportOptions, StudyFile
 
 InitialState = tuple[tuple[float, ...], str]
@@ -170,8 +171,11 @@ class _Expansion:
         return cache[k]
 
     def _add(self, c: Case, config: dict[str, Any], labels: dict[str, Any]) -> None:
-        rid = run_id(config)
         index = len(self.runs_)
+        try:
+            rid = run_config(config).run_id()
+        except errors.NhMujocoError as exc:
+            raise type(exc)(f"{self.sf.src}: run {index} ({c.name}; {_describe_axes(labels)}): {exc}") from None
         if rid in self.seen:
             raise errors.BadParameterError(
                 f"{self.sf.src}: runs {self.seen[rid]} and {index} have the same configuration "
@@ -222,7 +226,4 @@ def batch_key(config: Mapping[str, Any]) -> str | None:
 
 def ideal_key(config: Mapping[str, Any]) -> str:
     """Runs with equal keys have the same ideal sampled reference (gains, model parameters, options, q0)."""
-    r = route(config)
-    return canonical_json({"vehicle": config["vehicle"], "controller": config["controller"], "q0": config["q0"],
-                           "q0_chained": config["q0_chained"], "gains": r["groups"]["gains"],
-                           "model": r["groups"]["model"], "options": r["options"]})
+    return canonical_json(ideal_reference(run_config(config)).identity())

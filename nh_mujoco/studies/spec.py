@@ -52,27 +52,24 @@ import tomllib
 from pathlib import Path
 
 from nh_mujoco import errors
-from nh_mujoco.studies.canon import canonical_json, run_id
+from nh_mujoco.studies.canon import canonical_json
 from nh_mujoco.studies.expand import RunSpec, Study, batch_key, expand, ideal_key
 from nh_mujoco.studies.keys import (
     IC_KEYS,
     IDENTITY_KEYS,
-    PHYSICS_KEYS,
     REFUSED,
-    SIM_KEYS,
     Namespace,
     check_run,
     namespace,
     normalize,
     physical_q0,
-    route,
+    run_config,
 )
 from nh_mujoco.studies.parse import DISTRIBUTIONS, NAME_RE, TOP_LEVEL, Axis, ReportOptions, StudyFile, parse
 
-__all__ = ["DISTRIBUTIONS", "IC_KEYS", "IDENTITY_KEYS", "NAME_RE", "PHYSICS_KEYS", "REFUSED", "SIM_KEYS",
-           "TOP_LEVEL", "Axis", "Namespace", "ReportOptions", "RunSpec", "Study", "StudyFile", "batch_key",
-           "canonical_json", "check_run", "ideal_key", "load_study", "namespace", "normalize", "parse_study",
-           "physical_q0", "route", "run_id"]
+__all__ = ["DISTRIBUTIONS", "IC_KEYS", "IDENTITY_KEYS", "NAME_RE", "REFUSED", "TOP_LEVEL", "Axis", "Namespace",
+           "ReportOptions", "RunSpec", "Study", "StudyFile", "batch_key", "canonical_json", "check_run", "ideal_key",
+           "load_study", "namespace", "normalize", "parse_study", "physical_q0", "run_config"]
 
 
 def load_study(path: str | Path) -> Study:
