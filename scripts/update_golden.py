@@ -5,7 +5,7 @@
     python scripts/update_golden.py --case car__astolfi__t15 --check   # compare only, write nothing
 
 Each case is recomputed with nh_mujoco.comparison.compare; for every pinned metric that moved beyond
-its tolerance (nh_mujoco/comparison/golden.py) the diff line says from what to what.  Exit code 1 with
+its tolerance (nh_mujoco/thesis/golden.py) the diff line says from what to what.  Exit code 1 with
 --check when something moved.
 """
 
@@ -17,7 +17,7 @@ import sys
 import time
 from pathlib import Path
 
-from nh_mujoco.comparison.golden import CASES, check, document
+from nh_mujoco.thesis.golden import CASES, check, document
 from nh_mujoco.results import to_jsonable
 
 GOLDEN_DIR = Path(__file__).resolve().parents[1] / "tests" / "golden"

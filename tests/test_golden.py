@@ -1,5 +1,5 @@
 """Regression pins: the ideal-vs-physics comparison metrics of every vehicle with each law that
-stabilises it in the ideal model (nh_mujoco.comparison.golden), recomputed and checked against
+stabilises it in the ideal model (nh_mujoco.thesis.golden), recomputed and checked against
 tests/golden/*.json.  A failure names the metric and says from what to what; if the change is
 intended, regenerate with ``python scripts/update_golden.py`` (``--slow`` for the 30 s cases) and
 commit the diff it prints.
@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from nh_mujoco.comparison.golden import CASES, check, flatten, tolerance
+from nh_mujoco.thesis.golden import CASES, check, flatten, tolerance
 from nh_mujoco.kinematics import VEHICLES
 from nh_mujoco.results import to_jsonable
 

@@ -1,8 +1,8 @@
-"""Ideal vs physics comparison with an error budget (:func:`compare`), and its regression pins
-(:mod:`nh_mujoco.comparison.golden`).
+"""Ideal vs physics comparison with an error budget (:func:`compare`); its regression pins on the
+thesis's initial states are :mod:`nh_mujoco.thesis.golden`.
 
-Imports flow one way: this package uses the api, the ideal simulator, the servo layer and the physics
-runner; none of them imports it.
+Imports flow one way: this package uses the configured runs (:mod:`nh_mujoco.runs`), the ideal
+simulator, the servo layer and the physics runner; none of them imports it.
 """
 
 from nh_mujoco.comparison.compare import (

@@ -145,10 +145,10 @@ def tolerance(name: str) -> dict[str, float] | None:
 
 def document(case: GoldenCase, c: Comparison) -> dict[str, Any]:
     """The golden file content of ``case`` from its comparison ``c``."""
-    from nh_mujoco.api import versions
+    from nh_mujoco.runs import versions
     metrics = flatten(c)
     return {"case": case.record(), "generated_with": versions(),
-            "note": "regenerate with scripts/update_golden.py; tolerances: nh_mujoco/comparison/golden.py",
+            "note": "regenerate with scripts/update_golden.py; tolerances: nh_mujoco/thesis/golden.py",
             "metrics": metrics, "tolerances": {k: tolerance(k) for k in metrics}}
 
 
