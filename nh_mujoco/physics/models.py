@@ -1,6 +1,7 @@
 """The MJCF vehicles: loading, run-settable parameters, and geometry measured from the compiled model.
 
-The files live in ``models/`` at the repository root (Menagerie layout, see ``models/*/README.md``):
+The files live in ``models/`` at the repository root (Menagerie layout, see ``models/*/README.md``),
+installed as the package data ``nh_mujoco.models`` (:data:`MODELS_DIR`):
 ``models/<vehicle>/scene.xml`` includes ``<vehicle>.xml`` and the common floor. This module is the one
 source of truth for what the physics layer shares with the kinematic side:
 
@@ -23,6 +24,7 @@ left (counter-clockwise from above); their position actuators take rad. The hitc
 from __future__ import annotations
 
 import dataclasses
+import importlib.resources
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -33,13 +35,35 @@ from nh_mujoco import errors
 from nh_mujoco.kinematics import get_model
 from nh_mujoco.kinematics.base import coerce_like
 
-MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
-"""``models/`` of the repository this package is imported from (editable install or a clean clone)."""
-
 
 class MjcfError(errors.NhMujocoError):
     """A missing, unreadable, malformed or uncompilable MJCF file; the message names the file and
     quotes MuJoCo's own message."""
+
+
+def _find_models_dir() -> Path:
+    """The MJCF folder: ``models/`` of the source checkout this package is imported from, else the
+    installed package data ``nh_mujoco.models``.
+
+    The checkout comes first so that a checkout on ``PYTHONPATH`` reads its own files even when an
+    editable install of another checkout maps ``nh_mujoco.models`` elsewhere (an editable install of
+    the same checkout gives the same folder). MuJoCo resolves the ``<include>``s relative to each
+    file, so the files must be on disk, as they are in an installed wheel; a zipped install is refused.
+    """
+    checkout = Path(__file__).resolve().parents[2]
+    if (checkout / "pyproject.toml").is_file() and (checkout / "models" / "README.md").is_file():
+        return checkout / "models"
+    try:
+        installed = importlib.resources.files("nh_mujoco.models")
+    except ModuleNotFoundError:
+        return checkout / "models"  # neither: load_spec names the missing file
+    if not isinstance(installed, Path):
+        raise MjcfError(f"the MJCF files {installed} are not on disk (a zipped install?); MuJoCo needs files")
+    return installed
+
+
+MODELS_DIR = _find_models_dir()
+"""The MJCF folder (``models/`` of the source checkout, else the installed ``nh_mujoco.models``)."""
 
 
 @dataclasses.dataclass(frozen=True)
