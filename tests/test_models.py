@@ -92,7 +92,7 @@ def turning_ctrl(model: mujoco.MjModel, vehicle: str, v: float, phi: float) -> t
 
 
 def ramp(t: float, t_ramp: float = 0.5) -> float:
-    """Rate-limited start (a raw speed step spikes the normal forces, MUJOCO_NOTES)."""
+    """Rate-limited start (a raw speed step spikes the normal forces, docs/mujoco_modelling.md)."""
     return min(1.0, t / t_ramp)
 
 

@@ -1,9 +1,12 @@
-"""Packaging: the wheel carries the MJCF files. All cheap: pyproject.toml and the file tree; nothing is built."""
+"""Packaging and self-containment: the wheel carries the MJCF files, and the repository cites no file
+outside itself. All cheap: pyproject.toml, the file tree and ``git ls-files``; nothing is built."""
 
 from __future__ import annotations
 
 import fnmatch
 import importlib.resources
+import re
+import subprocess
 import tomllib
 from pathlib import Path
 
@@ -13,6 +16,25 @@ ROOT = Path(__file__).resolve().parents[1]
 PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())
 SETUPTOOLS = PYPROJECT["tool"]["setuptools"]
 VEHICLES = ("unicycle", "car", "car_trailer", "firetruck")
+
+# Background files that lived outside the repository; their content is in docs/ now. Spelled in pieces
+# so that this file does not match itself.
+OUTSIDE = ("../" + "shared", "MUJOCO" + "_NOTES", "STYLE" + ".md")
+
+
+def tracked_files() -> list[Path]:
+    try:
+        out = subprocess.run(["git", "ls-files", "-z"], cwd=ROOT, capture_output=True, text=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError):
+        pytest.skip("not a git checkout")
+    return [ROOT / name for name in out.split("\0") if name and (ROOT / name).is_file()]
+
+
+def text_of(path: Path) -> str | None:
+    try:
+        return path.read_text(encoding="utf-8")
+    except (UnicodeDecodeError, OSError):
+        return None
 
 
 # --- the wheel carries the models --------------------------------------------------------------------
@@ -75,3 +97,50 @@ def test_license_is_the_declared_one():
     text = (ROOT / "LICENSE").read_text()
     assert "Apache License" in text and "Version 2.0, January 2004" in text
     assert "END OF TERMS AND CONDITIONS" in text  # the full text, not a notice
+
+
+# --- self-contained: no citation of files outside the repository ------------------------------------
+
+
+def test_no_file_cites_background_outside_the_repository():
+    hits = []
+    for path in tracked_files():
+        text = text_of(path)
+        if text is None:
+            continue
+        for i, line in enumerate(text.splitlines(), 1):
+            for word in OUTSIDE:
+                if word in line:
+                    hits.append(f"{path.relative_to(ROOT)}:{i}: cites {word!r} (outside the repository; "
+                                f"cite docs/ instead)")
+    assert not hits, "\n".join(hits)
+
+
+DOC_REF = re.compile(r"(?<![\w/.])docs/([\w.-]+\.md)")
+TEST_REF = re.compile(r"tests/(test_\w+\.py)::(test_\w+)")
+
+
+def test_every_cited_doc_exists():
+    missing = []
+    for path in tracked_files():
+        text = text_of(path)
+        if text is None:
+            continue
+        for i, line in enumerate(text.splitlines(), 1):
+            for name in DOC_REF.findall(line):
+                if not (ROOT / "docs" / name).is_file():
+                    missing.append(f"{path.relative_to(ROOT)}:{i}: docs/{name} does not exist")
+    assert not missing, "\n".join(missing)
+
+
+def test_every_test_named_in_docs_exists():
+    """docs/*.md name the tests that check their facts as tests/<file>::<test>; each must exist."""
+    named, missing = 0, []
+    for doc in sorted((ROOT / "docs").glob("*.md")):
+        for file, name in TEST_REF.findall(doc.read_text()):
+            named += 1
+            src = ROOT / "tests" / file
+            if not src.is_file() or not re.search(rf"def {name}\(", src.read_text()):
+                missing.append(f"docs/{doc.name} names tests/{file}::{name}, which does not exist")
+    assert not missing, "\n".join(missing)
+    assert named >= 10

@@ -1,5 +1,5 @@
 <!-- Default classes of every vehicle: the parameter sheet. SI units (m, kg, s, rad, N, N m).
-     Sources and reasons: models/<vehicle>/README.md and MUJOCO_NOTES.md. -->
+     Sources and reasons: models/<vehicle>/README.md and docs/mujoco_modelling.md. -->
 <mujoco>
   <default>
     <default class="vehicle">
@@ -19,7 +19,7 @@
 
         <!-- Every wheel: spin hinge about the body's y axis (positive = rolling forward along +x),
              ellipsoid tyre "r w r": one smooth contact point and exact rolling radius r = 0.15 m
-             (cylinders scrub, meshes ripple: MUJOCO_NOTES). 1 kg per wheel. -->
+             (cylinders scrub, meshes ripple: docs/mujoco_modelling.md). 1 kg per wheel. -->
         <default class="wheel">
           <joint type="hinge" axis="0 1 0"/>
           <geom type="ellipsoid" size="0.15 0.04 0.15" mass="1"/>
@@ -57,7 +57,7 @@
            than the servo's ctrlrange 1.25 rad, which is wider than the inner Ackermann angle 1.24 rad
            at bicycle angle phi = 1.0 rad (l = 1, track 0.6). kp 40 N m/rad on ~0.011 kg m^2 about the
            kingpin: natural frequency ~60 rad/s, critically damped (dampratio 1); torque limit 10 N m.
-           Armature 0.005 kg m^2 (MUJOCO_NOTES). -->
+           Armature 0.005 kg m^2 (docs/mujoco_modelling.md). -->
       <default class="steer">
         <joint type="hinge" axis="0 0 1" range="-1.3 1.3" armature="0.005"/>
         <position kp="40" dampratio="1" ctrlrange="-1.25 1.25" forcerange="-10 10"/>

@@ -1,10 +1,10 @@
-<!-- The ground, lights and viewing settings, included by every scene.xml.
-     The floor carries the ground contact parameters: with priority="1" above the vehicles' geoms
-     (priority 0) MuJoCo takes condim, friction and solref of every floor contact from the floor alone
-     (measured: d.contact.friction / solref equal the floor's), so a run sets mu in this one place.
-     friction 1.0: dry rubber on asphalt/concrete is 0.7-1.0; solref "0.005 1": stiff, critically damped
-     tyre contact (cut lateral creep from 4.7 to 1.2 mm/s, MUJOCO_NOTES); condim 3: no torsional
-     friction (condim 4/6 understeered, torsional 0.05 stalled the steering). -->
+<!-- The ground, lights and viewing settings, included by every scene.xml. The floor carries the ground
+     contact parameters: with priority="1" above the vehicles' geoms (priority 0) MuJoCo takes condim,
+     friction and solref of every floor contact from the floor alone (measured: d.contact.friction /
+     solref equal the floor's), so a run sets mu in this one place. friction 1.0: dry rubber on
+     asphalt/concrete is 0.7-1.0; solref "0.005 1": stiff, critically damped tyre contact (cut lateral
+     creep from 4.7 to 1.2 mm/s, docs/mujoco_modelling.md); condim 3: no torsional friction (condim 4/6
+     understeered, torsional 0.05 stalled the steering). -->
 <mujoco>
   <visual>
     <headlight diffuse="0.6 0.6 0.6" ambient="0.3 0.3 0.3" specular="0 0 0"/>

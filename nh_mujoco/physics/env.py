@@ -5,7 +5,7 @@
     ts = environment.reset()
     ts = environment.step([0.5, 0.0])      # kinematic inputs (v, phi_rate), not actuator controls
 
-Physics / Task / Environment kept apart as in dm_control's suite (STYLE.md):
+Physics / Task / Environment kept apart as in dm_control's suite (docs/style.md, item 4):
 
 * :class:`VehiclePhysics` (a ``dm_control.mujoco.Physics``) has named accessors for the kinematic
   state (``position``, ``heading``, ``steering_angle``, ``trailer_heading``, ``tiller_angle``,

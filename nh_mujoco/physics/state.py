@@ -1,6 +1,6 @@
 """The physical kinematic state of a MuJoCo vehicle, read by name, and its inverse.
 
-One named-accessor layer between MjData and the kinematic side (STYLE.md, item 3): nothing outside
+One named-accessor layer between MjData and the kinematic side (docs/style.md, item 3): nothing outside
 this module reads or writes a vehicle's qpos by position. Addresses are looked up once, by joint and
 site name, from the compiled model; the readers then work on plain ``(N, nq)`` arrays, so the same code
 serves one ``MjData`` (``data.qpos[None]``), a ``mujoco.batch.Batch`` (``batch.qpos``) and dm_control.
