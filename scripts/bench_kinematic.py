@@ -1,16 +1,21 @@
 #!/usr/bin/env python
 """Per-run cost of a vectorised batch against sequential runs, one law per vehicle.
 
-    python scripts/bench_kinematic.py [--n 1000] [--t-final 5] [--dt 0.01]
+    python scripts/bench_kinematic.py                  # N = 100 runs of 2.5 s: 0.5-1.5 min
+    python scripts/bench_kinematic.py --full           # the README's N = 1000 runs of 5 s: 10-30 min
+    python scripts/bench_kinematic.py [--n N] [--t-final T] [--dt 0.01]
 
 Both sides are timed in this one process, one after the other, so the ratio
 (sequential per-run / batched per-run) is what to read; absolute times depend on
-the machine and its load.
+the machine and its load. The ratio grows with N (the batch's fixed cost per step
+is shared by more runs): the default N = 100 gives a smaller ratio than --full.
+A progress line goes to stderr every few seconds while the sequential runs go.
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 
 import numpy as np
@@ -27,6 +32,21 @@ CASES = (
     ("car_trailer", "astolfi", 0.3),
     ("firetruck", "sstsmc", 0.3),
 )
+DEFAULT = {"n": 100, "t_final": 2.5}   # 30 s on an idle 2-core machine, 1.5 min on a busy one
+FULL = {"n": 1000, "t_final": 5.0}     # the README's numbers
+
+
+class Ticker:
+    """A progress line on stderr at most every ``every`` seconds, whether or not stderr is a terminal."""
+
+    def __init__(self, every: float = 5.0):
+        self.every, self.t0, self.last = every, time.perf_counter(), time.perf_counter()
+
+    def __call__(self, msg: str) -> None:
+        now = time.perf_counter()
+        if now - self.last >= self.every:
+            self.last = now
+            print(f"[{now - self.t0:5.0f} s] {msg}", file=sys.stderr, flush=True)
 
 
 def initial_conditions(vehicle: str, box, n: int, rng) -> np.ndarray:
@@ -41,16 +61,24 @@ def initial_conditions(vehicle: str, box, n: int, rng) -> np.ndarray:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--n", type=int, default=1000)
-    ap.add_argument("--t-final", type=float, default=5.0)
+    ap.add_argument("--n", type=int, default=None,
+                    help=f"runs per vehicle (default {DEFAULT['n']}, --full {FULL['n']})")
+    ap.add_argument("--t-final", type=float, default=None,
+                    help=f"horizon [s] (default {DEFAULT['t_final']:g}, --full {FULL['t_final']:g})")
     ap.add_argument("--dt", type=float, default=0.01)
+    ap.add_argument("--full", action="store_true", help="the README's long version: N = 1000 runs of 5 s")
     a = ap.parse_args(argv)
+    sizes = FULL if a.full else DEFAULT
+    a.n = sizes["n"] if a.n is None else a.n
+    a.t_final = sizes["t_final"] if a.t_final is None else a.t_final
+    tick = Ticker()
     rng = np.random.default_rng(0)
     print(f"N = {a.n} runs, t_final = {a.t_final:g} s, dt = {a.dt:g} s "
           f"({int(round(a.t_final / a.dt))} control periods, RK4 x4 substeps)")
     print(f"{'vehicle':12s} {'law':10s} {'batch ms/run':>13s} {'sequential ms/run':>18s} {'ratio':>7s}  same?")
     for vehicle, law, box in CASES:
         q0 = initial_conditions(vehicle, box, a.n, rng)
+        tick(f"{vehicle} {law}: batch of {a.n}")
         t = time.perf_counter()
         batch = simulate(make_controller(law, vehicle), q0, t_final=a.t_final, dt=a.dt)
         t_batch = time.perf_counter() - t
@@ -59,6 +87,7 @@ def main(argv=None) -> int:
         for i in range(a.n):
             single = simulate(make_controller(law, vehicle), q0[i], t_final=a.t_final, dt=a.dt).run(0)
             same &= bool(np.array_equal(single.q, batch.run(i).q))
+            tick(f"{vehicle} {law}: sequential run {i + 1}/{a.n}")
         t_seq = time.perf_counter() - t
         print(f"{vehicle:12s} {law:10s} {1e3 * t_batch / a.n:13.3f} {1e3 * t_seq / a.n:18.3f} "
               f"{t_seq / t_batch:7.1f}  {'bit-identical' if same else 'DIFFERENT'}")
