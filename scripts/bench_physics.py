@@ -84,7 +84,8 @@ STAGES = {
         (state_mod.VehicleState, "uprightness")),
     "contact sensors (WheelContacts.read)": ((state_mod.WheelContacts, "read"),),
     "engine get/set/warnings (copies to/from MuJoCo)": tuple(
-        (cls, name) for cls in (runner._LoopEngine, runner._BatchEngine) for name in ("get", "set", "warnings", "set_time")),
+        (cls, name) for cls in (runner._LoopEngine, runner._BatchEngine)
+        for name in ("get", "set", "warnings", "set_time")),
     "singular-set check (mark_singular)": ((runner, "mark_singular"),),
     "physics (engine.step: mj_step / Batch.step)": ((runner._LoopEngine, "step"), (runner._BatchEngine, "step")),
     "setup (build_model, readers, servo, engine, settle)": (
@@ -325,12 +326,14 @@ class Load:
 
 def print_rows(rows: list[Row]) -> None:
     print(f"{'vehicle':12s} {'law':15s} {'engine':6s} {'N':>3s} {'periods':>7s} {'sim-steps':>9s} "
-          f"{'closed s':>9s} {'raw s':>8s} {'ratio':>6s} {'goal':>5s}  met?  same?  {'cpu ratio':>9s} {'idle est.':>9s}  us/period closed/raw")
+          f"{'closed s':>9s} {'raw s':>8s} {'ratio':>6s} {'goal':>5s}  met?  same?  {'cpu ratio':>9s} "
+          f"{'idle est.':>9s}  us/period closed/raw")
     for r in rows:
         c, w = statistics.median(r.closed), statistics.median(r.raw)
         print(f"{r.case.vehicle:12s} {r.case.law:15s} {r.engine:6s} {r.n:3d} {r.periods:7d} {r.steps:9d} "
               f"{c:9.3f} {w:8.3f} {r.ratio:6.2f} {r.goal:5.2f}  {'yes' if r.ratio <= r.goal else 'NO ':3s}   "
-              f"{'yes' if r.same else 'NO ':3s}   {r.cpu_ratio:9.2f} {r.idle_estimate:9.2f}  {1e6 * c / r.periods:7.0f} / {1e6 * w / r.periods:.0f}")
+              f"{'yes' if r.same else 'NO ':3s}   {r.cpu_ratio:9.2f} {r.idle_estimate:9.2f}  "
+              f"{1e6 * c / r.periods:7.0f} / {1e6 * w / r.periods:.0f}")
 
 
 def print_breakdown(r: Row) -> None:
@@ -345,8 +348,8 @@ def print_breakdown(r: Row) -> None:
     print(f"\nwhere the closed-loop time goes: {r.case.vehicle} {r.case.law}, engine {r.engine}, N = {r.n} "
           f"(one instrumented run: {r.instrumented_total[0]:.3f} s wall, {r.instrumented_total[1]:.3f} s CPU, "
           f"{r.periods} periods)")
-    print(f"  {'stage':58s} {'wall us/period':>14s} {'share':>6s}" + (f" {'CPU us/period':>13s} {'share':>6s}" if loop else "")
-          + f" {'calls':>6s}")
+    print(f"  {'stage':58s} {'wall us/period':>14s} {'share':>6s}"
+          + (f" {'CPU us/period':>13s} {'share':>6s}" if loop else "") + f" {'calls':>6s}")
     key = cpu if loop else wall
     for stage in sorted(key, key=lambda k: -key[k]):
         line = f"  {stage:58s} {wall[stage] * per:14.1f} {100 * wall[stage] / r.instrumented_total[0]:5.1f}%"
@@ -357,7 +360,8 @@ def print_breakdown(r: Row) -> None:
     t, raw = (cpu, r.raw_cpu) if loop else (wall, r.raw)
     phys, ctl = t.get(phys_key, 0.0), t.get("controller (ctrl.step)", 0.0)
     print(f"  floor with zero runner overhead (physics + controller only): {(phys + ctl) / phys:.2f}; "
-          f"physics inside the closed loop / raw median ({'CPU' if loop else 'wall'}): {phys / statistics.median(raw):.2f}")
+          f"physics inside the closed loop / raw median ({'CPU' if loop else 'wall'}): "
+          f"{phys / statistics.median(raw):.2f}")
 
 
 def main(argv=None) -> int:
@@ -374,7 +378,8 @@ def main(argv=None) -> int:
     cases = [c for c in CASES if a.vehicles is None or c.vehicle in a.vehicles]
     print(machine())
     print(f"t_final = {a.t_final:g} s, dt = {a.dt:g} s, timestep {runner.PhysicsOptions().timestep:g} s, "
-          f"batch N = {', '.join(map(str, a.n))}, Batch threads = {a.threads or os.cpu_count()}, {a.repeats} repeats (medians)")
+          f"batch N = {', '.join(map(str, a.n))}, Batch threads = {a.threads or os.cpu_count()}, "
+          f"{a.repeats} repeats (medians)")
     rows = []
     load = Load()
     for c in cases:
