@@ -1,6 +1,8 @@
 #!/usr/bin/env python
 """Cost of the MuJoCo closed loop against raw MuJoCo stepping of the same model and steps.
 
+    python scripts/bench_physics.py                  # all four vehicles, N = 64, 5 s, 3 repeats: 1-2 min
+    python scripts/bench_physics.py --full           # 10 s runs, as in docs/physics_performance.md: 2-4 min
     python scripts/bench_physics.py [--t-final 10] [--n 64] [--repeats 3] [--vehicles car ...]
 
 For each case (one law per vehicle; the first, car + homogeneous_tv from the thesis IC of Figs 6.7,
@@ -23,6 +25,10 @@ Goals (issue 3 §6): single <= 1.5, batch <= 1.15. Where a goal is missed, the s
 closed-loop time goes, from one instrumented run per engine: each stage of the runner is wrapped by a
 timer (exclusive times; the wrappers cost ~0.3 us per call), and the rest of the runner's loop body
 (checks and bookkeeping) is the remainder.
+
+The default horizon is 5 s; ``--full`` runs the 10 s of docs/physics_performance.md (the fixed costs,
+compile ~15 ms and settling, weigh twice as much at 5 s: the car's loop ratio was 9.5 at 5 s, 8.9 at
+10 s in docs/physics_performance.md). A progress line goes to stderr every few seconds.
 """
 
 from __future__ import annotations
@@ -34,6 +40,7 @@ import gc
 import os
 import platform
 import statistics
+import sys
 import time
 from typing import Callable
 
@@ -49,6 +56,23 @@ from nh_mujoco.servo import servos as servo_mod
 from nh_mujoco.thesis_cases import ICS
 
 GOAL_SINGLE, GOAL_BATCH = 1.5, 1.15
+T_FINAL, T_FINAL_FULL = 5.0, 10.0   # default horizon [s] (1-2 min in all), --full (2-4 min)
+
+
+class Ticker:
+    """A progress line on stderr at most every ``every`` seconds, whether or not stderr is a terminal."""
+
+    def __init__(self, every: float = 5.0):
+        self.every, self.t0, self.last = every, time.perf_counter(), -float("inf")
+
+    def __call__(self, msg: str) -> None:
+        now = time.perf_counter()
+        if now - self.last >= self.every:
+            self.last = now
+            print(f"[{now - self.t0:5.0f} s] {msg}", file=sys.stderr, flush=True)
+
+
+TICK = Ticker()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -255,6 +279,8 @@ def bench_case(case: Case, engine: str, n: int, opt: SimOptions, repeats: int, t
     phy = runner.PhysicsOptions(engine=engine, threads=threads if engine == "batch" else 0)
     q0 = case.q0() if n == 1 else case.batch_q0(n)
     # one instrumented run: the breakdown and the controls the raw side replays
+    label = f"{case.vehicle} {case.law} {engine} N={n}"
+    TICK(f"{label}: instrumented run")
     timers, record = Timers(), {}
     ctrl = make_controller(case.law, case.vehicle)
     t0, c0 = time.perf_counter(), time.process_time()
@@ -268,6 +294,7 @@ def bench_case(case: Case, engine: str, n: int, opt: SimOptions, repeats: int, t
     for rep in range(repeats):
         order = ("closed", "raw") if rep % 2 == 0 else ("raw", "closed")
         for side in order:
+            TICK(f"{label}: repeat {rep + 1}/{repeats}, {side}")
             if side == "closed":
                 wall, cpu = timed(closed_loop, case, q0, opt, phy)
                 closed_t.append(wall)
@@ -366,7 +393,10 @@ def print_breakdown(r: Row) -> None:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--t-final", type=float, default=10.0)
+    ap.add_argument("--t-final", type=float, default=None,
+                    help=f"horizon [s] (default {T_FINAL:g}, --full {T_FINAL_FULL:g})")
+    ap.add_argument("--full", action="store_true",
+                    help=f"the long version of docs/physics_performance.md: {T_FINAL_FULL:g} s runs")
     ap.add_argument("--dt", type=float, default=0.01)
     ap.add_argument("--n", type=int, nargs="+", default=[64], help="runs in the batch (several: one row each)")
     ap.add_argument("--repeats", type=int, default=3)
@@ -374,6 +404,8 @@ def main(argv=None) -> int:
     ap.add_argument("--vehicles", nargs="*", default=None, help="cases to run (default: all; the first is car)")
     ap.add_argument("--no-batch", action="store_true", help="single runs only")
     a = ap.parse_args(argv)
+    if a.t_final is None:
+        a.t_final = T_FINAL_FULL if a.full else T_FINAL
     opt = SimOptions(t_final=a.t_final, dt=a.dt)
     cases = [c for c in CASES if a.vehicles is None or c.vehicle in a.vehicles]
     print(machine())
