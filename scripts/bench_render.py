@@ -1,5 +1,7 @@
 """Cost of a video against bare ``mujoco.Renderer.render()`` calls for the same frames (one run).
 
+    python scripts/bench_render.py                   # car, 5 s of simulated time (150 frames): ~1.5 min
+    python scripts/bench_render.py --full            # 10 s (300 frames): ~3 min
     python scripts/bench_render.py [--vehicle car] [--seconds 10] [--width 640 --height 480] [--repeat 2]
 
 One MuJoCo run of the vehicle's headline law is recorded, then, for the same frame times, measured in
@@ -12,13 +14,17 @@ this one process (interleaved, best of ``--repeat``, so machine noise hits both 
 
 Prints frames/s of each and the ratio video / render (goal <= 1.5: building the scene, writing the
 overlay and encoding should cost at most half again what rendering the frames costs), and, for
-reference, video / bare (what the ghost and trails cost on top).
+reference, video / bare (what the ghost and trails cost on top). The default is 5 s of simulated time;
+the video's fixed costs (starting ffmpeg, writing the file) weigh twice as much there as in ``--full``'s
+10 s, so compare with earlier 10 s numbers under ``--full`` (measured here: video / render 1.41 at 5 s,
+1.01 at 10 s, on a differently loaded machine). A progress line goes to stderr every few seconds.
 """
 
 from __future__ import annotations
 
 import argparse
 import resource
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -36,16 +42,36 @@ CASES = {  # vehicle: (law, overrides, q0_chained)
     "car_trailer": ("sstsmc", {"boundary_layer": 0.5}, None),
     "firetruck": ("sstsmc", {"boundary_layer": 0.5}, (0.8, 0.5, 0.7, 0.3, 0.6, 0.4)),
 }
+SECONDS, SECONDS_FULL = 5.0, 10.0   # simulated seconds by default (~1.5 min in all) and with --full (~3 min)
+
+
+class Ticker:
+    """A progress line on stderr at most every ``every`` seconds, whether or not stderr is a terminal."""
+
+    def __init__(self, every: float = 5.0):
+        self.every, self.t0, self.last = every, time.perf_counter(), -float("inf")
+
+    def __call__(self, msg: str) -> None:
+        now = time.perf_counter()
+        if now - self.last >= self.every:
+            self.last = now
+            print(f"[{now - self.t0:5.0f} s] {msg}", file=sys.stderr, flush=True)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--vehicle", default="car", choices=sorted(CASES))
-    ap.add_argument("--seconds", type=float, default=10.0, help="simulated seconds (frames = 30 per second)")
+    ap.add_argument("--seconds", type=float, default=None,
+                    help=f"simulated seconds (frames = 30 per second; default {SECONDS:g}, --full {SECONDS_FULL:g})")
+    ap.add_argument("--full", action="store_true", help=f"the long version: {SECONDS_FULL:g} s (300 frames)")
     ap.add_argument("--width", type=int, default=640)
     ap.add_argument("--height", type=int, default=480)
     ap.add_argument("--repeat", type=int, default=2)
     a = ap.parse_args()
+    if a.seconds is None:
+        a.seconds = SECONDS_FULL if a.full else SECONDS
+    tick = Ticker()
+    tick(f"{a.vehicle}: MuJoCo run of {a.seconds:g} s")
     law, overrides, q0c = CASES[a.vehicle]
     kw = dict(q0_chained=q0c) if q0c is not None else dict(q0=(0.5, 0.3, 0.2, 0.0, 0.1))
     run = api.simulate(a.vehicle, law, overrides=overrides, backend="mujoco", t_final=a.seconds, dt=0.01,
@@ -68,10 +94,11 @@ def main() -> None:
         ch = resource.getrusage(resource.RUSAGE_CHILDREN)
         return np.array([time.perf_counter(), time.process_time() + ch.ru_utime + ch.ru_stime])
 
-    def per_frame() -> dict[str, np.ndarray]:
+    def per_frame(label: str) -> dict[str, np.ndarray]:
         """bare / render / frames interleaved frame by frame, so load changes hit all three alike."""
         spent = {"bare": np.zeros(2), "render": np.zeros(2), "frames": np.zeros(2)}
-        for t in times:
+        for k, t in enumerate(times):
+            tick(f"{label}: frame {k + 1}/{len(times)}")
             c0 = clocks()
             data.qpos[:] = replay.states.qpos[fr._index(replay.states.t, float(t))]
             mujoco.mj_kinematics(m, data)
@@ -92,10 +119,11 @@ def main() -> None:
 
     with tempfile.TemporaryDirectory() as tmp:
         best = {k: np.full(2, np.inf) for k in ("bare", "render", "frames", "video")}
-        per_frame()   # warm-up (GL compile, first upload)
-        for _ in range(a.repeat):
-            for k, v in per_frame().items():
+        per_frame("warm-up")   # GL compile, first upload
+        for rep in range(a.repeat):
+            for k, v in per_frame(f"repeat {rep + 1}/{a.repeat}, bare/render/frames").items():
                 best[k] = np.minimum(best[k], v)
+            tick(f"repeat {rep + 1}/{a.repeat}: video")
             c0 = clocks()
             render_video(replay, Path(tmp) / "v.mp4", opt, force=True)
             best["video"] = np.minimum(best["video"], clocks() - c0)
