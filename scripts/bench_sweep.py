@@ -10,13 +10,18 @@ fresh results directory, with the ideal-reference cache cleared first (in this p
 worker), so each mode does the same work: the MuJoCo runs, their ideal references, the rows, the part
 files.  Cluster start-up (processes, imports in the workers) is timed separately and excluded from the
 rates; it is paid once per sweep.  The machine is shared: the script prints the load average too.
+The default takes ~45 s here; while a mode runs, a progress line goes to stderr every 5 s (also when
+stderr is not a terminal), from a thread that sleeps in between.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
+import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -32,6 +37,24 @@ dt = 0.01
 coords = "chained"
 sample = {{n = {n}, seed = 7, region = {{x1 = [-1.0, 1.0], x2 = [-0.5, 0.5], x3 = [-0.5, 0.5], x4 = [-1.0, 1.0]}}}}
 """
+
+
+@contextlib.contextmanager
+def ticking(label: str, every: float = 5.0):
+    """While the block runs, print ``label`` and the time spent so far to stderr every ``every`` seconds."""
+    stop, t0 = threading.Event(), time.perf_counter()
+
+    def tick() -> None:
+        while not stop.wait(every):
+            print(f"  ... {label}: {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
+
+    thread = threading.Thread(target=tick, daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        thread.join()
 
 
 def _load() -> str:
@@ -61,9 +84,11 @@ def main() -> None:
 
     def timed(label: str, **kw) -> float:
         execute.clear_cache()
-        t0 = time.perf_counter()
-        res = sweep.run_sweep(study, tmp / label, progress=False, **kw)
-        dt = time.perf_counter() - t0
+        print(f"  {label} ...", file=sys.stderr, flush=True)
+        with ticking(label):
+            t0 = time.perf_counter()
+            res = sweep.run_sweep(study, tmp / label, progress=False, **kw)
+            dt = time.perf_counter() - t0
         assert res.written == n and not res.failed, res
         results[label] = dt
         print(f"  {label:34s} {dt:8.2f} s   {n / dt:7.2f} runs/s   {1e3 * dt / n:8.1f} ms/run")
@@ -76,6 +101,7 @@ def main() -> None:
     seq_b = timed("sequential, one batch of all runs", workers=0, chunk_size=n, batch=True)
 
     for workers in (1, 2):
+        print(f"  starting a Dask LocalCluster with {workers} worker(s) ...", file=sys.stderr, flush=True)
         t0 = time.perf_counter()
         cluster = sweep.local_cluster(workers) if not args.profiler else LocalCluster(
             n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0")
