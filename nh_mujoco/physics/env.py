@@ -57,7 +57,7 @@ DEFAULT_CONTROL_TIMESTEP = 0.01
 _SPREAD = {"x": 1.0, "y": 1.0, "theta": 0.5, "theta0": 0.5, "phi": 0.3, "phi0": 0.3, "theta1": 0.3, "phi1": 0.3}
 
 
-class VehiclePhysics(dm_mujoco.Physics):  # type: ignore[misc]
+class VehiclePhysics(dm_mujoco.Physics):
     """A vehicle's physics with named accessors for its kinematic state (``nh_mujoco.physics.state``)."""
 
     def _reload_from_data(self, data: Any) -> None:
@@ -119,7 +119,7 @@ class VehiclePhysics(dm_mujoco.Physics):  # type: ignore[misc]
         return float(self.vehicle_state.uprightness(self._qpos())[0])
 
 
-class Stabilise(base.Task):  # type: ignore[misc]
+class Stabilise(base.Task):
     """Drive the vehicle to the origin (x = y = 0, headings and steering 0) from ``q0``.
 
     Args:
