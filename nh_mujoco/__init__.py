@@ -1,9 +1,9 @@
 """nh_mujoco: stabilising controllers for nonholonomic vehicles, ideal kinematics vs MuJoCo physics.
 
-Architecture (imports flow one way, left to right):
-  kinematics  (models, chained forms)  <-  controllers  <-  ideal (simulator)  <-  api / cli / results
-The physics side (servo layer, MuJoCo runner, comparison, rendering, studies) builds on these and is
-never imported by them.
+Architecture (imports flow one way; tests/test_architecture.py checks every module):
+  kinematics <- controllers <- ideal <- servo <- physics <- runs <- comparison / rendering
+  <- studies / thesis <- api (this facade) <- cli
+``nh_mujoco.runs`` holds the run keys, ``RunConfig`` and ``simulate(config)``.
 """
 
 import os as _os
@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING as _TYPE_CHECKING
 from typing import Any as _Any
 
 if _TYPE_CHECKING:
-    from nh_mujoco.api import Run
+    from nh_mujoco.runs import Run, RunConfig
 
 __version__ = "0.1.0"
 
@@ -29,3 +29,16 @@ def simulate(*args: _Any, **kwargs: _Any) -> "Run":
     """See :func:`nh_mujoco.api.simulate`."""
     from nh_mujoco.api import simulate as _simulate
     return _simulate(*args, **kwargs)
+
+
+def load_config(*args: _Any, **kwargs: _Any) -> "RunConfig":
+    """See :func:`nh_mujoco.api.load_config`."""
+    from nh_mujoco.api import load_config as _load_config
+    return _load_config(*args, **kwargs)
+
+
+def __getattr__(name: str) -> _Any:
+    if name == "RunConfig":      # lazily: importing nh_mujoco stays light
+        from nh_mujoco.runs import RunConfig
+        return RunConfig
+    raise AttributeError(f"module 'nh_mujoco' has no attribute {name!r}")

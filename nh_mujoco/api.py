@@ -1,9 +1,10 @@
-"""The Python API behind ``nh-mujoco run``: names in, a finished run (and its files) out.
+"""The façade: the Python API behind ``nh-mujoco``: names (or a RunConfig) in, a finished run out.
 
     >>> import nh_mujoco
     >>> run = nh_mujoco.simulate("unicycle", "aicardi", q0=[1.0, 1.0, 0.5], t_final=20, dt=0.01)
     >>> run.status, run.metrics["final_error_norm"]
     >>> run.save("out/aicardi")          # trajectory.csv, run.json, plot.png
+    >>> again = nh_mujoco.simulate(nh_mujoco.load_config("out/aicardi").replace(gamma=2.0))
 
 ``q0`` may be one state (n,) or a batch (N, n): a batch runs vectorised and
 ``run.result.run(i)`` gives each run.  ``q0_chained`` takes chained coordinates
@@ -19,43 +20,10 @@ from pathlib import Path
 from typing import Any
 
 from nh_mujoco import controllers, errors
-from nh_mujoco.runs import READABLE_FORMATS, RUN_FORMAT, Run, RunConfig, to_plain, versions
+from nh_mujoco.runs import READABLE_FORMATS, RUN_FORMAT, Run, RunConfig, run_keys, versions
 from nh_mujoco.runs import simulate as simulate_config
-from nh_mujoco.runs.config import physics_options as _config_physics
-from nh_mujoco.runs.keys import TRUE_PREFIX, run_keys
 
-BACKENDS = ("kinematic", "mujoco")
-PHYSICS_SCALARS = ("timestep", "integrator", "latency", "seed", "settle_time", "engine", "threads")
-to_record = to_plain
-__all__ = ["RUN_FORMAT", "Run", "RunConfig", "TRUE_PREFIX", "catalogue", "simulate", "versions"]
-
-_OLD_GROUPS = {"gains": "gains", "model": "model", "servo": "servo", "mjcf": "mjcf", "physics": "physics",
-               "true_model": "true_model"}
-
-
-def split_overrides(controller: str, vehicle: str, overrides: Mapping[str, Any],
-                    backend: str = "kinematic") -> dict[str, dict]:
-    """Transitional: ``--set`` overrides sorted by the part of the run they set."""
-    keys = run_keys(vehicle, controller, backend)
-    allowed = {k for k, key in keys.items() if key.part in _OLD_GROUPS and k != "friction"}
-    out: dict[str, dict] = {g: {} for g in ("gains", "model") + (
-        ("servo", "mjcf", "physics", "true_model") if backend == "mujoco" else ())}
-    for key, val in overrides.items():
-        if key not in allowed:
-            raise errors.unknown_name(f"parameter of {controller} on {vehicle}", key, allowed)
-        out[keys[key].part][keys[key].field] = val
-    return out
-
-
-def physics_options(vehicle: str, groups: Mapping[str, Mapping[str, Any]], *, friction=None, noise_std=None):
-    """Transitional: :class:`~nh_mujoco.physics.runner.PhysicsOptions` from sorted ``--set`` groups."""
-    from nh_mujoco.kinematics import get_model
-    params = get_model(vehicle).params(**groups.get("model", {}))
-    parts = {"servo": dict(groups.get("servo", {})), "mjcf": dict(groups.get("mjcf", {})),
-             "physics": {**groups.get("physics", {}), **({} if friction is None else {"friction": friction})},
-             "noise": dict(noise_std or {}),
-             "true_model": dict(groups.get("true_model", {}))}
-    return _config_physics(vehicle, parts, params)
+__all__ = ["RUN_FORMAT", "Run", "RunConfig", "catalogue", "load_config", "simulate", "versions"]
 
 
 def simulate(vehicle: str | RunConfig, controller: str | None = None, q0: Any = None, *, q0_chained: Any = None,

@@ -171,7 +171,7 @@ def _video_options(a):
     from nh_mujoco.rendering import VideoOptions
     opt = VideoOptions(width=_integer(a.width, "--width"), height=_integer(a.height, "--height"),
                        fps=_number(a.fps, "--fps"), speed=_number(a.speed, "--speed"), camera=a.camera,
-                       shadows=a.shadows, progress=sys.stderr.isatty())
+                       shadows=a.shadows, progress=True)
     opt.validate()
     return opt
 

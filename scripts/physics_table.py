@@ -191,7 +191,8 @@ NOTES: dict[tuple[str, str, str], str] = {
         "(creep), far inside the release band (2e-3). The deviation from the ideal run is the pure law's: "
         "the ideal run asks v up to 1.3 / 3.7 / 4.6 m/s and omega up to 7.9 rad/s (limits 2 m/s, 4 rad/s)"),
     ("unicycle", "sstsmc", "remedy"): "does not help: step 3 already fails (see the default row)",
-    ("car", "sstsmc", "remedy"): "the relay limit cycle is gone; what remains is the chain residual frozen at the switch",
+    ("car", "sstsmc", "remedy"): (
+        "the relay limit cycle is gone; what remains is the chain residual frozen at the switch"),
     ("car_trailer", "sstsmc", "remedy"): "as the car",
     ("firetruck", "sstsmc", "remedy"): "as the car",
     ("car", "astolfi", "servo"): (

@@ -34,7 +34,8 @@ ROOT = Path(__file__).resolve().parents[1]
 CASES = {
     "unicycle": ("aicardi", {"goal_tolerance": 1e-3, "heading_tolerance": 1e-3, "release_factor": 2.0},
                  "Fig. 5.4, (theta, x, y)",
-                 "the only law that converges in MuJoCo (with its goal tolerance: the pure polar law spins at e ~ 5e-5 m)"),
+                 "the only law that converges in MuJoCo (with its goal tolerance: "
+                 "the pure polar law spins at e ~ 5e-5 m)"),
     "car": ("homogeneous_tv", {}, "Figs 6.7/6.16/6.17, chained",
             "practical in MuJoCo (0.025 at 30 s), the smallest final error of the car's laws"),
     "car_trailer": ("sstsmc", {"boundary_layer": 0.5}, "testbed IC 2 (not in thesis)",
@@ -72,7 +73,8 @@ def main(argv: list[str] | None = None) -> int:
     opt = VideoOptions(speed=a.speed, progress=sys.stderr.isatty())
     opt.validate()
     out = Path(a.out)
-    tmp = Path(tempfile.mkdtemp(prefix=".gallery.", dir=out.absolute().parent if out.absolute().parent.exists() else None))
+    tmp = Path(tempfile.mkdtemp(prefix=".gallery.",
+                                dir=out.absolute().parent if out.absolute().parent.exists() else None))
     start = time.perf_counter()
     rows, sheet_rows, records = [], [], {}
     try:
@@ -87,8 +89,10 @@ def main(argv: list[str] | None = None) -> int:
             sheet_rows.append(_video_frames(tmp / f"{vehicle}.mp4"))
             r, ref = run.run(0), run.reference.run(0)
             dev = np.hypot(r.q[:, 0] - ref.q[: len(r.q), 0], r.q[:, 1] - ref.q[: len(r.q), 1]).max()
-            rows.append(f"| {vehicle} | `{law}` {gains or ''} | {label} | {ref.status} ({ref.metrics['final_error_norm']:.3g}) "
-                        f"| {r.status} ({r.metrics['final_error_norm']:.3g}) | {dev:.3g} | [{vehicle}.mp4]({vehicle}.mp4) "
+            rows.append(f"| {vehicle} | `{law}` {gains or ''} | {label} | "
+                        f"{ref.status} ({ref.metrics['final_error_norm']:.3g}) "
+                        f"| {r.status} ({r.metrics['final_error_norm']:.3g}) | {dev:.3g} | "
+                        f"[{vehicle}.mp4]({vehicle}.mp4) "
                         f"({info['frames']} frames, {info['duration']:.1f} s) | {why} |")
             records[vehicle] = {"run": run.record(), "video": info}
             print(f"{vehicle}: {law} MuJoCo {r.status}, ideal {ref.status}, max deviation {dev:.3g} m; "
@@ -105,7 +109,8 @@ def main(argv: list[str] | None = None) -> int:
             "translucent ghost and the blue trail, the MuJoCo path is red, the goal gold. Why each law: "
             "[docs/physics_results.md](../../docs/physics_results.md).", "",
             "![contact sheet](contact_sheet.png)", "",
-            f"*Contact sheet: {SHEET_FRAMES} frames of each video (t = 0 to {a.seconds:g} s), one row per vehicle.*", "",
+            f"*Contact sheet: {SHEET_FRAMES} frames of each video (t = 0 to {a.seconds:g} s), "
+            "one row per vehicle.*", "",
             "| vehicle | law (gains) | initial condition | ideal (final ‖q−q*‖) | MuJoCo (final ‖q−q*‖) "
             "| max position deviation [m] | video | why this law |",
             "|---|---|---|---|---|---|---|---|", *rows, ""]))

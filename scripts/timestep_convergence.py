@@ -129,14 +129,16 @@ def run_case(case: Case, timesteps=TIMESTEPS[:2]) -> CaseResult:
 
 def format_table(results: list[CaseResult]) -> str:
     hs = results[0].timesteps
-    head = ["case", "ideal"] + [f"dev@{h:g}" for h in hs] + [f"change {hs[i - 1]:g}->{hs[i]:g}" for i in range(1, len(hs))] \
+    head = ["case", "ideal"] + [f"dev@{h:g}" for h in hs] \
+        + [f"change {hs[i - 1]:g}->{hs[i]:g}" for i in range(1, len(hs))] \
         + [f"|p{hs[i]:g}-p{hs[i - 1]:g}|" for i in range(1, len(hs))] + ["status per h", "final err per h", "s"]
     rows = [head]
     for r in results:
         rows.append([r.case.name, r.ideal_status] + [f"{d:.4f}" for d in r.dev]
                     + [f"{100 * r.rel_change(i):.2f} %" for i in range(1, len(hs))]
                     + [f"{e:.2e}" for e in r.step_error[1:]]
-                    + ["/".join(f"{s}@{t:g}" if t < r.case.t_final else s for s, t in zip(r.status, r.t_stop, strict=False)),
+                    + ["/".join(f"{s}@{t:g}" if t < r.case.t_final else s
+                                for s, t in zip(r.status, r.t_stop, strict=False)),
                        "/".join(f"{e:.3g}" for e in r.final_error), f"{sum(r.seconds):.1f}"])
     widths = [max(len(row[c]) for row in rows) for c in range(len(head))]
     lines = ["  ".join(cell.ljust(w) for cell, w in zip(row, widths, strict=False)) for row in rows]
@@ -162,8 +164,10 @@ def main(argv=None) -> int:
         print(f"  {c.name}: {c.why}")
     failed = [r for r in results if not r.passed]
     worst = max(results, key=lambda r: r.rel_change(1))
-    print(f"verdict: {'PASS' if not failed else 'FAIL'} -- halving the timestep {a.timesteps[0]:g} -> {a.timesteps[1]:g} "
-          f"changes dev by at most {100 * worst.rel_change(1):.2f} % ({worst.case.name}); criterion < {100 * TOLERANCE:g} %"
+    print(f"verdict: {'PASS' if not failed else 'FAIL'} -- halving the timestep "
+          f"{a.timesteps[0]:g} -> {a.timesteps[1]:g} "
+          f"changes dev by at most {100 * worst.rel_change(1):.2f} % ({worst.case.name}); "
+          f"criterion < {100 * TOLERANCE:g} %"
           + ("" if not failed else f"; over it: {', '.join(r.case.name for r in failed)}"))
     return 1 if failed else 0
 

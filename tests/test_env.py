@@ -88,10 +88,12 @@ def test_initial_state_and_named_accessors():
     assert physics.trailer_heading() == pytest.approx(wrap(3.0), abs=2e-4)   # accessors read in [-pi, pi)
     assert physics.tiller_angle() == pytest.approx(-0.25, abs=2e-4)
     assert physics.wheel_speeds() == pytest.approx([0.0, 0.0], abs=1e-6)
-    assert set(physics.wheel_slip()) == {"wheel_rl", "wheel_rr", "wheel_fl", "wheel_fr", "trailer_wheel_l", "trailer_wheel_r"}
+    assert set(physics.wheel_slip()) == {"wheel_rl", "wheel_rr", "wheel_fl", "wheel_fr",
+                                         "trailer_wheel_l", "trailer_wheel_r"}
     err = get_model("firetruck").state_error(np.array([q0]))
     with pytest.raises(errors.BadParameterError, match="cannot be realised in MuJoCo"):
-        env.load("firetruck", task_kwargs={"q0": [0.0, 0.0, 2.9, 0.0, 0.1, 0.0]}).reset()   # trailer folded onto the tractor
+        # trailer folded onto the tractor
+        env.load("firetruck", task_kwargs={"q0": [0.0, 0.0, 2.9, 0.0, 0.1, 0.0]}).reset()
     assert environment.task.get_reward(physics) == pytest.approx(math.exp(-np.linalg.norm(err)), abs=1e-3)
     with pytest.raises(errors.UnknownNameError, match="has no state 'theta1'"):
         env.load("car", task_kwargs={"q0": [0, 0, 0, 0]}).physics.trailer_heading()

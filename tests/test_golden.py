@@ -13,9 +13,9 @@ from pathlib import Path
 
 import pytest
 
-from nh_mujoco.thesis.golden import CASES, check, flatten, tolerance
 from nh_mujoco.kinematics import VEHICLES
 from nh_mujoco.results import to_jsonable
+from nh_mujoco.thesis.golden import CASES, check, flatten, tolerance
 
 GOLDEN_DIR = Path(__file__).parent / "golden"
 

@@ -68,7 +68,8 @@ def test_unicycle_aicardi_with_goal_tolerance_converges_in_mujoco():
     8.6e-13), max deviation from the ideal run 0.535 m (path gap 0.26 m: the ideal run asks omega up to
     7.9 rad/s, the limit is 4), drift while held 1.7e-6 m, 3.1e-6 rad. (Figs 6.2 / 6.4: converged,
     1.37e-3 / 1.02e-3, deviation 2.2 / 2.3 m: those ideal runs ask v up to 3.7 / 4.6 m/s, limit 2.)"""
-    ideal, phys, dev = closed_loop(lambda: make_controller("aicardi", "unicycle", gains=TOL), ic("unicycle", "Fig. 5.4"))
+    ideal, phys, dev = closed_loop(lambda: make_controller("aicardi", "unicycle", gains=TOL),
+                                   ic("unicycle", "Fig. 5.4"))
     assert ideal.status == "converged" and phys.status == "converged"
     assert phys.metrics["final_error_norm"] == pytest.approx(1.10e-3, rel=0.1)
     assert phys.metrics["goal_reached_time"] == pytest.approx(9.06, abs=0.1)

@@ -64,7 +64,8 @@ def velocities(q: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.nda
 
 
 def test_dt_must_be_a_multiple_of_the_timestep():
-    with pytest.raises(errors.BadParameterError, match=r"^dt \(0.015\) must be an integer multiple of the physics timestep 0.002$"):
+    with pytest.raises(errors.BadParameterError,
+                       match=r"^dt \(0.015\) must be an integer multiple of the physics timestep 0.002$"):
         simulate_physics(constant("car", 0.0, 0.0), [0, 0, 0, 0], options=SimOptions(t_final=0.3, dt=0.015))
     assert steps_per_period(0.01, 0.002) == 5 and steps_per_period(0.002, 0.002) == 1
     with pytest.raises(errors.BadParameterError, match="must be an integer multiple"):
@@ -72,7 +73,8 @@ def test_dt_must_be_a_multiple_of_the_timestep():
 
 
 def test_timestep_beyond_half_the_contact_time_constant_is_refused():
-    with pytest.raises(errors.BadParameterError, match=r"timestep \(0.005\) must be <= half the contact time constant \(solref 0.005\)"):
+    with pytest.raises(errors.BadParameterError,
+                       match=r"timestep \(0.005\) must be <= half the contact time constant \(solref 0.005\)"):
         build_model("car", PhysicsOptions(timestep=0.005))
     build_model("car", PhysicsOptions(timestep=0.005, model_overrides={"solref": (0.01, 1.0)}))
 
@@ -102,7 +104,8 @@ def test_option_errors_name_the_option():
 def test_q0_the_vehicle_cannot_take_is_refused():
     opt = SimOptions(t_final=0.1, dt=0.01)
     # Fig. 5.6 (car): phi = -2 rad, beyond any steering lock
-    with pytest.raises(errors.BadParameterError, match=r"needs steer_fl at -1.72717 rad, outside its servo's ctrlrange \[-1.25, 1.25\]"):
+    with pytest.raises(errors.BadParameterError,
+                       match=r"needs steer_fl at -1.72717 rad, outside its servo's ctrlrange \[-1.25, 1.25\]"):
         simulate_physics(constant("car", 0.0, 0.0), ic("car", "Fig. 5.6"), options=opt)
     # a trailer folded onto the tractor: its wheels collide with the tractor's while settling
     with pytest.raises(errors.BadParameterError, match="cannot be realised in MuJoCo: after settling"):
@@ -226,7 +229,8 @@ def test_constant_input_circle_matches_its_closed_form():
 
 def test_trailer_heading_follows_its_kinematic_equation():
     """theta1 measured against theta1 integrated (Heun) from the measured tractor speed and heading:
-    car_trailer theta1' = v/d sin(theta - theta1); firetruck theta1' = -v sin(theta1 - theta0 + phi1) / (l1 cos phi1)."""
+    car_trailer theta1' = v/d sin(theta - theta1);
+    firetruck theta1' = -v sin(theta1 - theta0 + phi1) / (l1 cos phi1)."""
     cases = (("car_trailer", (0, 0, 0, 0, 0), lambda t: (1.0, 0.8 * math.cos(1.5 * t)),
               lambda v, th, th1, ph1: v * math.sin(th - th1)),
              ("firetruck", (0, 0, 0, 0, 0, 0), lambda t: (1.0, 0.8 * math.cos(1.5 * t), 0.5 * math.cos(t)),
@@ -418,7 +422,8 @@ def test_no_law_reaches_practical_at_the_default_limits(vehicle, laws, tmp_path,
             if c.vehicle != vehicle:
                 continue
             try:
-                phys = simulate_physics(make_controller(law, vehicle), c.physical(), options=SimOptions(t_final=30, dt=0.01))
+                phys = simulate_physics(make_controller(law, vehicle), c.physical(),
+                                        options=SimOptions(t_final=30, dt=0.01))
             except errors.SingularStateError:
                 continue
             except errors.BadParameterError as exc:   # Fig. 6.14: phi1 = -1.28 is beyond the tiller's reach

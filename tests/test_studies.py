@@ -494,7 +494,8 @@ def _synthetic(tmp_path: Path) -> Path:
             ok = lat <= (2 if noise == 0.0 else 0)
             rows.append({"run_id": f"r{k:04d}", "case": "C", "vehicle": "unicycle", "controller": "lawC",
                          "friction": 1.0, "latency": lat, "noise.theta": noise,
-                         "status": "converged" if ok else "diverged", "error": "", "final_error_norm": 0.001 if ok else 5.0,
+                         "status": "converged" if ok else "diverged", "error": "",
+                         "final_error_norm": 0.001 if ok else 5.0,
                          "max_position_deviation": 0.2, "max_heading_deviation": 0.3, "saturation_any": 0.0,
                          "slip_max": 0.02})
             k += 1

@@ -36,6 +36,7 @@ from nh_mujoco.comparison import fileformat
 from nh_mujoco.kinematics import get_model
 from nh_mujoco.physics.record import RecordedStates
 from nh_mujoco.physics.state import VehicleState
+from nh_mujoco.progress import Progress
 from nh_mujoco.rendering import scene as sc
 from nh_mujoco.rendering.gl import make_renderer
 
@@ -71,7 +72,7 @@ class VideoOptions:
       shadows: shadows, floor reflection and MuJoCo's full tessellation of round geoms (prettier,
         about 3x slower on software OpenGL); off: flat shading with coarser wheels.
       quality: imageio-ffmpeg quality 0-10 (10 best).
-      progress: a progress bar on stderr.
+      progress: progress on stderr (a bar on a terminal, a line every few seconds elsewhere).
     """
 
     width: int = 640
@@ -481,7 +482,6 @@ def render_video(replay: Replay, path: os.PathLike[str] | str, options: VideoOpt
     """Render ``replay`` to the mp4 ``path`` (atomically). Returns a record: path, frames, fps,
     duration [s] of the video, seconds spent, options."""
     import imageio.v2 as imageio
-    from tqdm import tqdm
     opt = VideoOptions() if options is None else options
     opt.validate()
     final = check_video_path(path, force=force)
@@ -502,9 +502,10 @@ def render_video(replay: Replay, path: os.PathLike[str] | str, options: VideoOpt
                                     ffmpeg_log_level="error", output_params=["-preset", X264_PRESET])
         try:
             buf = np.empty((opt.height, opt.width, 3), dtype=np.uint8)
-            for t in tqdm(times, desc=f"render {final.name}", unit="frame", disable=not opt.progress,
-                          leave=False):
-                writer.append_data(fr.render(float(t), out=buf))
+            with Progress(len(times), f"render {final.name}", "frame", enabled=opt.progress) as bar:
+                for t in times:
+                    writer.append_data(fr.render(float(t), out=buf))
+                    bar.update()
         finally:
             writer.close()
         _check_written(tmp, len(times), final)

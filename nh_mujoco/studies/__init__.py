@@ -51,8 +51,9 @@ This package sits on top of the api, the physics runner and the comparison
 
 Run keys, their routing and the run-id: :mod:`nh_mujoco.studies.spec`
 (:mod:`~nh_mujoco.studies.keys`).  Runs = cases x initial states x grid x zip groups x samples x seeds,
-each with the run config ``{vehicle, controller, q0, q0_chained, params}``; run-id = the first 16 hex
-digits of the SHA-256 of its canonical JSON.  Two runs with the same config are refused (a study lists
+each with the run config ``{vehicle, controller, q0, q0_chained, params}``; its run-id is the run-id
+of its resolved :class:`~nh_mujoco.runs.RunConfig` (:func:`nh_mujoco.studies.keys.run_config`).  Two
+runs with the same config are refused (a study lists
 every run once).  A key that is both set and swept, or swept twice, is refused.  A model-parameter error
 is the key ``true_<length>`` (``true_l = 1.1``: the MJCF's wheelbase differs from the law's ``l``;
 ``PhysicsOptions.true_lengths``).

@@ -1,27 +1,18 @@
-"""Canonical values of a study: canonical JSON, run-ids and the number checks every table shares.
+"""Canonical values of a study: canonical JSON (the package's, :func:`nh_mujoco.runs.canonical_json`)
+and the number checks every table shares.
 
-The bottom of :mod:`nh_mujoco.studies` (it imports nothing of the package but :mod:`nh_mujoco.errors`).
+The bottom of :mod:`nh_mujoco.studies` (it imports nothing of the studies package).
 """
 
 from __future__ import annotations
 
-import hashlib
-import json
 import math
-from collections.abc import Mapping
 from typing import Any
 
 from nh_mujoco import errors
+from nh_mujoco.runs import canonical_json
 
-
-def canonical_json(obj: Any) -> str:
-    """Sorted keys, no whitespace, floats as shortest round-trip repr; NaN/inf refused."""
-    return json.dumps(obj, sort_keys=True, separators=(",", ":"), ensure_ascii=True, allow_nan=False)
-
-
-def run_id(config: Mapping[str, Any]) -> str:
-    """First 16 hex digits of the SHA-256 of ``canonical_json(config)``."""
-    return hashlib.sha256(canonical_json(config).encode()).hexdigest()[:16]
+__all__ = ["canonical_json", "finite", "is_number"]
 
 
 def is_number(v: Any) -> bool:

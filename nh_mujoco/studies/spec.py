@@ -24,15 +24,15 @@ A *run key* is one of (for the run's vehicle and law; ``nh-mujoco list`` prints 
   (:class:`~nh_mujoco.servo.ServoLimits` fields), MJCF parameters
   (:func:`nh_mujoco.physics.parameter_names`: ``wheel_kv``, ``steer_kp``, ``solref``, ...) and the
   physics options ``timestep``, ``integrator``, ``latency`` (control periods), ``seed`` (noise seed),
-  ``settle_time`` — routed by :func:`nh_mujoco.api.split_overrides` exactly as ``--set``.
+  ``settle_time`` — the run keys of ``--set`` (:mod:`nh_mujoco.runs.keys`).
 
 The **run config** of a run is ``{"vehicle", "controller", "q0", "q0_chained", "params"}`` where
 ``params`` holds every run key the study sets for it (base, case and axis values), each value
 normalised to the type of its default (``1`` -> ``1.0`` for a float key, tuples as lists).  Its
-**run-id** is the first 16 hex digits of the SHA-256 of its canonical JSON (sorted keys, no spaces,
-floats as Python's shortest round-trip repr): the same config gives the same id whatever the order of
-the keys in the file, the case name or the run's position in the study; package defaults a study does
-not set are not part of it (the row records them resolved, see :mod:`nh_mujoco.studies.execute`).
+**run-id** is the run-id of its resolved :class:`~nh_mujoco.runs.RunConfig` (every key, package
+defaults included; :meth:`~nh_mujoco.runs.RunConfig.run_id`): the same run gives the same id whatever
+the order of the keys in the file, the case name, the run's position in the study or whether the study
+spells out a default.
 
 Every error names the file, the table and the key, and what is allowed (typed errors of
 :mod:`nh_mujoco.errors`).  Each run's values are checked before anything runs (gains, servo limits,

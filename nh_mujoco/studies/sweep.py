@@ -37,13 +37,13 @@ import logging
 import math
 import os
 import shutil
-import sys
 import time
 import uuid
 from pathlib import Path
 from typing import Any
 
 from nh_mujoco import errors
+from nh_mujoco.progress import Progress
 from nh_mujoco.studies import execute
 from nh_mujoco.studies.execute import execute_chunk
 from nh_mujoco.studies.expand import RunSpec, Study, batch_key, ideal_key
@@ -221,10 +221,9 @@ def _sweep(study: Study, store: ResultStore, t_start: float, *, workers: int | N
         return summary
 
 
-def _bar(study: Study, summary: SweepSummary, progress: bool) -> Any:
-    from tqdm import tqdm
-    return tqdm(total=summary.total, initial=summary.already_done, unit="run", desc=study.name,
-                disable=not progress, file=sys.stderr, dynamic_ncols=True, smoothing=0.05)
+def _bar(study: Study, summary: SweepSummary, progress: bool) -> Progress:
+    """Done / total, rate and ETA on stderr: a bar on a terminal, a line every few seconds elsewhere."""
+    return Progress(summary.total, study.name, "run", enabled=progress, initial=summary.already_done)
 
 
 def _record(store: ResultStore, rows: list[dict[str, Any]], summary: SweepSummary, bar: Any) -> None:
