@@ -217,11 +217,12 @@ def _render_saved(run_dir, video, opt, *, force: bool = False) -> int:
 def _cmd_run(a) -> int:
     from pathlib import Path
 
-    from nh_mujoco import api, results
+    from nh_mujoco import api
     from nh_mujoco.rendering import check_video_path
+    from nh_mujoco.runs import files
     config = _run_config(a)
     # check the output location (and the video's) before spending time on the run
-    final = results.check_out(a.out, force=a.force)
+    final = files.check_out(a.out, force=a.force)
     opt = video = None
     if a.video is not None:
         opt = _video_options(a)
@@ -244,10 +245,10 @@ def _cmd_run(a) -> int:
 
 
 def _cmd_compare(a) -> int:
-    from nh_mujoco import results
     from nh_mujoco.comparison import compare
+    from nh_mujoco.runs import files
     config = _run_config(a, backend="mujoco")
-    final = results.check_out(a.out, force=a.force)
+    final = files.check_out(a.out, force=a.force)
     opt = _video_options(a) if a.video else None
     if opt is not None:
         _preflight_video(config.vehicle, opt)

@@ -25,7 +25,7 @@ import numpy as np
 
 from nh_mujoco import api
 from nh_mujoco.rendering import VideoOptions, render_video, replay_of
-from nh_mujoco.results import to_jsonable
+from nh_mujoco.runs.files import to_jsonable
 from nh_mujoco.thesis import ICS
 
 ROOT = Path(__file__).resolve().parents[1]

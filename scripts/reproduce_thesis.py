@@ -28,8 +28,8 @@ from pathlib import Path
 from nh_mujoco import errors
 from nh_mujoco.ideal import SimOptions
 from nh_mujoco.physics.runner import PhysicsOptions
-from nh_mujoco.results import commit_out, prepare_out, to_jsonable
 from nh_mujoco.runs import to_plain, versions
+from nh_mujoco.runs.files import commit_out, prepare_out, to_jsonable
 from nh_mujoco.thesis import (
     CLAIMS,
     DT,

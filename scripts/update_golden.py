@@ -17,7 +17,7 @@ import sys
 import time
 from pathlib import Path
 
-from nh_mujoco.results import to_jsonable
+from nh_mujoco.runs.files import to_jsonable
 from nh_mujoco.thesis.golden import CASES, check, document
 
 GOLDEN_DIR = Path(__file__).resolve().parents[1] / "tests" / "golden"

@@ -27,7 +27,7 @@ ORDER = (("errors", "progress"), ("kinematics",), ("controllers",), ("ideal",), 
          ("comparison", "rendering"), ("studies", "thesis"), ("api",), ("cli",))
 """Layers, lowest first; the names are subpackages or top-level modules of nh_mujoco."""
 RANK = {name: rank for rank, names in enumerate(ORDER) for name in names}
-TOP_LEVEL = {"__init__": "api", "results": "runs", "plotting": "runs"}
+TOP_LEVEL = {"__init__": "api"}
 """Top-level modules that belong to a layer of another name (the package itself is the facade)."""
 
 

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from nh_mujoco.kinematics import VEHICLES
-from nh_mujoco.results import to_jsonable
+from nh_mujoco.runs.files import to_jsonable
 from nh_mujoco.thesis.golden import CASES, check, flatten, tolerance
 
 GOLDEN_DIR = Path(__file__).parent / "golden"

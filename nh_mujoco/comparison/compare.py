@@ -43,7 +43,7 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from nh_mujoco import errors, results
+from nh_mujoco import errors
 from nh_mujoco.comparison.fileformat import VS_FIRST, StageKeyed
 from nh_mujoco.comparison.lag import LagFit, fit_lag
 from nh_mujoco.comparison.stages import ServoAdapter, lag_substeps, lagged_model
@@ -54,7 +54,7 @@ from nh_mujoco.kinematics import Model, get_model, wrap_angle
 from nh_mujoco.physics.models import LAYOUTS
 from nh_mujoco.physics.runner import PhysicsOptions, build_model
 from nh_mujoco.physics.state import servo_plant
-from nh_mujoco.runs import RUN_FORMAT, Run, RunConfig, ideal_reference, simulate, to_plain, versions
+from nh_mujoco.runs import RUN_FORMAT, Run, RunConfig, files, ideal_reference, simulate, to_plain, versions
 from nh_mujoco.servo import ServoPlant, make_servo
 
 FINE_FACTOR = 10
@@ -341,19 +341,19 @@ class Comparison:
         """Write ``comparison.json``, both trajectories, the PNGs, ``states.npz`` (when recorded) and
         ``report.md`` to directory ``out`` (atomically, as ``Run.save``)."""
         from nh_mujoco.comparison import plots, report
-        final, tmp = results.prepare_out(out, force=force)
+        final, tmp = files.prepare_out(out, force=force)
         try:
-            text = json.dumps(results.to_jsonable(self.record()), indent=2, allow_nan=False)
+            text = json.dumps(files.to_jsonable(self.record()), indent=2, allow_nan=False)
             (tmp / "comparison.json").write_text(text + "\n")
-            results.write_trajectory_csv(tmp / "trajectory_ideal.csv", self.stages[REFERENCE].result)
-            results.write_trajectory_csv(tmp / "trajectory_physics.csv", self.stages[PHYSICS].result)
+            files.write_trajectory_csv(tmp / "trajectory_ideal.csv", self.stages[REFERENCE].result)
+            files.write_trajectory_csv(tmp / "trajectory_physics.csv", self.stages[PHYSICS].result)
             plots.plot_overlay(self, tmp / "overlay.png")
             plots.plot_states(self, tmp / "states.png")
             plots.plot_lag_fit(self.lag, tmp / "lag_fit.png")
             if self.states is not None:
                 self.states.save(tmp / "states.npz")
             report.write_report(tmp, name=str(out))
-            return results.commit_out(final, tmp)
+            return files.commit_out(final, tmp)
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from nh_mujoco.plotting import axis_label, plt  # plt: matplotlib.pyplot on the Agg backend
+from nh_mujoco.runs.plotting import axis_label, plt  # plt: matplotlib.pyplot on the Agg backend
 
 if TYPE_CHECKING:
     from nh_mujoco.comparison.compare import Comparison

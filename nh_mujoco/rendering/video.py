@@ -278,7 +278,7 @@ def check_video_path(path: os.PathLike[str] | str, *, force: bool = False) -> Pa
     if p.exists() and (p.is_dir() or not force):
         raise errors.OutputError(f"video {str(p)!r} exists{' and is a directory' if p.is_dir() else ''}; "
                                  f"choose another path or pass --force")
-    from nh_mujoco.results import unwritable_ancestor
+    from nh_mujoco.runs.files import unwritable_ancestor
     anc = unwritable_ancestor(p)
     if anc is not None:
         raise errors.OutputError(f"video {str(p)!r} cannot be written: {str(anc)!r} is not a writable directory")

@@ -71,8 +71,8 @@ class Run:
         return out
 
     def save(self, out: Any, i: int = 0, *, force: bool = False) -> Any:
-        from nh_mujoco import results
-        return results.write_run(out, self, i, force=force)
+        from nh_mujoco.runs import files
+        return files.write_run(out, self, i, force=force)
 
 
 def simulate(config: RunConfig) -> Run:

@@ -61,9 +61,9 @@ from nh_mujoco import errors
 from nh_mujoco.comparison import Stage, deviation
 from nh_mujoco.ideal import BatchResult, RunResult
 from nh_mujoco.kinematics import get_model
-from nh_mujoco.results import to_jsonable
 from nh_mujoco.runs import Run, RunConfig, ideal_reference, simulate
 from nh_mujoco.runs import versions as runs_versions
+from nh_mujoco.runs.files import to_jsonable
 from nh_mujoco.studies.canon import canonical_json
 from nh_mujoco.studies.expand import batch_key, ideal_key
 from nh_mujoco.studies.keys import run_config

@@ -1,6 +1,6 @@
 """Drawing the thesis's figures: one PNG per closed-loop figure (ideal solid, MuJoCo dashed) and its caption.
 
-matplotlib is imported on first use (Agg backend, through :mod:`nh_mujoco.plotting`).
+matplotlib is imported on first use (Agg backend, through :mod:`nh_mujoco.runs.plotting`).
 """
 
 from __future__ import annotations
@@ -183,7 +183,7 @@ def plot_figure(fig: Figure, case: CaseResult, path: Path) -> dict[str, list[str
     """Draw one figure to ``path`` (PNG, :data:`FIG_SIZE_PX`); returns {"notes": [...]}."""
     import matplotlib.pyplot as plt
 
-    from nh_mujoco import plotting  # noqa: F401  (selects the Agg backend before the first figure)
+    from nh_mujoco.runs import plotting  # noqa: F401  (selects the Agg backend before the first figure)
 
     mpl_fig = plt.figure(figsize=FIG_SIZE, dpi=FIG_DPI)
     ax = mpl_fig.add_axes((0.08, 0.25, 0.60, 0.58))

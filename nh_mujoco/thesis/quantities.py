@@ -104,7 +104,7 @@ def replay_internal_states(side: Side, law: str, vehicle: str, overrides: dict[s
 
 def axis_label(name: str) -> str:
     """A physical state or input with its unit (matplotlib is imported on first use)."""
-    from nh_mujoco.plotting import axis_label as label_with_unit
+    from nh_mujoco.runs.plotting import axis_label as label_with_unit
     return label_with_unit(name)
 
 

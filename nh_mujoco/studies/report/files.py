@@ -13,7 +13,8 @@ from typing import Any
 
 import pyarrow.parquet as pq
 
-from nh_mujoco import errors, results
+from nh_mujoco import errors
+from nh_mujoco.runs import files as run_files
 from nh_mujoco.studies.report.analysis import Analysis, analyse, load, missing_runs
 from nh_mujoco.studies.report.rendering import (
     RESULTS_COPY_LIMIT,
@@ -31,7 +32,7 @@ def write_report(results_dir: str | Path, out: str | Path, *, heatmap: Sequence[
                  threshold: float | None = None, bins: int | None = None, force: bool = False,
                  command: str | None = None) -> tuple[Path, Analysis]:
     """Write the report of ``results_dir`` into directory ``out`` (atomically; ``force`` replaces it)."""
-    final = results.check_out(out, force=force)
+    final = run_files.check_out(out, force=force)
     study, df = load(results_dir)
     res, rep = Path(results_dir).resolve(), final.resolve()
     if rep == res or res in rep.parents or rep in res.parents:
@@ -43,7 +44,7 @@ def write_report(results_dir: str | Path, out: str | Path, *, heatmap: Sequence[
               f"(resume it with --resume); the report covers the {len(df)} that do", file=sys.stderr)
     an = analyse(df, study, heatmap=heatmap, threshold=threshold, bins=bins)
     commands = _commands(study, results_dir, out, command)
-    final, tmp = results.prepare_out(final, force=force)
+    final, tmp = run_files.prepare_out(final, force=force)
     try:
         images = _plots(an, tmp)
         copied, size = _copy_rows(ResultStore(results_dir), tmp)
@@ -51,8 +52,8 @@ def write_report(results_dir: str | Path, out: str | Path, *, heatmap: Sequence[
         (tmp / "report.md").write_text(_banners(text, an, missing))
         files = ["report.md", "summary.json"] + [n for _, n in images] + (["results.parquet"] if copied else [])
         summary = _summary(an, commands, missing, files)
-        (tmp / "summary.json").write_text(json.dumps(results.to_jsonable(summary), indent=1, allow_nan=False) + "\n")
-        return results.commit_out(final, tmp), an
+        (tmp / "summary.json").write_text(json.dumps(run_files.to_jsonable(summary), indent=1, allow_nan=False) + "\n")
+        return run_files.commit_out(final, tmp), an
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

@@ -110,7 +110,7 @@ def write_trajectory_csv(path: Path, run_result) -> None:
 
 def write_run(out, run, i: int = 0, *, force: bool = False) -> Path:
     """Write run ``i`` of ``run`` (a :class:`nh_mujoco.runs.Run`) to directory ``out``."""
-    from nh_mujoco import plotting
+    from nh_mujoco.runs import plotting
     final, tmp = prepare_out(out, force=force)
     try:
         r = run.run(i)
