@@ -67,3 +67,18 @@ class Progress:
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
                  tb: TracebackType | None) -> None:
         self.close()
+
+
+class Ticker:
+    """A message line on stderr at most every ``every`` seconds, terminal or not (``tick(msg)``): the
+    progress of a long script whose work has no count (benchmarks)."""
+
+    def __init__(self, every: float = LINE_EVERY, stream: IO[str] | None = None):
+        self.every, self.stream = every, stream
+        self.t0, self.last = time.perf_counter(), -float("inf")
+
+    def __call__(self, msg: str) -> None:
+        now = time.perf_counter()
+        if now - self.last >= self.every:
+            self.last = now
+            print(f"[{now - self.t0:5.0f} s] {msg}", file=self.stream or sys.stderr, flush=True)

@@ -15,7 +15,6 @@ A progress line goes to stderr every few seconds while the sequential runs go.
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 
 import numpy as np
@@ -24,6 +23,7 @@ from nh_mujoco.controllers import make_controller
 from nh_mujoco.ideal import simulate
 from nh_mujoco.kinematics import get_model
 from nh_mujoco.kinematics.chained import get_chained
+from nh_mujoco.progress import Ticker
 
 # one law per vehicle, and the chained-coordinate box the initial conditions are drawn from
 CASES = (
@@ -35,18 +35,6 @@ CASES = (
 DEFAULT = {"n": 100, "t_final": 2.5}   # 30 s on an idle 2-core machine, 1.5 min on a busy one
 FULL = {"n": 1000, "t_final": 5.0}     # the README's numbers
 
-
-class Ticker:
-    """A progress line on stderr at most every ``every`` seconds, whether or not stderr is a terminal."""
-
-    def __init__(self, every: float = 5.0):
-        self.every, self.t0, self.last = every, time.perf_counter(), time.perf_counter()
-
-    def __call__(self, msg: str) -> None:
-        now = time.perf_counter()
-        if now - self.last >= self.every:
-            self.last = now
-            print(f"[{now - self.t0:5.0f} s] {msg}", file=sys.stderr, flush=True)
 
 
 def initial_conditions(vehicle: str, box, n: int, rng) -> np.ndarray:

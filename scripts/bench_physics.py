@@ -40,7 +40,6 @@ import gc
 import os
 import platform
 import statistics
-import sys
 import time
 from typing import Callable
 
@@ -53,24 +52,13 @@ from nh_mujoco.ideal import SimOptions
 from nh_mujoco.ideal.ledger import RunLedger
 from nh_mujoco.physics import runner
 from nh_mujoco.physics import state as state_mod
+from nh_mujoco.progress import Ticker
 from nh_mujoco.servo import servos as servo_mod
 from nh_mujoco.thesis import ICS
 
 GOAL_SINGLE, GOAL_BATCH = 1.5, 1.15
 T_FINAL, T_FINAL_FULL = 5.0, 10.0   # default horizon [s] (1-2 min in all), --full (2-4 min)
 
-
-class Ticker:
-    """A progress line on stderr at most every ``every`` seconds, whether or not stderr is a terminal."""
-
-    def __init__(self, every: float = 5.0):
-        self.every, self.t0, self.last = every, time.perf_counter(), -float("inf")
-
-    def __call__(self, msg: str) -> None:
-        now = time.perf_counter()
-        if now - self.last >= self.every:
-            self.last = now
-            print(f"[{now - self.t0:5.0f} s] {msg}", file=sys.stderr, flush=True)
 
 
 TICK = Ticker()

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import argparse
 import resource
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -33,6 +32,7 @@ import mujoco
 import numpy as np
 
 from nh_mujoco import api
+from nh_mujoco.progress import Ticker
 from nh_mujoco.rendering import FrameRenderer, VideoOptions, render_video, replay_of
 from nh_mujoco.rendering.gl import make_renderer
 
@@ -44,18 +44,6 @@ CASES = {  # vehicle: (law, overrides, q0_chained)
 }
 SECONDS, SECONDS_FULL = 5.0, 10.0   # simulated seconds by default (~1.5 min in all) and with --full (~3 min)
 
-
-class Ticker:
-    """A progress line on stderr at most every ``every`` seconds, whether or not stderr is a terminal."""
-
-    def __init__(self, every: float = 5.0):
-        self.every, self.t0, self.last = every, time.perf_counter(), -float("inf")
-
-    def __call__(self, msg: str) -> None:
-        now = time.perf_counter()
-        if now - self.last >= self.every:
-            self.last = now
-            print(f"[{now - self.t0:5.0f} s] {msg}", file=sys.stderr, flush=True)
 
 
 def main() -> None:

@@ -38,3 +38,12 @@ def test_a_terminal_gets_the_tqdm_bar():
     with Progress(4, "study", "run", stream=out, initial=1) as p:
         p.update(3)
     assert "4/4" in out.getvalue() and "\r" in out.getvalue()
+
+
+def test_ticker_lines_are_rate_limited():
+    from nh_mujoco.progress import Ticker
+    out = io.StringIO()
+    tick = Ticker(every=3600.0, stream=out)
+    for i in range(100):
+        tick(f"case {i}")
+    assert out.getvalue().splitlines() == [out.getvalue().splitlines()[0]] and "case 0" in out.getvalue()
