@@ -241,3 +241,17 @@ def test_docs_run_keys_is_the_generated_table():
     from nh_mujoco.runs.keys import keys_markdown
     path = Path(__file__).resolve().parents[1] / "docs" / "run_keys.md"
     assert path.read_text() == keys_markdown(), "docs/run_keys.md is stale: python scripts/run_keys_table.py"
+
+
+def test_a_shipped_study_report_row_gives_its_run_config():
+    """reports/studies/*/results.parquet rows (format-1 configs, written before the RunConfig) replay:
+    the recorded settings come back as run keys."""
+    from pathlib import Path
+
+    import pandas as pd
+    root = Path(__file__).resolve().parents[1] / "reports" / "studies" / "friction"
+    row = pd.read_parquet(root / "results.parquet").iloc[5]
+    cfg = api.load_config(root, run_id=row["run_id"], backend="mujoco")
+    assert cfg.physics.friction == row["friction"] and cfg.vehicle == row["vehicle"]
+    assert cfg.options.t_final == json.loads(row["resolved_json"])["options"]["t_final"]
+    assert np.allclose(cfg.q0[0], [row[f"q0.{s}"] for s in cfg.record(0)["state_names"]])

@@ -199,18 +199,22 @@ def _fsync_dir(path: Path) -> None:
         os.close(fd)
 
 
-def row_config(root: str | os.PathLike, run_id: str) -> dict[str, Any]:
-    """The resolved run config (run.json ``config``) of the row ``run_id`` of the sweep in ``root``."""
+def row_config(root: str | os.PathLike[str], run_id: str) -> dict[str, Any]:
+    """The resolved run config (run.json ``config``) of the row ``run_id`` of the sweep results in
+    ``root``: its part files, or the ``results.parquet`` a study report ships."""
     store = ResultStore(root)
-    if not store.part_files():
-        raise errors.BadParameterError(f"{str(root)!r} holds no sweep results (no part files)")
-    for p in store.part_files():
+    sources = store.part_files() or [p for p in [Path(root) / "results.parquet"] if p.is_file()]
+    if not sources:
+        raise errors.BadParameterError(f"{str(root)!r} holds no sweep results (no part files, no results.parquet)")
+    rows = 0
+    for p in sources:
         table = pq.read_table(p, columns=["run_id", "status", "resolved_json", "error"])
         ids = table.column("run_id").to_pylist()
+        rows += len(ids)
         if run_id in ids:
             row = {k: table.column(k)[ids.index(run_id)].as_py() for k in ("status", "resolved_json", "error")}
             if not row["resolved_json"]:
                 raise errors.BadParameterError(f"run {run_id} of {str(root)!r} ended as {row['status']!r} before "
                                                f"it ran ({row['error']}); there is nothing to replay")
             return dict(json.loads(row["resolved_json"]))
-    raise errors.BadParameterError(f"no run {run_id!r} in {str(root)!r} ({len(store.run_ids())} rows)")
+    raise errors.BadParameterError(f"no run {run_id!r} in {str(root)!r} ({rows} rows)")
