@@ -255,3 +255,14 @@ def test_a_shipped_study_report_row_gives_its_run_config():
     assert cfg.physics.friction == row["friction"] and cfg.vehicle == row["vehicle"]
     assert cfg.options.t_final == json.loads(row["resolved_json"])["options"]["t_final"]
     assert np.allclose(cfg.q0[0], [row[f"q0.{s}"] for s in cfg.record(0)["state_names"]])
+
+
+def test_with_initial_equals_a_fresh_build():
+    base = RunConfig.build("car", "homogeneous_tv", **CAR, backend="mujoco", settings={"speed": 1.5}, t_final=2)
+    other = base.with_initial(q0_chained=[[0.1, 0.2, 0.3, 0.4], [0.2, 0.1, 0.0, 0.3]])
+    fresh = RunConfig.build("car", "homogeneous_tv", q0_chained=[[0.1, 0.2, 0.3, 0.4], [0.2, 0.1, 0.0, 0.3]],
+                            backend="mujoco", settings={"speed": 1.5}, t_final=2)
+    assert other.batch and [other.run_id(i) for i in range(2)] == [fresh.run_id(i) for i in range(2)]
+    assert np.array_equal(other.q0, fresh.q0)
+    with pytest.raises(errors.BadShapeError, match="must have 4 values"):
+        base.with_initial(q0=[1.0, 2.0])

@@ -179,6 +179,12 @@ class RunConfig:
         """This config with some run keys changed (validated as :meth:`build`)."""
         return self._rebuild({**self.settings(), **settings})
 
+    def with_initial(self, *, q0: Any = None, q0_chained: Any = None) -> RunConfig:
+        """This config from other initial states (one or a batch), checked as :meth:`build` checks
+        them; the run keys are not validated again (they are this config's)."""
+        q0_arr, xc, batch = _initial_states(self.vehicle, self.model_params, q0, q0_chained)
+        return dataclasses.replace(self, q0=q0_arr, q0_chained=xc, batch=batch)
+
     def with_recording(self, record_states: float | None = None, with_reference: bool = False) -> RunConfig:
         return dataclasses.replace(self, recording=Recording(record_states, with_reference))
 
