@@ -20,6 +20,7 @@ import numpy as np
 import pandas as pd
 
 from nh_mujoco import errors
+from nh_mujoco.studies import stats
 from nh_mujoco.studies.execute import column_name
 from nh_mujoco.studies.store import ResultStore
 
@@ -123,6 +124,26 @@ class Rate:
     def rate(self) -> float:
         return self.succeeded / self.n if self.n else math.nan
 
+    @property
+    def ci(self) -> tuple[float, float]:
+        """The 95 % Wilson score interval of the rate."""
+        return stats.wilson(self.succeeded, self.n)
+
+    @property
+    def low_n(self) -> bool:
+        """Fewer than :data:`~nh_mujoco.studies.stats.LOW_N` runs (flagged in the report)."""
+        return 0 < self.n < stats.LOW_N
+
+    def text(self) -> str:
+        """``k/n [lo, hi]`` (the rate and its 95 % interval)."""
+        lo, hi = self.ci
+        return f"{self.succeeded}/{self.n} [{lo:.2f}, {hi:.2f}]" if self.n else "—"
+
+    def record(self) -> dict[str, Any]:
+        return {"level": self.level.label, "value": self.level.value, "succeeded": self.succeeded, "n": self.n,
+                "rate": self.rate if self.n else None, "ci95": list(self.ci) if self.n else None,
+                "low_n": self.low_n}
+
 
 @dataclasses.dataclass(frozen=True)
 class Transition:
@@ -135,6 +156,27 @@ class Transition:
     at: float            # the boundary value: the bin edge, or the midpoint (geometric for log axes)
     estimate: float      # interpolated threshold crossing
 
+    @property
+    def resolved(self) -> bool:
+        """The 95 % Wilson intervals of the two levels separate."""
+        return stats.separated((self.lower.succeeded, self.lower.n), (self.upper.succeeded, self.upper.n))
+
+    @property
+    def needed_n(self) -> int | None:
+        """Runs per level at which the intervals of the two observed rates would separate (None: resolved,
+        or equal rates)."""
+        if self.resolved:
+            return None
+        return stats.runs_to_separate(self.lower.rate, self.upper.rate)
+
+    def resolution(self) -> str:
+        if self.resolved:
+            return "resolved (the 95 % intervals separate)"
+        n = self.needed_n
+        need = (f"{n} runs per level would separate these two rates" if n is not None else
+                f"not even {stats.MAX_RUNS} runs per level would separate these two rates")
+        return f"**not resolved** (the 95 % intervals overlap; {need})"
+
     def text(self) -> str:
         lo, hi = self.lower, self.upper
         ok, bad = (hi, lo) if self.kind == "fails_below" else (lo, hi)
@@ -142,8 +184,8 @@ class Transition:
         where = (f"between {self.axis} = {_fmt(lo.level.value)} and {_fmt(hi.level.value)}"
                  if lo.level.lo is None else f"at the bin edge {self.axis} = {_fmt(self.at)}")
         return (f"fails {side} {where} (threshold crossing ≈ {_fmt(self.estimate)}): success "
-                f"{bad.succeeded}/{bad.n} at {self.axis} {bad.level.label}, {ok.succeeded}/{ok.n} at "
-                f"{ok.level.label}")
+                f"{bad.text()} at {self.axis} {bad.level.label}, {ok.text()} at {ok.level.label}: "
+                f"{self.resolution()}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -170,15 +212,34 @@ class Boundary:
         if not self.transitions:
             if all(r.rate >= self.threshold for r in rs):
                 worst = min(rs, key=lambda r: r.rate)
-                return (f"works over the whole swept range {lo} … {hi} (lowest success {worst.succeeded}/{worst.n} "
+                return (f"works over the whole swept range {lo} … {hi} (lowest success {worst.text()} "
                         f"at {worst.level.label})")
             best = max(rs, key=lambda r: r.rate)
-            return (f"fails over the whole swept range {lo} … {hi} (highest success {best.succeeded}/{best.n} "
+            return (f"fails over the whole swept range {lo} … {hi} (highest success {best.text()} "
                     f"at {best.level.label})")
         return f"{self.headline()}. Transitions: " + "; ".join(t.text() for t in self.transitions)
 
+    @property
+    def resolved(self) -> bool:
+        """Every transition resolved (and there is one): the boundary is stated."""
+        return bool(self.transitions) and all(t.resolved for t in self.transitions)
+
     def headline(self) -> str:
-        """The range where the law works, read from the top or the bottom of the axis."""
+        """The range where the law works, read from the top or the bottom of the axis, stated only when every
+        transition is resolved (else why not and the runs per level that would resolve it)."""
+        text = self._range()
+        if not text or self.resolved:
+            return text
+        bad = [t for t in self.transitions if not t.resolved]
+        needs = [t.needed_n for t in bad]
+        need = (f"{max(n for n in needs if n is not None)} runs per level would separate the observed rates"
+                if any(n is not None for n in needs) else "")
+        where = "; ".join(f"{t.lower.level.label} ({t.lower.text()}) vs {t.upper.level.label} ({t.upper.text()})"
+                          for t in bad)
+        return (f"**boundary not resolved**: the 95 % intervals of neighbouring levels overlap at {where}"
+                + (f"; {need}" if need else "") + f" (the rates alone read: {text.replace('**', '')})")
+
+    def _range(self) -> str:
         rs = [r for r in self.rates if r.n]
         works = [r.rate >= self.threshold for r in rs]
         if not self.ordered or len(rs) < 2 or all(works) or not any(works):
@@ -219,12 +280,13 @@ class Boundary:
 
     def record(self) -> dict[str, Any]:
         return {"case": self.case, "axis": self.axis, "condition": self.condition, "text": self.text(),
-                "headline": self.headline(),
-                "rates": [{"level": r.level.label, "value": r.level.value, "succeeded": r.succeeded, "n": r.n}
-                          for r in self.rates],
+                "headline": self.headline(), "resolved": self.resolved,
+                "rates": [r.record() for r in self.rates],
                 "transitions": [{"kind": t.kind, "lower": t.lower.level.value, "upper": t.upper.level.value,
-                                 "lower_rate": t.lower.rate, "upper_rate": t.upper.rate, "at": t.at,
-                                 "estimate": t.estimate} for t in self.transitions]}
+                                 "lower_rate": t.lower.rate, "upper_rate": t.upper.rate,
+                                 "lower_ci95": list(t.lower.ci), "upper_ci95": list(t.upper.ci), "at": t.at,
+                                 "estimate": t.estimate, "resolved": t.resolved, "runs_per_level_needed": t.needed_n}
+                                for t in self.transitions]}
 
 
 def rates_of(df: pd.DataFrame, lv: Levels, mask: pd.Series | None = None) -> tuple[Rate, ...]:
@@ -301,6 +363,41 @@ def axis_columns(study: Mapping[str, Any], df: pd.DataFrame) -> list[str]:
     return out
 
 
+@dataclasses.dataclass(frozen=True)
+class AxisFit:
+    """The logistic fit of one case's success against one numeric axis (pooled over the other axes)."""
+
+    case: str
+    axis: str
+    fit: stats.Fit
+
+    def text(self) -> str:
+        f = self.fit
+        if not f.ok:
+            return f"{f.reason}"
+        scale = {"log": f"ln {self.axis}", "log1p": f"ln({self.axis} + {_fmt(f.offset)})"}.get(f.scale, self.axis)
+        lo, hi = f.x50_ci
+        weak = "" if f.slope_p < 0.05 else f" — the slope is not significant (p = {f.slope_p:.2g}): no trend resolved"
+        return (f"50 % point {self.axis} ≈ {_fmt(f.x50)} (95 % CI {_fmt(lo)} … {_fmt(hi)}, delta method), "
+                f"slope {f.b1:+.3g} per unit of {scale} (p = {f.slope_p:.2g}), {f.successes}/{f.n} runs{weak}")
+
+    def record(self) -> dict[str, Any]:
+        return {"case": self.case, "axis": self.axis, "text": self.text(), **self.fit.record()}
+
+
+def fit_axis(df: pd.DataFrame, lv: Levels, mask: pd.Series) -> stats.Fit:
+    """Logistic fit of success against ``lv``'s axis over the rows of ``mask`` with a verdict (the row values;
+    x = ln v for a log axis, ln(v + smallest positive level) for levels 0 and log-spaced positive ones)."""
+    sel = mask & df["status"].isin(VERDICTS) & (lv.codes >= 0)
+    v = df.loc[sel, lv.axis].to_numpy(dtype=float)
+    y = df.loc[sel, "status"].isin(SUCCESS).to_numpy()
+    if lv.log and (v > 0).all():
+        return stats.logistic(v, y, scale="log")
+    if lv.symlog is not None and (v >= 0).all():
+        return stats.logistic(v, y, scale="log1p", offset=lv.symlog)
+    return stats.logistic(v, y)
+
+
 @dataclasses.dataclass
 class Analysis:
     study: dict[str, Any]
@@ -313,6 +410,15 @@ class Analysis:
     boundaries: list[Boundary]
     conditional: list[Boundary]
     heatmap_note: str = ""
+    fits: list[AxisFit] = dataclasses.field(default_factory=list)
+    merged: int = 0          # rows merged as identical runs (noise-free seed replicates)
+    n_rows: int = 0          # rows before merging
+
+    def fit(self, case: str, axis: str) -> stats.Fit:
+        for f in self.fits:
+            if f.case == case and f.axis == axis:
+                return f.fit
+        raise KeyError((case, axis))
 
     @property
     def cases(self) -> list[str]:
@@ -338,6 +444,8 @@ def analyse(df: pd.DataFrame, study: Mapping[str, Any], *, heatmap: Sequence[str
     for col in ("run_id", "case", "status"):
         if col not in df.columns:
             raise errors.BadParameterError(f"the results have no column {col!r}: not rows of a sweep")
+    n_rows = len(df)
+    df, merged = stats.dedupe(df.reset_index(drop=True), axis_columns(study, df))
     df = df.reset_index(drop=True)
     axes = axis_columns(study, df)
     levels = {a: levels_of(df, a, bins) for a in axes}
@@ -353,7 +461,9 @@ def analyse(df: pd.DataFrame, study: Mapping[str, Any], *, heatmap: Sequence[str
         cond = _conditional(df, cases, levels, chosen, threshold)
     if chosen and "case" in chosen:
         levels["case"] = levels_of(df, "case", bins)
-    return Analysis(dict(study), df, axes, chosen, threshold, bins, levels, bounds, cond, note)
+    fits = [AxisFit(case, a, fit_axis(df, levels[a], df["case"] == case))
+            for case in cases for a in axes if levels[a].numeric]
+    return Analysis(dict(study), df, axes, chosen, threshold, bins, levels, bounds, cond, note, fits, merged, n_rows)
 
 
 def heatmap_axes(chosen: tuple[str, ...], axes: list[str], n_cases: int) -> tuple[tuple[str, str] | None, str]:

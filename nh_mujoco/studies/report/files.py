@@ -15,7 +15,8 @@ import pyarrow.parquet as pq
 
 from nh_mujoco import errors
 from nh_mujoco.runs import files as run_files
-from nh_mujoco.studies.report.analysis import Analysis, analyse, load, missing_runs
+from nh_mujoco.studies import stats
+from nh_mujoco.studies.report.analysis import Analysis, analyse, load, missing_runs, rates_of
 from nh_mujoco.studies.report.rendering import (
     RESULTS_COPY_LIMIT,
     markdown,
@@ -77,7 +78,8 @@ def _plots(an: Analysis, tmp: Path) -> list[tuple[str, str]]:
     for axis in an.axes:
         name = f"vs_{safe_name(axis)}.png"
         plot_vs_axis(an, axis, tmp / name)
-        images.append((f"Final error and max deviation against `{axis}`", name))
+        images.append((f"Success rate (95 % intervals{', logistic fit' if an.levels[axis].numeric else ''}), "
+                       f"final-window max error, final error and max deviation against `{axis}`", name))
     plot_deviations(an, tmp / "deviations.png")
     images.append(("Distribution of the deviations", "deviations.png"))
     return images
@@ -116,7 +118,12 @@ def _summary(an: Analysis, commands: Sequence[str], missing: int, files: list[st
     return {"study": an.study.get("name"), "commands": list(commands[:2]), "threshold": an.threshold,
             "missing_runs": missing,
             "axes": an.axes, "heatmap": list(an.heatmap) if an.heatmap else None,
-            "n_runs": int(len(df)), "statuses": {k: int(v) for k, v in df["status"].value_counts().items()},
+            "n_runs": int(len(df)), "n_rows": an.n_rows, "merged_identical_rows": an.merged,
+            "statuses": {k: int(v) for k, v in df["status"].value_counts().items()},
+            "confidence": stats.CONFIDENCE, "interval": "wilson", "low_n": stats.LOW_N,
+            "levels": {a: [{"level": r.level.label, "value": r.level.value, "n": r.n, "low_n": r.low_n}
+                           for r in rates_of(df, an.levels[a])] for a in an.axes},
             "boundaries": [b.record() for b in an.boundaries],
             "conditional_boundaries": [b.record() for b in an.conditional],
+            "logistic_fits": [f.record() for f in an.fits],
             "files": files}

@@ -17,7 +17,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from nh_mujoco.studies.report.analysis import SUCCESS, VERDICTS, Analysis, Boundary, Levels, rates_of
+from nh_mujoco.studies import stats
+from nh_mujoco.studies.report.analysis import SUCCESS, VERDICTS, Analysis, Boundary, Levels, Rate, rates_of
 
 RESULTS_COPY_LIMIT = 1_000_000
 """The rows are copied into the report (``results.parquet``) when the part files total less [bytes]."""
@@ -54,16 +55,17 @@ def plot_heatmap(an: Analysis, path: Path) -> None:
                 if n:
                     k = int((sel & succ).sum())
                     mat[j, i] = k / n
-                    txt[j][i] = f"{k}/{n}"
+                    lo, hi = stats.wilson(k, n)
+                    txt[j][i] = f"{k}/{n}\n[{lo:.2f}, {hi:.2f}]"
         im = ax.imshow(mat, origin="lower", cmap="RdYlGn", vmin=0, vmax=1, aspect="auto")
         for j in range(mat.shape[0]):
             for i in range(mat.shape[1]):
                 if txt[j][i]:
-                    ax.text(i, j, txt[j][i], ha="center", va="center", fontsize=8)
+                    ax.text(i, j, txt[j][i], ha="center", va="center", fontsize=7)
         ax.set_xticks(range(len(la.levels)), [lv.label for lv in la.levels], rotation=45, ha="right", fontsize=8)
         ax.set_yticks(range(len(lb.levels)), [lv.label for lv in lb.levels], fontsize=8)
         ax.set(xlabel=a, ylabel=b, title="success rate" + (f": {case}" if case else ""))
-    fig.colorbar(im, ax=axs[0].tolist(), label="converged or practical (fraction of runs)")
+    fig.colorbar(im, ax=axs[0].tolist(), label="converged or practical (fraction of runs; cells: k/n [95 % Wilson])")
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -78,26 +80,74 @@ def _tolerances(df: pd.DataFrame) -> tuple[float, float]:
 
 
 def plot_vs_axis(an: Analysis, axis: str, path: Path) -> None:
-    """Final error and max position deviation against ``axis``, per case (median, IQR, range, runs)."""
+    """Against ``axis``, per case: the success rate with its 95 % Wilson intervals and the logistic fit
+    (numeric axes), and the final-window maximum error (what success is judged on), the final error and the
+    max position deviation (median, IQR, range, runs)."""
     df, lv = an.df, an.levels[axis]
-    metrics = [("final_error_norm", "final ‖q − q*‖"),
+    metrics = [("final_window_max_error", "final-window max ‖q − q*‖ (success is judged on it)"),
+               ("final_error_norm", "final ‖q − q*‖"),
                ("max_position_deviation", "max position deviation vs ideal [m]")]
-    fig, axs = plt.subplots(1, 2, figsize=(12, 4.5))
-    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.14, top=0.9, wspace=0.22)
-    for ax, (metric, label) in zip(axs, metrics, strict=False):
+    fig, axs = plt.subplots(2, 2, figsize=(12, 8.4))
+    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.08, top=0.93, wspace=0.22, hspace=0.3)
+    flat = axs.ravel()
+    _success_panel(flat[0], an, axis)
+    for ax, (metric, label) in zip(flat[1:], metrics, strict=False):
         if metric not in df.columns:
             ax.set_visible(False)
             continue
         for c, case in enumerate(an.cases):
             _vs_case(ax, an, lv, metric, c, case)
-        if metric == "final_error_norm":
+        if metric in ("final_error_norm", "final_window_max_error"):
             _tolerance_lines(ax, df)
         _vs_style(ax, lv, axis, label)
-    axs[0].legend(fontsize=7, loc="best")
-    fig.suptitle(f"{an.study.get('name', '')}: against {axis} (o success, x failure; band 25-75 %, line "
-                 f"median, bar min-max)", fontsize=10)
+    shown = [ax for ax in flat[1:] if ax.get_visible()]
+    if shown:
+        shown[0].legend(fontsize=7, loc="best")
+    fig.suptitle(f"{an.study.get('name', '')}: against {axis} (top left: success rate, bars 95 % Wilson "
+                 f"intervals, line logistic fit with its 95 % band; others: o success, x failure; band 25-75 %, "
+                 f"line median, bar min-max)", fontsize=9)
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def _success_panel(ax: Any, an: Analysis, axis: str) -> None:
+    """Success rate per level and case with its Wilson interval, and the logistic curve of each fit."""
+    df, lv = an.df, an.levels[axis]
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    n_cases = len(an.cases)
+    for c, case in enumerate(an.cases):
+        color = colors[c % len(colors)]
+        rs = [r for r in rates_of(df, lv, df["case"] == case) if r.n]
+        if not rs:
+            continue
+        shift = 0.0 if lv.numeric else (c - (n_cases - 1) / 2) * 0.08
+        xs = np.array([(float(r.level.value) if lv.numeric else float(r.level.index)) + shift for r in rs])
+        p = np.array([r.rate for r in rs])
+        ci = np.array([r.ci for r in rs])
+        ax.errorbar(xs, p, yerr=[p - ci[:, 0], ci[:, 1] - p], fmt="o", ms=4, color=color, capsize=3, lw=1,
+                    label=f"{case}")
+        if lv.numeric:
+            fit = an.fit(case, axis)
+            if fit.ok:
+                grid = _grid(lv, df.loc[df["case"] == case, axis])
+                mid, lo, hi = fit.predict(grid)
+                ax.plot(grid, mid, "-", color=color, lw=1.4, label=f"{case}: logistic, 50 % at {fit.x50:.3g}")
+                ax.fill_between(grid, lo, hi, color=color, alpha=0.15, lw=0)
+    ax.axhline(an.threshold, color="k", ls=":", lw=0.8)
+    _vs_style(ax, lv, axis, "success rate (converged or practical)")
+    ax.set_yscale("linear")
+    ax.set_ylim(-0.04, 1.04)
+    ax.legend(fontsize=6, loc="best")
+
+
+def _grid(lv: Levels, values: pd.Series) -> np.ndarray:
+    v = values.dropna().to_numpy(dtype=float)
+    lo, hi = float(v.min()), float(v.max())
+    if lv.log and lo > 0:
+        return np.geomspace(lo, hi, 200)
+    if lv.symlog is not None and lo >= 0:
+        return np.concatenate([np.linspace(lo, lv.symlog, 20), np.geomspace(lv.symlog, hi, 180)])
+    return np.linspace(lo, hi, 200)
 
 
 def _vs_case(ax: Any, an: Analysis, lv: Levels, metric: str, c: int, case: str) -> None:
@@ -196,7 +246,8 @@ def results_note(copied: bool, size: int) -> str:
 def markdown(an: Analysis, *, commands: Sequence[str], images: Sequence[tuple[str, str]],
              results_note: str = "") -> str:
     """The text of ``report.md``."""
-    lines = _md_head(an, commands) + _md_cases(an) + _md_boundaries(an) + _md_levels(an) + _md_errors(an)
+    lines = (_md_head(an, commands) + _md_cases(an) + _md_boundaries(an) + _md_fits(an) + _md_levels(an)
+             + _md_errors(an))
     lines += ["## Plots", ""]
     if an.heatmap_note:
         lines += [f"(No heatmap: {an.heatmap_note}.)", ""]
@@ -227,10 +278,18 @@ def _md_head(an: Analysis, commands: Sequence[str]) -> list[str]:
             groups.setdefault(ax.get("group"), []).append(ax["key"])
         if ax["kind"] == "seeds":
             notes.append(f"seeds {', '.join(str(v) for v in ax.get('values', []))} are replicates, pooled in "
-                         f"every level")
+                         f"every level (where the noise is zero they are the same run, counted once)")
     for keys in groups.values():
         if len(keys) > 1:
             notes.append(f"`{keys[0]}` stands for its zip group ({', '.join(f'`{k}`' for k in keys)} move together)")
+    if an.merged:
+        notes.append(f"{an.merged} of the {an.n_rows} rows are identical runs merged into others: they differ "
+                     f"only in the noise seed while the noise is zero (the same physics), so each such set is "
+                     f"counted once, not as replicates")
+    notes.append(f"every rate carries its 95 % Wilson score interval [lo, hi]; a boundary is stated only where "
+                 f"the intervals of the two neighbouring levels separate, else it is *not resolved* and the "
+                 f"runs per level that would separate the two observed rates are given; levels with fewer than "
+                 f"{stats.LOW_N} runs are marked †")
     return lines + [f"**{n} runs** ({n - n_err} with a verdict, {n_err} raised an error), "
                     f"{len(an.cases)} case(s), axes: {', '.join(f'`{a}`' for a in an.axes) or 'none'}. "
                     f"Success = `converged` or `practical`; a level *works* when at least "
@@ -278,21 +337,44 @@ def _md_boundaries(an: Analysis) -> list[str]:
     return lines
 
 
+def _md_fits(an: Analysis) -> list[str]:
+    """The logistic fit of each case against each numeric axis."""
+    if not an.fits:
+        return []
+    lines = ["## Logistic fit against each numeric axis", "",
+             "P(success) = 1 / (1 + exp(−(b0 + b1 x))) fitted to every run of the case (pooled over the other "
+             "axes; `statsmodels` Logit; x the axis value, or its logarithm where the levels are log-spaced); the "
+             "50 % point is −b0/b1 with a 95 % interval by the delta method. A smooth estimate, not a measured "
+             "value; no fit where every run succeeds, every run fails or the runs are separated by the axis.", ""]
+    for f in an.fits:
+        lo, hi = an.df[f.axis].min(), an.df[f.axis].max()
+        out = ""
+        if f.fit.ok and not (lo <= f.fit.x50_ci[0] and f.fit.x50_ci[1] <= hi):
+            out = f" (the interval reaches outside the swept range {lo:.4g} … {hi:.4g})"
+        lines.append(f"- **{f.case}**, `{f.axis}`: {f.text()}{out}")
+    return lines + [""]
+
+
+def _cell(r: Rate) -> str:
+    return (r.text() + (" †" if r.low_n else "")) if r.n else "—"
+
+
 def _md_levels(an: Analysis) -> list[str]:
-    """Per axis: a table of successes per level and case."""
+    """Per axis: a table of successes per level and case (with intervals), and the runs per level."""
     df = an.df
-    lines = ["## Success per level", ""]
+    lines = ["## Success per level", "",
+             f"Cells: successes/runs [95 % Wilson interval]; † fewer than {stats.LOW_N} runs. *runs*: the runs "
+             f"with a verdict at the level, all cases (pooled over the other axes).", ""]
     for axis in an.axes:
         lv = an.levels[axis]
         lines += [f"`{axis}`" + (" (quantile bins)" if lv.binned else ""), "",
-                  f"| {axis} | " + " | ".join(an.cases) + " |", "|---|" + "---|" * len(an.cases)]
+                  f"| {axis} | runs | " + " | ".join(an.cases) + " |", "|---|---|" + "---|" * len(an.cases)]
         rates = {c: rates_of(df, lv, df["case"] == c) for c in an.cases}
+        total = rates_of(df, lv)
         for i, level in enumerate(lv.levels):
-            cells = []
-            for c in an.cases:
-                r = rates[c][i]
-                cells.append(f"{r.succeeded}/{r.n}" if r.n else "—")
-            lines.append(f"| {level.label} | " + " | ".join(cells) + " |")
+            cells = [_cell(rates[c][i]) for c in an.cases]
+            lines.append(f"| {level.label} | {total[i].n}{' †' if total[i].low_n else ''} | " + " | ".join(cells)
+                         + " |")
         lines.append("")
     return lines
 
