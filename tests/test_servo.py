@@ -280,3 +280,42 @@ def test_errors_name_the_problem():
     assert isinstance(PLANTS["car"], ServoPlant)
     with pytest.raises(errors.UnknownNameError, match="actuator of car 'tiller'"):
         PLANTS["car"].index("tiller")
+
+
+@pytest.mark.parametrize("vehicle", ["unicycle", "car", "car_trailer", "firetruck"])
+def test_per_row_limits_limit_each_row_as_the_same_servo_alone(vehicle):
+    """One servo over a batch whose rows have their own numeric limits gives, bit for bit, what each
+    row's servo alone gives (applied command, ctrl, flags, counts), including rows that time out."""
+    from nh_mujoco.kinematics import get_model
+    model = get_model(vehicle)
+    rows = [ServoLimits(), ServoLimits(speed=0.7, acceleration=1.1, steer_rate=1.5, tiller_rate=2.0, yaw_rate=1.3),
+            ServoLimits(speed=1.3, command_timeout=0.05, wheel_integral_time=0.0, steer_range=0.6)]
+    rng = np.random.default_rng(7)
+    q0 = np.zeros((3, model.n))
+    batch = make_servo(PLANTS[vehicle], rows)
+    alone = [make_servo(PLANTS[vehicle], lim) for lim in rows]
+    batch.reset(q0, 0.01)
+    for i, s in enumerate(alone):
+        s.reset(q0[i:i + 1], 0.01)
+    for k in range(60):
+        u = rng.normal(0.0, 3.0, (3, model.m))
+        if k > 30:
+            u[2] = np.nan                                      # row 2's command goes missing: it times out
+        q = rng.normal(0.0, 0.2, (3, model.n))
+        wheels = rng.normal(0.0, 1.0, (3, len(PLANTS[vehicle].drive)))
+        ctrl = batch.command(0.01 * k, q, u, wheel_speeds=wheels)
+        for i, s in enumerate(alone):
+            alone_ctrl = s.command(0.01 * k, q[i:i + 1], u[i:i + 1], wheel_speeds=wheels[i:i + 1])
+            assert np.array_equal(ctrl[i:i + 1], alone_ctrl)
+            assert np.array_equal(batch.applied[i:i + 1], s.applied)
+            assert all(np.array_equal(batch.flags[f][i:i + 1], s.flags[f]) for f in s.flags)
+    assert all(np.array_equal(batch.counts[f][i:i + 1], s.counts[f]) for i, s in enumerate(alone) for f in s.counts)
+    assert batch.counts["speed"][1] > 0 and batch.counts["timeout"][2] > 0 and batch.counts["timeout"][0] == 0
+
+
+def test_per_row_limits_refuse_mixed_code_paths_and_wrong_batch_sizes():
+    with pytest.raises(errors.BadParameterError, match="'integrate_from' must be the same for every row"):
+        make_servo(PLANTS["car"], [ServoLimits(), ServoLimits(integrate_from="measured")])
+    s = make_servo(PLANTS["car"], [ServoLimits(), ServoLimits(speed=1.0)])
+    with pytest.raises(errors.BadShapeError, match="2 rows of servo limits for a batch of 3 runs"):
+        s.reset(np.zeros((3, 4)), 0.01)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -96,18 +97,66 @@ class ServoLimits:
                 f"servo setting 'lag_compensation' must be True or False, got {self.lag_compensation!r}")
 
 
+NUMERIC_LIMITS = tuple(f.name for f in dataclasses.fields(ServoLimits) if f.type in ("float", float))
+"""The ServoLimits fields that may differ from row to row of a batch (the others choose code paths)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class RowLimits:
+    """The servo limits of each row of a batch: one :class:`ServoLimits` per row (or one for all).
+
+    ``value(name)`` is the limit as a float where every row has the same value (the arithmetic of a
+    single run) or as an ``(N,)`` array; so a row of a batch is limited exactly as the same run alone."""
+
+    rows: tuple[ServoLimits, ...]
+    values: dict[str, float | Array]
+
+    @property
+    def first(self) -> ServoLimits:
+        return self.rows[0]
+
+    def value(self, name: str) -> float | Array:
+        return self.values[name]
+
+    def check_rows(self, n: int) -> None:
+        if len(self.rows) > 1 and len(self.rows) != n:
+            raise errors.BadShapeError(f"{len(self.rows)} rows of servo limits for a batch of {n} runs")
+
+
+def row_limits(limits: ServoLimits | Sequence[ServoLimits] | None) -> RowLimits:
+    """:class:`RowLimits` of one ``ServoLimits`` (or None: the defaults) or of one per row, each
+    validated; rows may differ only in the numeric limits."""
+    rows = (ServoLimits() if limits is None else limits,) if not isinstance(limits, Sequence) else tuple(limits)
+    if not rows:
+        raise errors.BadShapeError("no servo limits given (an empty sequence)")
+    for lim in rows:
+        if not isinstance(lim, ServoLimits):
+            raise errors.BadParameterError(f"servo limits must be ServoLimits, got {lim!r}")
+        lim.validate()
+    for f in dataclasses.fields(ServoLimits):
+        if f.name not in NUMERIC_LIMITS and len({getattr(r, f.name) for r in rows}) > 1:
+            raise errors.BadParameterError(f"servo setting {f.name!r} must be the same for every row of a batch "
+                                           f"(it chooses the servo's code path); got "
+                                           f"{sorted({str(getattr(r, f.name)) for r in rows})}")
+    values: dict[str, float | Array] = {}
+    for name in NUMERIC_LIMITS:
+        col = [float(getattr(r, name)) for r in rows]
+        values[name] = col[0] if len(set(col)) == 1 else np.asarray(col, dtype=float)
+    return RowLimits(rows, values)
+
+
 # Relative slack below which a limit is not counted as active (a command exactly at its limit is not
 # saturated; rounding of dt * rate must not count either).
 _SLACK = 1e-12
 
 
-def clip(x: Array, bound: float) -> tuple[Array, BoolArray]:
+def clip(x: Array, bound: float | Array) -> tuple[Array, BoolArray]:
     """``x`` clipped to ``[-bound, bound]`` and the mask of rows the clip changed."""
     out = np.clip(x, -bound, bound)
     return out, np.abs(x) > bound * (1.0 + _SLACK)
 
 
-def rate_limit(prev: Array, target: Array, step: float) -> tuple[Array, BoolArray]:
+def rate_limit(prev: Array, target: Array, step: float | Array) -> tuple[Array, BoolArray]:
     """Move from ``prev`` towards ``target`` by at most ``step``; the mask of rows where it held back."""
     out = np.clip(target, prev - step, prev + step)
     return out, np.abs(target - prev) > step * (1.0 + _SLACK)

@@ -31,6 +31,7 @@ tan(phi))`` and the electronic differential ``omega_l,r = v (1 -+ kappa track/2)
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import ClassVar
 
 import numpy as np
@@ -40,7 +41,7 @@ from nh_mujoco import errors
 from nh_mujoco.kinematics import get_model
 from nh_mujoco.kinematics.base import Array, BoolArray, IntArray
 from nh_mujoco.servo.geometry import ServoPlant, ackermann_angles, diff_drive_wheel_speeds
-from nh_mujoco.servo.limits import ServoLimits, clip, clip_range, rate_limit
+from nh_mujoco.servo.limits import ServoLimits, clip, clip_range, rate_limit, row_limits
 
 Ramps = dict[str, tuple[Array, Array]]
 """{position-servo actuator: (start, end) of its ramp over the period}."""
@@ -72,13 +73,13 @@ class Servo:
     limit_names: ClassVar[tuple[str, ...]] = ()
     _common: ClassVar[tuple[str, ...]] = ("wheel_speed", "ctrlrange", "timeout")
 
-    def __init__(self, plant: ServoPlant, limits: ServoLimits | None = None):
+    def __init__(self, plant: ServoPlant, limits: ServoLimits | Sequence[ServoLimits] | None = None):
         if plant.vehicle not in self.vehicles:
             raise errors.UnknownNameError(
                 f"{type(self).__name__} drives {', '.join(self.vehicles)}, not {plant.vehicle!r}")
         self.plant = plant
-        self.limits = ServoLimits() if limits is None else limits
-        self.limits.validate()
+        self.row_limits = row_limits(limits)
+        self.limits = self.row_limits.first
         self.model = get_model(plant.vehicle)
         self._low = np.asarray(plant.ctrl_low, dtype=float)
         self._high = np.asarray(plant.ctrl_high, dtype=float)
@@ -130,6 +131,7 @@ class Servo:
         if not dt > 0:
             raise errors.BadParameterError(f"servo dt must be > 0, got {dt!r}")
         n = len(q0)
+        self.row_limits.check_rows(n)
         self.dt = float(dt)
         self._last_u = np.zeros((n, self.model.m))
         self._t_valid = np.full(n, float(t0))
@@ -172,20 +174,25 @@ class Servo:
         valid = np.all(np.isfinite(u), axis=1)
         self._last_u = np.where(valid[:, None], u, self._last_u)
         self._t_valid = np.where(valid, float(t), self._t_valid)
-        timed_out = (float(t) - self._t_valid) > self.limits.command_timeout * (1.0 + 1e-9)
+        timed_out = (float(t) - self._t_valid) > self.row_limits.value("command_timeout") * (1.0 + 1e-9)
         u_eff = np.where(timed_out[:, None], 0.0, self._last_u)
         flags: dict[str, BoolArray] = {"timeout": timed_out}
         applied, wheels, ramps = self._limit(q, u_eff, flags)
         # driven wheels: speed (+ acceleration lead), then the position servos: midpoint (+ rate feed-forward)
         dt = self.dt
-        ti = self.limits.wheel_integral_time
-        if wheel_speeds is not None and ti > 0:
+        ti = self.row_limits.value("wheel_integral_time")
+        if wheel_speeds is not None and np.any(ti > 0):
             # the speed error of the period just ended, against the speed commanded over it
             err = self._wheel_prev - _as_2d_float(wheel_speeds)
             bound = self.plant.wheel_integral_limit
-            # a missing (non-finite) reading leaves the integral as it is
-            self._integral = np.where(np.isfinite(err), np.clip(self._integral + (dt / ti) * err, -bound, bound),
-                                      self._integral)
+            # a missing (non-finite) reading leaves the integral as it is; so does a row with the loop off
+            keep = np.isfinite(err)
+            if isinstance(ti, float):
+                gain: float | Array = dt / ti
+            else:
+                gain = np.divide(dt, ti, out=np.zeros_like(ti), where=ti > 0)[:, None]
+                keep &= np.asarray(ti > 0)[:, None]
+            self._integral = np.where(keep, np.clip(self._integral + gain * err, -bound, bound), self._integral)
         ctrl = np.zeros((len(u), self.plant.nu))
         for c, col in enumerate(self._drive):
             ctrl[:, col] = (wheels[:, c] + self._lag[col] * (wheels[:, c] - self._wheel_prev[:, c]) / dt
@@ -204,7 +211,7 @@ class Servo:
 
     # -- shared pieces for the subclasses ----------------------------------------------------------
     def _speed(self, u_v: Array, prev: Array, flags: dict[str, BoolArray], limit: str, accel: str,
-               bound: float, rate: float) -> Array:
+               bound: float | Array, rate: float | Array) -> Array:
         assert self.dt is not None, "command() checks that reset() set dt"
         target, flags[limit] = clip(u_v, bound)
         out, flags[accel] = rate_limit(prev, target, rate * self.dt)
@@ -245,10 +252,12 @@ class DiffDriveServo(Servo):
         self._w = np.zeros(len(q0))
 
     def _limit(self, q: Array, u: Array, flags: dict[str, BoolArray]) -> tuple[Array, Array, Ramps]:
-        lim, p = self.limits, self.plant
+        lim, p = self.row_limits, self.plant
         iv, iw = self.model.input_index("v"), self.model.input_index("omega")
-        v = self._speed(u[:, iv], self._v, flags, "speed", "acceleration", lim.speed, lim.acceleration)
-        w = self._speed(u[:, iw], self._w, flags, "yaw_rate", "yaw_acceleration", lim.yaw_rate, lim.yaw_acceleration)
+        v = self._speed(u[:, iv], self._v, flags, "speed", "acceleration", lim.value("speed"),
+                        lim.value("acceleration"))
+        w = self._speed(u[:, iw], self._w, flags, "yaw_rate", "yaw_acceleration", lim.value("yaw_rate"),
+                        lim.value("yaw_acceleration"))
         scale = self._wheel_scale(*diff_drive_wheel_speeds(v, w, p.track, p.wheel_radius), flags)
         v, w = v * scale, w * scale
         self._v, self._w = v, w
@@ -292,21 +301,22 @@ class AckermannServo(Servo):
         ``<state>_rate``) over the period; writes the applied rate into ``applied``. ``cached``: ``current``
         is the ``end`` of a previous call (in range), so it needs no clipping."""
         assert self.dt is not None, "command() checks that reset() set dt"
-        lim = self.limits
+        lim = self.row_limits
         col = self.model.input_index(f"{state}_rate")
-        rate, flags[limit_rate] = clip(u[:, col], getattr(lim, limit_rate))
-        start = current if lim.integrate_from == "commanded" else self.model.get(q, state)
+        rate, flags[limit_rate] = clip(u[:, col], lim.value(limit_rate))
+        start = current if self.limits.integrate_from == "commanded" else self.model.get(q, state)
         if not (cached and start is current):
             # ``current`` is last period's ``end``, already clipped to the range: clipping it again is the identity
-            start = np.clip(start, -getattr(lim, limit_range), getattr(lim, limit_range))
-        end, flags[limit_range] = clip(start + self.dt * rate, getattr(lim, limit_range))
+            start = np.clip(start, -lim.value(limit_range), lim.value(limit_range))
+        end, flags[limit_range] = clip(start + self.dt * rate, lim.value(limit_range))
         applied[:, col] = (end - start) / self.dt
         return start, end
 
     def _limit(self, q: Array, u: Array, flags: dict[str, BoolArray]) -> tuple[Array, Array, Ramps]:
-        lim, p, m = self.limits, self.plant, self.model
+        lim, p, m = self.row_limits, self.plant, self.model
         iv = m.input_index("v")
-        v = self._speed(u[:, iv], self._v, flags, "speed", "acceleration", lim.speed, lim.acceleration)
+        v = self._speed(u[:, iv], self._v, flags, "speed", "acceleration", lim.value("speed"),
+                        lim.value("acceleration"))
         applied = np.zeros_like(u)
         ramps: Ramps = {}
         cache = self._ack_cache
@@ -366,8 +376,9 @@ SERVOS: dict[str, type[Servo]] = {v: cls for cls in (DiffDriveServo, AckermannSe
                                   for v in cls.vehicles}
 
 
-def make_servo(plant: ServoPlant, limits: ServoLimits | None = None) -> Servo:
-    """The servo of ``plant.vehicle`` with ``limits`` (default :class:`ServoLimits`)."""
+def make_servo(plant: ServoPlant, limits: ServoLimits | Sequence[ServoLimits] | None = None) -> Servo:
+    """The servo of ``plant.vehicle`` with ``limits`` (default :class:`ServoLimits`; a sequence: one per
+    row of the batch, differing only in the numeric limits)."""
     try:
         cls = SERVOS[plant.vehicle]
     except KeyError:
