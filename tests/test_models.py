@@ -407,6 +407,29 @@ def test_actuator_and_joint_parameters_applied():
     assert default.actuator("wheel_rl").gainprm[0] == 40.0  # nothing leaks between loads
 
 
+@pytest.mark.parametrize("vehicle", VEHICLES)
+def test_payload_sets_the_chassis_inertial_and_keeps_the_sizes(vehicle):
+    """chassis_mass / chassis_com / chassis_inertia give the chassis body an explicit inertial; what is
+    not given keeps the geom-derived value (the inertia scaled with the mass); sizes do not change."""
+    base = load_model(vehicle)
+    b0 = base.body("chassis")
+    heavy = load_model(vehicle, chassis_mass=2 * float(b0.mass[0])).body("chassis")
+    assert heavy.mass[0] == 2 * b0.mass[0]
+    np.testing.assert_array_equal(heavy.ipos, b0.ipos)
+    np.testing.assert_allclose(heavy.inertia, 2 * b0.inertia, rtol=1e-12)
+    np.testing.assert_allclose(heavy.iquat, b0.iquat, atol=1e-12)
+    model = load_model(vehicle, chassis_com=[0.2, 0.01, 0.03], chassis_inertia=(1.0, 2.0, 2.5))
+    body = model.body("chassis")
+    assert body.mass[0] == b0.mass[0]
+    np.testing.assert_array_equal(body.ipos, [0.2, 0.01, 0.03])
+    np.testing.assert_array_equal(body.inertia, [1.0, 2.0, 2.5])
+    np.testing.assert_array_equal(body.iquat, [1.0, 0.0, 0.0, 0.0])
+    for size in ("nq", "nv", "nu", "nbody", "ngeom", "nM", "nD", "nsensordata"):
+        assert getattr(model, size) == getattr(base, size), size
+    assert mujoco.mj_getTotalmass(load_model(vehicle, chassis_mass=float(b0.mass[0]) + 5.0)) == pytest.approx(
+        mujoco.mj_getTotalmass(base) + 5.0)
+
+
 def test_none_keeps_file_value():
     assert load_model("car", friction=None, l=None).geom("floor").friction[0] == 1.0
 
@@ -420,8 +443,14 @@ def test_none_keeps_file_value():
     ("car", {"steer_kp": 0}, errors.BadParameterError, r"'steer_kp' of MuJoCo model car must be > 0, got 0"),
     ("car", {"solref": (0.001, 1.0)}, errors.BadParameterError, r"timeconst >= 2 \* timestep = 0\.004"),
     ("car", {"solref": (0.01,)}, errors.BadParameterError, r"two numbers \(timeconst, dampratio\)"),
+    ("car", {"chassis_mass": 0}, errors.BadParameterError, r"'chassis_mass' of MuJoCo model car must be > 0"),
+    ("car", {"chassis_com": [0.1, 0.0]}, errors.BadParameterError, r"'chassis_com' .* three numbers \(x, y, z\)"),
+    ("car", {"chassis_com": [0.1, float("nan"), 0.0]}, errors.NonFiniteError, r"'chassis_com' .* must be finite"),
+    ("car", {"chassis_inertia": [1.0, 1.0, 2.5]}, errors.BadParameterError, r"each <= the sum of the other two"),
+    ("car", {"chassis_inertia": [1.0, -1.0, 1.0]}, errors.BadParameterError, r"'chassis_inertia' .* all > 0"),
     ("car", {"d": 1.0}, errors.UnknownNameError, r"unknown parameter of MuJoCo model car 'd'; allowed: .*\bl\b"),
-    ("unicycle", {"l": 1.0}, errors.UnknownNameError, r"'l'; allowed: friction, solref"),
+    ("unicycle", {"l": 1.0}, errors.UnknownNameError, 
+     r"'l'; allowed: chassis_com, chassis_inertia, chassis_mass, friction, solref"),
     ("car", {"tiller_kp": 1.0}, errors.UnknownNameError, r"'tiller_kp'"),
     ("car", {"wheel_friction": 1.0}, errors.UnknownNameError, r"floor has priority 1.*set 'friction'"),
     ("bus", {}, errors.UnknownNameError, r"unknown MuJoCo vehicle 'bus'; allowed: car, car_trailer"),

@@ -9,6 +9,8 @@ from __future__ import annotations
 from nh_mujoco.physics.models import (
     LAYOUTS,
     MODELS_DIR,
+    PARAMETER_SIZES,
+    PAYLOAD,
     PHYSICS_PARAMETERS,
     VEHICLES,
     Layout,
@@ -23,6 +25,7 @@ from nh_mujoco.physics.models import (
 )
 from nh_mujoco.physics.record import RecordedStates, StateRecorder
 
-__all__ = ["LAYOUTS", "MODELS_DIR", "PHYSICS_PARAMETERS", "VEHICLES", "Layout", "MjcfError", "geometry", "layout",
+__all__ = ["LAYOUTS", "MODELS_DIR", "PARAMETER_SIZES", "PAYLOAD", "PHYSICS_PARAMETERS", "VEHICLES", "Layout",
+           "MjcfError", "geometry", "layout",
            "load_model", "load_spec", "parameter_names", "scene_path", "vehicle_of",
            "RecordedStates", "StateRecorder"]

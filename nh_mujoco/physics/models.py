@@ -140,15 +140,18 @@ VEHICLES = tuple(LAYOUTS)
 @dataclasses.dataclass(frozen=True)
 class _Knob:
     group: str  # which vehicles have it: "all", or those with "drive" / "steer" / "tiller" actuators
-    zero_ok: bool  # allowed range: >= 0 if True, else > 0
+    zero_ok: bool  # allowed range of a number: >= 0 if True, else > 0
     text: str
+    size: int = 1  # 1: a number; 2, 3: that many numbers (checked by their own rule)
+    rule: str = ""  # the allowed range in words where it is not ">= 0" / "> 0"
 
 
 # Run-settable physical parameters (None = leave the file's value); the geometric ones come from the
-# kinematic model. solref is a pair, checked on its own.
+# kinematic model. solref and the payload triples are checked on their own.
 _KNOBS: dict[str, _Knob] = {
     "friction": _Knob("all", True, "ground sliding friction mu of the floor (governs every floor contact)"),
-    "solref": _Knob("all", False, "contact (timeconst, dampratio) of the floor and every vehicle collision geom"),
+    "solref": _Knob("all", False, "contact (timeconst, dampratio) of the floor and every vehicle collision geom",
+                    2, "both > 0"),
     "wheel_armature": _Knob("drive", True, "armature of the driven wheel joints [kg m^2]"),
     "wheel_kv": _Knob("drive", False, "velocity gain kv of the wheel servos [N m s/rad]"),
     "wheel_force": _Knob("drive", False, "torque limit of the wheel servos [N m]"),
@@ -156,9 +159,22 @@ _KNOBS: dict[str, _Knob] = {
     "steer_force": _Knob("steer", False, "torque limit of the steering servos [N m]"),
     "tiller_kp": _Knob("tiller", False, "position gain kp of the tiller servo [N m/rad]"),
     "tiller_force": _Knob("tiller", False, "torque limit of the tiller servo [N m]"),
+    "chassis_mass": _Knob("all", False, "mass of the chassis body with its payload [kg] (without chassis_inertia "
+                                        "its inertia scales with the mass)"),
+    "chassis_com": _Knob("all", False, "centre of mass (x, y, z) of the chassis body in the chassis frame, from "
+                                       "site ref (x forward, y left, z up) [m]", 3, "finite"),
+    "chassis_inertia": _Knob("all", False, "principal moments of inertia (Ixx, Iyy, Izz) of the chassis body about "
+                                           "its centre of mass, along the chassis axes [kg m^2]", 3,
+                             "all > 0, each <= the sum of the other two"),
 }
-PHYSICS_PARAMETERS = {name: f"{knob.text}, {'>=' if knob.zero_ok else '>'} 0" for name, knob in _KNOBS.items()}
+PAYLOAD = ("chassis_mass", "chassis_com", "chassis_inertia")
+"""The payload parameters: the chassis body's inertial (mass, centre of mass, inertia); values only,
+the model's sizes stay (one ``mujoco.batch.Batch`` runs models of different payloads)."""
+PHYSICS_PARAMETERS = {name: f"{knob.text}, {knob.rule or ('>=' if knob.zero_ok else '>') + ' 0'}"
+                      for name, knob in _KNOBS.items()}
 """Name -> description of every run-settable physical parameter (for listings)."""
+PARAMETER_SIZES = {name: knob.size for name, knob in _KNOBS.items()}
+"""Name -> how many numbers the parameter takes (1, or 2 for solref, 3 for chassis_com / chassis_inertia)."""
 _NOT_OFFERED = {
     "wheel_friction": "the floor has priority 1, so its friction governs every wheel-floor contact: set 'friction'",
 }
@@ -195,7 +211,9 @@ def load_spec(vehicle: str, *, models_dir: str | Path | None = None, **params: A
       **params: any of :func:`parameter_names` (``None`` keeps the file's value):
         ``friction`` (floor mu), ``solref`` ((timeconst, dampratio), timeconst >= 2 timesteps),
         ``wheel_armature``, ``wheel_kv``, ``wheel_force``, ``steer_kp``, ``steer_force``,
-        ``tiller_kp``, ``tiller_force``, and the kinematic model's lengths (``l``; ``l``, ``d``;
+        ``tiller_kp``, ``tiller_force``, the payload ``chassis_mass`` [kg], ``chassis_com`` ((x, y, z)
+        of the chassis centre of mass in the chassis frame [m]) and ``chassis_inertia`` ((Ixx, Iyy,
+        Izz) about it along the chassis axes [kg m^2]), and the kinematic model's lengths (``l``; ``l``, ``d``;
         ``l0``, ``l1``), which move the front axle / trailer axle so that the MJCF matches
         ``get_model(vehicle).params(**lengths)``.
 
@@ -237,7 +255,7 @@ def _validate(vehicle: str, params: Mapping[str, Any]) -> dict[str, Any]:
             raise err
     out: dict[str, Any] = {}
     for key, val in params.items():
-        if key in _KNOBS and key != "solref":
+        if key in _KNOBS and _KNOBS[key].size == 1:
             num = coerce_like(0.0, val, name=key, owner=owner)
             if not (num >= 0 if _KNOBS[key].zero_ok else num > 0):
                 raise errors.BadParameterError(
@@ -250,6 +268,22 @@ def _validate(vehicle: str, params: Mapping[str, Any]) -> dict[str, Any]:
                 f"parameter 'solref' of {owner} must be two numbers (timeconst, dampratio), both > 0, "
                 f"got {params['solref']!r}")
         out["solref"] = ref
+    if "chassis_com" in params:
+        com = coerce_like((0.0, 0.0, 0.0), params["chassis_com"], name="chassis_com", owner=owner)
+        if len(com) != 3:
+            raise errors.BadParameterError(
+                f"parameter 'chassis_com' of {owner} must be three numbers (x, y, z) [m], "
+                f"got {params['chassis_com']!r}")
+        out["chassis_com"] = com
+    if "chassis_inertia" in params:
+        inertia = coerce_like((0.0, 0.0, 0.0), params["chassis_inertia"], name="chassis_inertia", owner=owner)
+        a = np.asarray(inertia, dtype=float)
+        if len(a) != 3 or not (np.all(a > 0) and np.all(a <= a.sum() - a)):
+            raise errors.BadParameterError(
+                f"parameter 'chassis_inertia' of {owner} must be three principal moments (Ixx, Iyy, Izz) "
+                f"[kg m^2], all > 0 and each <= the sum of the other two (a physical body), "
+                f"got {params['chassis_inertia']!r}")
+        out["chassis_inertia"] = inertia
     lengths = {k: v for k, v in params.items() if k in layout(vehicle).stretch}
     if lengths:
         kin = get_model(vehicle).params(**lengths)  # names, finiteness and > 0, in the kinematic model's words
@@ -290,6 +324,28 @@ def _apply(spec: mujoco.MjSpec, vehicle: str, settings: Mapping[str, Any], path:
             body = spec.body(stretch.body)
             length = float(np.linalg.norm(spec.site(stretch.end).pos - spec.site(stretch.start).pos))
             _stretch_x(body, settings[key] / length)
+    if any(key in settings for key in PAYLOAD):
+        _set_payload(spec, settings)
+
+
+def _set_payload(spec: mujoco.MjSpec, settings: Mapping[str, Any]) -> None:
+    """The chassis body's inertial from the payload parameters, as an explicit inertial; what is not
+    given keeps the value the compiler derives from the (stretched) geoms: mass and centre of mass as
+    they are, the inertia scaled with the mass in its principal frame."""
+    compiled = spec.compile().body("chassis")   # the geom-derived inertial (the lengths applied)
+    mass0 = float(compiled.mass[0])
+    mass = float(settings.get("chassis_mass", mass0))
+    body = spec.body("chassis")
+    body.explicitinertial = True
+    body.mass = mass
+    body.ipos = list(settings.get("chassis_com", compiled.ipos))
+    if "chassis_inertia" in settings:
+        body.iquat = [1.0, 0.0, 0.0, 0.0]
+        body.inertia = list(settings["chassis_inertia"])
+    else:
+        body.iquat = list(compiled.iquat)
+        body.inertia = list(np.asarray(compiled.inertia, dtype=float) * (mass / mass0))
+    body.fullinertia = [np.nan] + [0.0] * 5
 
 
 def _set_gain(act: mujoco.MjsActuator, kind: str, gain: float) -> None:

@@ -152,7 +152,7 @@ def _dataclass_keys(cls: type, part: str, *, names: tuple[str, ...] | None = Non
 
 
 def _physics_keys(vehicle: str) -> dict[str, RunKey]:
-    from nh_mujoco.physics import PHYSICS_PARAMETERS, parameter_names
+    from nh_mujoco.physics import PARAMETER_SIZES, PHYSICS_PARAMETERS, parameter_names
     from nh_mujoco.physics.runner import PhysicsOptions
     from nh_mujoco.servo import ServoLimits
     model = get_model(vehicle)
@@ -169,7 +169,8 @@ def _physics_keys(vehicle: str) -> dict[str, RunKey]:
             continue
         doc = PHYSICS_PARAMETERS[name]
         unit = _UNIT.search(doc)
-        out[name] = RunKey(name, "mjcf", "pair of floats" if name == "solref" else "float", None,
+        kind = {1: "float", 2: "pair of floats"}.get(PARAMETER_SIZES[name], f"{PARAMETER_SIZES[name]} floats")
+        out[name] = RunKey(name, "mjcf", kind, None,
                            unit.group(1) if unit else "", f"{doc} (default: the model file's value)", name)
     for name, key in _dataclass_keys(model.params_cls, "model").items():
         out[TRUE_PREFIX + name] = RunKey(TRUE_PREFIX + name, "true_model", "float", key.default, key.unit or "m",
