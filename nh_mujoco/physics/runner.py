@@ -78,9 +78,9 @@ class PhysicsOptions:
         (>= 0; before t = latency * dt they see the initial state).
       noise_std: {state name: standard deviation} of zero-mean Gaussian noise added to the measured
         state the controller and servo see (the recorded trajectory is the truth).
-      seed: seed of the noise; run i of a batch draws from ``numpy.random.default_rng([seed, i])``:
-        the same inputs and seed give the same batch, but run i of a batch (i > 0) is not the single
-        run of its q0 with the same seed (that one draws from ``[seed, 0]``).
+      seed: seed of the noise: a run draws its noise from ``numpy.random.default_rng([seed, 0])``,
+        alone or as any row of a batch, so a row of a batch is the same run alone, however the runs
+        were batched; the runs of one batch with the same seed see the same noise sequence.
       settle_time: time [s] the initial state settles on the ground with the wheels held before t = 0.
       engine: ``auto`` (one MjData for N = 1, ``mujoco.batch.Batch`` for N > 1), ``batch`` or ``loop``
         (one MjData per run, stepped by ``mj_step(m, d, nstep=k)``).
@@ -398,13 +398,12 @@ class PhysicsLoop:
         q, unsettled = settle(engine, self.reader, servo, q0, int(round(phy.settle_time / phy.timestep)))
         self.q = q   # the true measured state after the last period stepped (N, n)
 
+        # (K, N, n): period k's noise of every run, each from default_rng([seed, 0]) (as alone)
         std = np.array([float(phy.noise_std.get(name, 0.0)) for name in kin.state_names])
-        self.noise: np.ndarray   # (K, N, n): period k's noise of every run
+        self.noise = np.zeros((K, N, n))
         if np.any(std > 0):
-            draws = [np.random.default_rng([phy.seed, i]).standard_normal((K, n)) for i in range(N)]
-            self.noise = np.stack(draws, axis=1) * std
-        else:
-            self.noise = np.zeros((K, N, n))
+            draw = np.random.default_rng([phy.seed, 0]).standard_normal((K, n)) * std
+            self.noise[:] = draw[:, None]
         self.history: list[np.ndarray] = [q] * (phy.latency + 1)   # measured states, newest last
 
         self.t = np.arange(K + 1) * opt.dt
