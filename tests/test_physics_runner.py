@@ -328,6 +328,119 @@ def test_batch_equals_single_runs_bit_for_bit():
     assert np.array_equal(b.q, loop.q) and all(np.array_equal(b.extra[k], loop.extra[k]) for k in b.extra)
 
 
+# --- batches of runs on different model values and noise (simulate_physics(rows=...)) -----------------
+
+CAR_Q0 = np.array([[0.3, -0.2, 0.4, 0.1], [-0.5, 0.4, -0.3, -0.2], [0.8, 0.6, 1.2, 0.3]])
+CAR_OPT = SimOptions(t_final=1.5, dt=0.01)
+ROW_AXES = {   # per batchable axis kind: the options of three rows
+    "friction": [dict(friction=0.3), dict(), dict(friction=0.8)],
+    "mjcf": [dict(model_overrides={"wheel_kv": 25.0}), dict(model_overrides={"solref": [0.01, 1.0]}),
+             dict(model_overrides={"wheel_force": 6.0, "steer_kp": 60.0})],
+    "payload": [dict(model_overrides={"chassis_mass": 45.0}), dict(),
+                dict(model_overrides={"chassis_com": [0.3, 0.05, 0.08], "chassis_inertia": [0.4, 6.0, 6.2]})],
+    "noise": [dict(noise_std={"theta": 0.01}, seed=4), dict(noise_std={"x": 0.02, "phi": 0.01}, seed=4),
+              dict(noise_std={"theta": 0.03})],
+    "mixed": [dict(friction=0.4, model_overrides={"chassis_mass": 40.0, "wheel_kv": 30.0},
+                   noise_std={"theta": 0.01}, seed=1),
+              dict(model_overrides={"solref": [0.01, 1.0], "chassis_com": [0.6, 0.0, 0.0]}, seed=2),
+              dict(friction=0.9, noise_std={"x": 0.01, "y": 0.01}, seed=3)],
+}
+
+
+def same_value(a, b) -> bool:
+    """Equal, NaN equal to NaN, through dicts and lists."""
+    if isinstance(a, dict):
+        return isinstance(b, dict) and a.keys() == b.keys() and all(same_value(a[k], b[k]) for k in a)
+    if isinstance(a, (list, tuple)):
+        return len(a) == len(b) and all(same_value(x, y) for x, y in zip(a, b, strict=True))
+    if isinstance(a, float) and math.isnan(a):
+        return isinstance(b, float) and math.isnan(b)
+    return type(a) is type(b) and a == b
+
+
+def assert_same_run(a, b) -> None:
+    """Two RunResults bit for bit: t, q, u, every extra array, status, reason, metrics."""
+    assert np.array_equal(a.t, b.t) and np.array_equal(a.q, b.q) and np.array_equal(a.u, b.u)
+    assert a.extra.keys() == b.extra.keys()
+    for k in a.extra:
+        assert np.array_equal(a.extra[k], b.extra[k]), k
+    assert (a.status, a.stop_reason, a.t_stop) == (b.status, b.stop_reason, b.t_stop)
+    assert same_value(a.metrics, b.metrics)
+
+
+def car_law() -> Controller:
+    return make_controller("homogeneous_tv", "car")
+
+
+@pytest.mark.parametrize("axis", list(ROW_AXES))
+def test_a_row_of_a_batch_is_the_same_run_alone(axis):
+    """Rows on their own friction / MJCF parameters / payload / noise (and all at once), batched on
+    mujoco.batch (set_models) or the mj_step loop: row i is bit for bit the run of rows[i] alone."""
+    rows = [PhysicsOptions(**kw) for kw in ROW_AXES[axis]]
+    batch = simulate_physics(car_law(), CAR_Q0, options=CAR_OPT, rows=rows)
+    loop = simulate_physics(car_law(), CAR_Q0, options=CAR_OPT, physics=PhysicsOptions(engine="loop"), rows=rows)
+    for i, row in enumerate(rows):
+        alone = simulate_physics(car_law(), CAR_Q0[i], options=CAR_OPT, physics=row)
+        assert_same_run(batch.run(i), alone.run(0))
+        assert_same_run(loop.run(i), alone.run(0))
+    # the axis matters: the same q0 on row 0's and row 2's settings differ
+    other = simulate_physics(car_law(), CAR_Q0[0], options=CAR_OPT, physics=rows[2])
+    assert not np.array_equal(other.q[0], batch.q[0])
+
+
+def test_noise_streams_are_per_run_seed_not_per_row():
+    """Run i of a batch draws from default_rng([seed_i, 0]): one seed for the whole batch gives every
+    row the noise of its run alone; a single run is what it always was."""
+    noisy = PhysicsOptions(noise_std={"theta": 0.02, "x": 0.01}, seed=11)
+    batch = simulate_physics(car_law(), CAR_Q0, options=CAR_OPT, physics=noisy)
+    for i in range(len(CAR_Q0)):
+        assert_same_run(batch.run(i), simulate_physics(car_law(), CAR_Q0[i], options=CAR_OPT, physics=noisy).run(0))
+    # a permuted batch: each run keeps its own rows
+    perm = simulate_physics(car_law(), CAR_Q0[::-1], options=CAR_OPT, physics=noisy)
+    assert_same_run(perm.run(0), batch.run(2))
+
+
+def test_payload_changes_the_run_and_its_weight():
+    heavy = PhysicsOptions(model_overrides={"chassis_mass": 60.0})
+    base = simulate_physics(car_law(), CAR_Q0[:1], options=CAR_OPT)
+    res = simulate_physics(car_law(), np.repeat(CAR_Q0[:1], 2, axis=0), options=CAR_OPT,
+                           rows=[PhysicsOptions(), heavy])
+    assert_same_run(res.run(0), base.run(0))
+    assert np.max(np.abs(res.q[1] - res.q[0])) > 1e-4
+    # the normal force is over the run's own weight: 60 + 5 kg of the car's 30 kg -> about half the ratio
+    m0, m1 = mujoco.mj_getTotalmass(load_model("car")), mujoco.mj_getTotalmass(load_model("car", chassis_mass=60.0))
+    assert m1 == pytest.approx(m0 + 35.0)
+    normal = res.extra["normal_force_max"]
+    g = 9.81
+    for i, m in enumerate((m0, m1)):
+        assert res.metrics[i]["max_normal_force_over_weight"] == pytest.approx(normal[i].max() / (m * g), rel=1e-3)
+
+
+@pytest.mark.parametrize("field, value", [("timestep", 0.001), ("integrator", "rk4"), ("latency", 1),
+                                          ("servo", ServoLimits(speed=1.0)), ("true_lengths", {"l": 1.1}),
+                                          ("settle_time", 0.1)])
+def test_rows_must_share_what_is_not_a_model_value(field, value):
+    rows = [PhysicsOptions(), PhysicsOptions(**{field: value}), PhysicsOptions()]
+    with pytest.raises(errors.BadParameterError, match=rf"rows\[1\]\.{field} = .* differs from the batch's"):
+        simulate_physics(car_law(), CAR_Q0, options=CAR_OPT, rows=rows)
+
+
+def test_rows_errors():
+    with pytest.raises(errors.BadShapeError, match=r"one PhysicsOptions per initial state \(3\), got 2"):
+        simulate_physics(car_law(), CAR_Q0, options=CAR_OPT, rows=[PhysicsOptions()] * 2)
+    with pytest.raises(errors.BadParameterError, match=r"friction must be a finite number >= 0"):
+        simulate_physics(car_law(), CAR_Q0, options=CAR_OPT,
+                         rows=[PhysicsOptions(), PhysicsOptions(friction=-1.0), PhysicsOptions()])
+    from nh_mujoco.physics.record import StateRecorder
+    with pytest.raises(errors.BadParameterError, match="a recorded batch must share one MuJoCo model"):
+        simulate_physics(car_law(), CAR_Q0[:2], options=CAR_OPT, recorder=StateRecorder(50.0),
+                         rows=[PhysicsOptions(), PhysicsOptions(friction=0.5)])
+    # engine and threads are the batch's, whatever a row says
+    res = simulate_physics(car_law(), CAR_Q0[:2], options=CAR_OPT, physics=PhysicsOptions(threads=1),
+                           rows=[PhysicsOptions(engine="loop"), PhysicsOptions(threads=4)])
+    assert_same_run(res.run(1), simulate_physics(car_law(), CAR_Q0[1], options=CAR_OPT).run(0))
+
+
 def test_result_has_the_ideal_simulators_shape_plus_the_physics_columns():
     res = simulate_physics(constant("firetruck", 0.5, 0.2, -0.2), np.zeros(6), options=SimOptions(t_final=1, dt=0.01))
     ideal = simulate(constant("firetruck", 0.5, 0.2, -0.2), np.zeros(6), options=SimOptions(t_final=1, dt=0.01))

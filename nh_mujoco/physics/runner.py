@@ -31,7 +31,7 @@ from __future__ import annotations
 import abc
 import dataclasses
 import math
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import mujoco
 import mujoco.batch
@@ -43,7 +43,7 @@ from nh_mujoco.ideal.ledger import RunLedger
 from nh_mujoco.ideal.sim import BatchResult, SimOptions, assemble_result, check_not_singular, check_q0, singular_sets_of
 from nh_mujoco.physics.models import LAYOUTS, load_spec, parameter_names
 from nh_mujoco.physics.record import StateRecorder
-from nh_mujoco.physics.state import VehicleState, WheelContacts, add_contact_sensors, servo_plant
+from nh_mujoco.physics.state import VehicleState, WheelContacts, add_contact_sensors, servo_plant, vehicle_weight
 from nh_mujoco.servo import Servo, ServoLimits, make_servo
 
 INTEGRATORS = {"euler": mujoco.mjtIntegrator.mjINT_EULER, "rk4": mujoco.mjtIntegrator.mjINT_RK4,
@@ -79,8 +79,9 @@ class PhysicsOptions:
       noise_std: {state name: standard deviation} of zero-mean Gaussian noise added to the measured
         state the controller and servo see (the recorded trajectory is the truth).
       seed: seed of the noise: a run draws its noise from ``numpy.random.default_rng([seed, 0])``,
-        alone or as any row of a batch, so a row of a batch is the same run alone, however the runs
-        were batched; the runs of one batch with the same seed see the same noise sequence.
+        alone or as any row of a batch (where each row has its own seed, see ``simulate_physics(rows=...)``),
+        so a row of a batch is the same run alone, however the runs were batched; the runs of one batch
+        with the same seed see the same noise sequence.
       settle_time: time [s] the initial state settles on the ground with the wheels held before t = 0.
       engine: ``auto`` (one MjData for N = 1, ``mujoco.batch.Batch`` for N > 1), ``batch`` or ``loop``
         (one MjData per run, stepped by ``mj_step(m, d, nstep=k)``).
@@ -133,6 +134,44 @@ class PhysicsOptions:
             raise errors.BadParameterError(f"threads must be an integer >= 0, got {self.threads!r}")
 
 
+ROW_FIELDS = ("friction", "model_overrides", "noise_std", "seed")
+"""The :class:`PhysicsOptions` fields that may differ between the runs of one batch
+(``simulate_physics(rows=...)``): MuJoCo model *values* (ground friction, MJCF parameters, payload) and
+the noise; the model's structure and everything the loop shares stay equal."""
+EXECUTION_FIELDS = ("engine", "threads")
+"""Fields that choose how a batch executes: the batch's (``physics``), whatever its rows say."""
+SHARED_FIELDS = tuple(f.name for f in dataclasses.fields(PhysicsOptions)
+                      if f.name not in ROW_FIELDS + EXECUTION_FIELDS)
+"""The fields every row of a batch must share (timestep, integrator, true_lengths, servo, latency,
+settle_time): they set the loop's period, the servo layer, the delay line or the model's structure."""
+
+
+def check_rows(physics: PhysicsOptions, rows: Any, n_runs: int) -> list[PhysicsOptions]:
+    """The per-run options of a batch of ``n_runs`` runs: ``rows`` (one :class:`PhysicsOptions` per
+    run), each equal to ``physics`` in :data:`SHARED_FIELDS`; ``None``: ``physics`` for every run.
+    BadShapeError / BadParameterError name the row and the field."""
+    if rows is None:
+        return [physics] * n_runs
+    rows = list(rows)
+    if len(rows) != n_runs:
+        raise errors.BadShapeError(f"rows must hold one PhysicsOptions per initial state ({n_runs}), got {len(rows)}")
+    for i, row in enumerate(rows):
+        if not isinstance(row, PhysicsOptions):
+            raise errors.BadParameterError(f"rows[{i}] must be a PhysicsOptions, got {type(row).__name__}")
+        for name in SHARED_FIELDS:
+            if getattr(row, name) != getattr(physics, name):
+                raise errors.BadParameterError(
+                    f"rows[{i}].{name} = {getattr(row, name)!r} differs from the batch's {getattr(physics, name)!r}: "
+                    f"the runs of one batch share {name}; only {', '.join(ROW_FIELDS)} may differ per run")
+    return rows
+
+
+def _model_key(physics: PhysicsOptions) -> str:
+    """Equal for options that build the same MuJoCo model (friction and MJCF parameters; the shared
+    fields are equal within a batch)."""
+    return repr((physics.friction, sorted((k, v) for k, v in physics.model_overrides.items())))
+
+
 def steps_per_period(dt: float, timestep: float) -> int:
     """Physics steps per control period; BadParameterError unless ``dt`` is an integer multiple of ``timestep``."""
     ratio = dt / timestep
@@ -181,10 +220,14 @@ def _build(vehicle: str, physics: PhysicsOptions, model_params: Any = None) -> t
 
 
 class Engine(abc.ABC):
-    """N simulations of one model, read and written as (N, ...) arrays of MjData fields."""
+    """N simulations of one model, or of one model per run compiled from one spec (same sizes, other
+    values: ``models``), read and written as (N, ...) arrays of MjData fields."""
 
-    def __init__(self, model: mujoco.MjModel, n: int):
+    def __init__(self, model: mujoco.MjModel, n: int, models: Sequence[mujoco.MjModel] | None = None):
         self.model, self.n = model, n
+        self.models = [model] * n if models is None else list(models)
+        if len(self.models) != n:
+            raise errors.BadShapeError(f"an engine of {n} runs needs {n} models, got {len(self.models)}")
 
     @abc.abstractmethod
     def get(self, field: str) -> np.ndarray:
@@ -213,11 +256,12 @@ class Engine(abc.ABC):
 
 
 class LoopEngine(Engine):
-    """One MjData per run, ``mj_step(m, d, nstep=k)``; also wraps MjData made elsewhere (dm_control)."""
+    """One MjData per run, ``mj_step(m_i, d_i, nstep=k)``; also wraps MjData made elsewhere (dm_control)."""
 
-    def __init__(self, model: mujoco.MjModel, n: int, datas: list[mujoco.MjData] | None = None):
-        super().__init__(model, n)
-        self.datas = datas if datas is not None else [mujoco.MjData(model) for _ in range(n)]
+    def __init__(self, model: mujoco.MjModel, n: int, datas: list[mujoco.MjData] | None = None,
+                 models: Sequence[mujoco.MjModel] | None = None):
+        super().__init__(model, n, models)
+        self.datas = datas if datas is not None else [mujoco.MjData(m) for m in self.models]
         self._errors: dict[int, str] = {}
 
     def get(self, field: str) -> np.ndarray:
@@ -242,7 +286,7 @@ class LoopEngine(Engine):
         self._errors = {}
         for i in active.nonzero()[0]:
             try:
-                mujoco.mj_step(self.model, self.datas[i], nstep=nstep)
+                mujoco.mj_step(self.models[i], self.datas[i], nstep=nstep)
             except mujoco.FatalError as exc:  # mju_error inside MuJoCo
                 self._errors[int(i)] = str(exc)
 
@@ -251,11 +295,15 @@ class LoopEngine(Engine):
 
 
 class BatchEngine(Engine):
-    """``mujoco.batch.Batch``: the N state rows stepped on C threads."""
+    """``mujoco.batch.Batch``: the N state rows stepped on C threads (per-run models through
+    ``Batch.set_models``, which needs the same sizes; no field is ``expand``-ed, which cannot be
+    combined with it)."""
 
-    def __init__(self, model: mujoco.MjModel, n: int, threads: int):
-        super().__init__(model, n)
+    def __init__(self, model: mujoco.MjModel, n: int, threads: int, models: Sequence[mujoco.MjModel] | None = None):
+        super().__init__(model, n, models)
         self.batch = mujoco.batch.Batch(model, n, nthread=threads)
+        if any(m is not model for m in self.models):
+            self.batch.set_models(self.models)
         # a derived field bound between calls reads zero until the next call: bind before stepping
         self.batch.bind("sensordata")
         self._errors: dict[int, str] = {}
@@ -287,10 +335,14 @@ class BatchEngine(Engine):
         return self._errors
 
 
-def make_engine(model: mujoco.MjModel, n: int, physics: PhysicsOptions) -> Engine:
-    """The engine of ``physics.engine`` for ``n`` runs (``auto``: one MjData for n = 1, else a batch)."""
+def make_engine(model: mujoco.MjModel, n: int, physics: PhysicsOptions,
+                models: Sequence[mujoco.MjModel] | None = None) -> Engine:
+    """The engine of ``physics.engine`` for ``n`` runs (``auto``: one MjData for n = 1, else a batch);
+    ``models``: run i's model (compiled from the same spec as ``model``), None: ``model`` for all."""
     use_batch = physics.engine == "batch" or (physics.engine == "auto" and n > 1)
-    return BatchEngine(model, n, physics.threads) if use_batch else LoopEngine(model, n)
+    if use_batch:
+        return BatchEngine(model, n, physics.threads, models)
+    return LoopEngine(model, n, models=models)
 
 
 def settle(engine: Engine, reader: VehicleState, servo: Servo, q0: np.ndarray,
@@ -349,8 +401,17 @@ def _warning_names(counts: np.ndarray) -> str:
 
 
 def simulate_physics(ctrl: Controller, q0: Any, *, options: SimOptions | None = None,
-                     physics: PhysicsOptions | None = None, recorder: StateRecorder | None = None) -> BatchResult:
+                     physics: PhysicsOptions | None = None, recorder: StateRecorder | None = None,
+                     rows: Sequence[PhysicsOptions] | None = None) -> BatchResult:
     """Closed loop of ``ctrl`` on the MuJoCo model of its vehicle from ``q0`` ((n,) or (N, n), physical order).
+
+    ``rows``: one :class:`PhysicsOptions` per initial state, for a batch of runs on different MuJoCo
+    model *values* and noise: they may differ in :data:`ROW_FIELDS` (friction, MJCF parameters such as
+    ``wheel_kv``, ``solref``, force limits and the payload, noise_std, seed) and must equal ``physics``
+    (default: ``rows[0]``) in :data:`SHARED_FIELDS`; engine and threads are ``physics``'s. One MjModel
+    is compiled per distinct model setting (``mujoco.batch.Batch.set_models``); the servo layer's lags
+    and the weight of ``max_normal_force_over_weight`` are each run's own. Row i of the result is
+    bit for bit the run of ``rows[i]`` from ``q0[i]`` alone.
 
     ``options``: horizon, ``dt`` (the control period), verdict tolerances (``SimOptions.substeps`` is
     not used: MuJoCo steps at ``physics.timestep``; ``mode`` must be ``sampled``).
@@ -363,7 +424,9 @@ def simulate_physics(ctrl: Controller, q0: Any, *, options: SimOptions | None = 
     not realisable by the vehicle (steering beyond its servo's range, parts colliding).
     """
     opt = SimOptions() if options is None else options
-    phy = PhysicsOptions() if physics is None else physics
+    if physics is None:
+        physics = rows[0] if rows else PhysicsOptions()
+    phy = physics
     opt.validate()
     if opt.mode != "sampled":
         raise errors.BadParameterError(f"the physics runner is sampled-data only; got mode {opt.mode!r}")
@@ -373,8 +436,11 @@ def simulate_physics(ctrl: Controller, q0: Any, *, options: SimOptions | None = 
     phy.validate(kin.state_names)
     steps_per_period(opt.dt, phy.timestep)
     q0 = check_q0(kin, q0)
+    per_run = check_rows(phy, rows, len(q0))
+    for row in per_run if rows is not None else ():
+        row.validate(kin.state_names)
     check_not_singular(ctrl, q0)
-    return PhysicsLoop(ctrl, q0, opt, phy, recorder).run()
+    return PhysicsLoop(ctrl, q0, opt, phy, recorder, per_run).run()
 
 
 class PhysicsLoop:
@@ -385,25 +451,44 @@ class PhysicsLoop:
     """
 
     def __init__(self, ctrl: Controller, q0: np.ndarray, opt: SimOptions, phy: PhysicsOptions,
-                 recorder: StateRecorder | None):
+                 recorder: StateRecorder | None, rows: Sequence[PhysicsOptions] | None = None):
         kin = self.kin = ctrl.model
         self.ctrl, self.opt, self.phy, self.recorder = ctrl, opt, phy, recorder
-        self.nstep = steps_per_period(opt.dt, phy.timestep)
-        model, spec = _build(kin.name, phy, ctrl.model_params)
-        self.reader, self.contacts = VehicleState(model), WheelContacts(model)
-        self.servo = servo = make_servo(servo_plant(model), phy.servo)
         N, K, n, m = len(q0), opt.n_samples, kin.n, kin.m
-        self.engine = engine = make_engine(model, N, phy)
+        self.rows = rows = [phy] * N if rows is None else list(rows)
+        self.nstep = steps_per_period(opt.dt, phy.timestep)
+        # one model per distinct model setting (friction, MJCF parameters), shared by the runs that have it
+        built: dict[str, tuple[mujoco.MjModel, mujoco.MjSpec]] = {}
+        for row in rows:
+            key = _model_key(row)
+            if key not in built:
+                built[key] = _build(kin.name, row, ctrl.model_params)
+        model, spec = built[_model_key(rows[0])]
+        models = [built[_model_key(row)][0] for row in rows]
+        distinct = [mj for mj, _ in built.values()]
+        if recorder is not None and len(distinct) > 1:
+            raise errors.BadParameterError("a recorded batch must share one MuJoCo model (friction and MJCF "
+                                           "parameters): record its runs one model at a time")
+        for other in distinct:
+            if not np.array_equal(other.qpos0, model.qpos0):
+                raise errors.BadParameterError("the runs of a batch must share the model's initial pose qpos0")
+        self.reader, self.contacts = VehicleState(model), WheelContacts(model)
+        self.weights = [vehicle_weight(mj) for mj in models]   # run i's weight [N] (payload)
+        plants = {id(mj): servo_plant(mj) for mj in distinct}
+        self.servo = servo = make_servo(plants[id(model)], phy.servo)
+        if len(distinct) > 1 and len(set(plants.values())) > 1:
+            servo.use_plants([plants[id(mj)] for mj in models])
+        self.engine = engine = make_engine(model, N, phy, models if len(distinct) > 1 else None)
         servo.reset(q0, opt.dt)
         q, unsettled = settle(engine, self.reader, servo, q0, int(round(phy.settle_time / phy.timestep)))
         self.q = q   # the true measured state after the last period stepped (N, n)
 
-        # (K, N, n): period k's noise of every run, each from default_rng([seed, 0]) (as alone)
-        std = np.array([float(phy.noise_std.get(name, 0.0)) for name in kin.state_names])
+        # (K, N, n): period k's noise of every run, run i's from default_rng([seed_i, 0]) (as alone)
         self.noise = np.zeros((K, N, n))
-        if np.any(std > 0):
-            draw = np.random.default_rng([phy.seed, 0]).standard_normal((K, n)) * std
-            self.noise[:] = draw[:, None]
+        for i, row in enumerate(rows):
+            std = np.array([float(row.noise_std.get(name, 0.0)) for name in kin.state_names])
+            if np.any(std > 0):
+                self.noise[:, i] = np.random.default_rng([row.seed, 0]).standard_normal((K, n)) * std
         self.history: list[np.ndarray] = [q] * (phy.latency + 1)   # measured states, newest last
 
         self.t = np.arange(K + 1) * opt.dt
@@ -573,7 +658,7 @@ class PhysicsLoop:
             metrics["max_slip_speed"].append({w: float(s[:, c].max()) for c, w in enumerate(contacts.wheels)})
             metrics["rms_slip_speed"].append({w: float(np.sqrt(np.mean(s[:, c] ** 2)))
                                               for c, w in enumerate(contacts.wheels)})
-            metrics["max_normal_force_over_weight"].append(float(normal[i, :j + 1].max() / contacts.weight))
+            metrics["max_normal_force_over_weight"].append(float(normal[i, :j + 1].max() / self.weights[i]))
             metrics["physics_steps"].append(stepped * self.nstep)
         return extra, metrics
 

@@ -251,8 +251,16 @@ def add_contact_sensors(spec: mujoco.MjSpec, vehicle: str) -> tuple[str, ...]:
     return wheels
 
 
+def vehicle_weight(model: mujoco.MjModel) -> float:
+    """The weight of the whole vehicle [N]: total mass times gravity (per run in a batch of models that
+    differ in payload)."""
+    return float(mujoco.mj_getTotalmass(model) * np.linalg.norm(model.opt.gravity))
+
+
 class WheelContacts:
-    """Reads the contact sensors of :func:`add_contact_sensors` from ``(N, nsensordata)`` arrays."""
+    """Reads the contact sensors of :func:`add_contact_sensors` from ``(N, nsensordata)`` arrays
+    (sensor addresses only: the same for every model compiled from one spec; :attr:`weight` is that of
+    ``model``, see :func:`vehicle_weight` for other runs' models)."""
 
     def __init__(self, model: mujoco.MjModel):
         vehicle = vehicle_of(model)
@@ -266,7 +274,7 @@ class WheelContacts:
             self._adr.append(int(s.adr[0]))
         # the sensordata columns read per wheel: found, normal force, the two tangential velocities
         self.columns = np.array([a + c for a in self._adr for c in (0, 1, 5, 6)], dtype=np.intp)
-        self.weight = float(mujoco.mj_getTotalmass(model) * np.linalg.norm(model.opt.gravity))
+        self.weight = vehicle_weight(model)
 
     def read(self, sensordata: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(slip speed [m/s], normal force [N]) per wheel, each (N, n_wheels); 0 for a wheel off the ground."""

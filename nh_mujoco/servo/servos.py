@@ -31,6 +31,8 @@ tan(phi))`` and the electronic differential ``omega_l,r = v (1 -+ kappa track/2)
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Sequence
 from typing import ClassVar
 
 import numpy as np
@@ -82,7 +84,9 @@ class Servo:
         self.model = get_model(plant.vehicle)
         self._low = np.asarray(plant.ctrl_low, dtype=float)
         self._high = np.asarray(plant.ctrl_high, dtype=float)
+        # (nu,), or (N, nu) per run after use_plants; likewise the wheel integral's bound
         self._lag = np.asarray(plant.lag, dtype=float) if self.limits.lag_compensation else np.zeros(plant.nu)
+        self._integral_limit: float | Array = plant.wheel_integral_limit
         self._drive = [plant.index(a) for a in plant.drive]
         # fastest wheel command that stays inside every driven wheel's ctrlrange, both directions
         self._wheel_max = float(min(np.min(-self._low[self._drive]), np.min(self._high[self._drive])))
@@ -121,6 +125,21 @@ class Servo:
         return self.limit_names + self._common
 
     # -- public -------------------------------------------------------------------------------
+    def use_plants(self, plants: Sequence[ServoPlant]) -> None:
+        """Run i uses the lag and the wheel-integral bound of ``plants[i]`` (one per run of the next
+        :meth:`reset`): runs of one batch on models that differ in masses, gains or force limits.
+        Every other field (geometry, actuators, ctrl ranges) must be that of :attr:`plant`.  Each run
+        computes exactly what a servo of its own plant computes (the same operations, elementwise)."""
+        for i, p in enumerate(plants):
+            if dataclasses.replace(p, lag=self.plant.lag,
+                                   wheel_integral_limit=self.plant.wheel_integral_limit) != self.plant:
+                raise errors.BadParameterError(
+                    f"servo plant {i} differs from the servo's in more than its lag and wheel integral limit "
+                    f"(geometry, actuators or ctrl ranges): {p} vs {self.plant}")
+        lag = np.array([p.lag for p in plants], dtype=float)
+        self._lag = lag if self.limits.lag_compensation else np.zeros_like(lag)
+        self._integral_limit = np.array([[p.wheel_integral_limit] for p in plants], dtype=float)
+
     def reset(self, q0: Array, dt: float, t0: float = 0.0) -> None:
         """Start N runs at rest in kinematic states ``q0`` (N, n) with control period ``dt`` [s]."""
         q0 = np.atleast_2d(np.asarray(q0, dtype=float))
@@ -182,17 +201,17 @@ class Servo:
         if wheel_speeds is not None and ti > 0:
             # the speed error of the period just ended, against the speed commanded over it
             err = self._wheel_prev - _as_2d_float(wheel_speeds)
-            bound = self.plant.wheel_integral_limit
+            bound = self._integral_limit
             # a missing (non-finite) reading leaves the integral as it is
             self._integral = np.where(np.isfinite(err), np.clip(self._integral + (dt / ti) * err, -bound, bound),
                                       self._integral)
         ctrl = np.zeros((len(u), self.plant.nu))
         for c, col in enumerate(self._drive):
-            ctrl[:, col] = (wheels[:, c] + self._lag[col] * (wheels[:, c] - self._wheel_prev[:, c]) / dt
+            ctrl[:, col] = (wheels[:, c] + self._lag[..., col] * (wheels[:, c] - self._wheel_prev[:, c]) / dt
                             + self._integral[:, c])
         for name, (start, end) in ramps.items():
             col = self.plant.index(name)
-            ctrl[:, col] = 0.5 * (start + end) + self._lag[col] * (end - start) / dt
+            ctrl[:, col] = 0.5 * (start + end) + self._lag[..., col] * (end - start) / dt
         ctrl, flags["ctrlrange"] = clip_range(ctrl, self._low, self._high)
         self._wheel_prev = wheels
         self.applied = applied
