@@ -266,3 +266,61 @@ def test_with_initial_equals_a_fresh_build():
     assert np.array_equal(other.q0, fresh.q0)
     with pytest.raises(errors.BadShapeError, match="must have 4 values"):
         base.with_initial(q0=[1.0, 2.0])
+
+
+# --- structure keys and simulate_many ----------------------------------------------------------------
+
+def _car(settings=None, q0_chained=(0.3, 0.4, 0.2, 0.5), backend="mujoco", **kw):
+    return RunConfig.build("car", "homogeneous_tv", q0_chained=list(q0_chained), backend=backend,
+                           settings=settings or {}, t_final=1.0, dt=0.01, **kw)
+
+
+def test_structure_key_leaves_out_q0_model_values_seed_and_noise_only():
+    base = _car().structure_key()
+    for same in (_car(q0_chained=(0.1, 0.2, 0.1, 0.2)), _car({"friction": 0.4}), _car({"wheel_kv": 30.0}),
+                 _car({"chassis_mass": 40.0, "chassis_com": "0.4,0,0.05", "chassis_inertia": [0.5, 5, 5.2]}),
+                 _car({"seed": 3, "noise.theta": 0.01}), _car({"solref": "0.01,1"})):
+        assert same.structure_key() == base
+    for other in (_car({"latency": 1}), _car({"speed": 1.0}), _car({"k_h": 4.0}), _car({"l": 1.2}),
+                  _car({"timestep": 0.001}), _car({"integrator": "rk4"}), _car({"true_l": 1.1}),
+                  _car({"settle_time": 0.1}), _car({"tol": 0.02}), _car({"threads": 1}),
+                  _car(record_states=50.0), _car(backend="kinematic")):
+        assert other.structure_key() != base
+    assert _car(backend="kinematic").structure_key() == _car(q0_chained=(0.1, 0, 0, 0.1),
+                                                             backend="kinematic").structure_key()
+
+
+def test_simulate_many_batches_by_structure_and_equals_each_run_alone(monkeypatch):
+    """Runs of different friction, MJCF, payload, seed and noise (and a batch config of two q0) share one
+    simulate_physics call per structure and chunk; every Run is simulate(config)'s, bit for bit."""
+    from nh_mujoco.physics import runner
+    configs = [_car({"friction": 0.4}),
+               _car({"wheel_kv": 30.0, "seed": 2, "noise.theta": 0.01}, q0_chained=(0.2, 0.1, 0.1, 0.3)),
+               _car({"latency": 1}),                                                    # a structure of its own
+               _car({"chassis_mass": 40.0, "noise.x": 0.01}, q0_chained=(0.1, 0.2, -0.1, 0.2)),
+               RunConfig.build("car", "homogeneous_tv", q0_chained=[[0.3, 0.4, 0.2, 0.5], [0.25, -0.1, 0.1, 0.4]],
+                               backend="mujoco", settings={"solref": "0.01,1"}, t_final=1.0, dt=0.01),
+               _car(backend="kinematic"), _car(backend="kinematic", q0_chained=(0.2, 0.1, 0.1, 0.3))]
+    alone = [simulate(c) for c in configs]
+    calls = []
+    real = runner.simulate_physics
+
+    def counting(ctrl, q0, **kw):
+        calls.append(len(q0))
+        return real(ctrl, q0, **kw)
+
+    monkeypatch.setattr(runner, "simulate_physics", counting)
+    for max_rows, expect in ((64, [5, 1]), (2, [2, 1, 2, 1])):
+        calls.clear()
+        runs = nh_mujoco.runs.simulate_many(configs, max_rows=max_rows)
+        assert sorted(calls) == sorted(expect)
+        assert [r.config for r in runs] == configs
+        for run, ref in zip(runs, alone, strict=True):
+            res, exp = run.result, ref.result
+            assert len(res) == len(exp) == run.config.n_runs
+            assert np.array_equal(res.t, exp.t) and np.array_equal(res.q, exp.q) and np.array_equal(res.u, exp.u)
+            assert res.extra.keys() == exp.extra.keys()
+            assert all(np.array_equal(res.extra[k], exp.extra[k]) for k in res.extra)
+            assert list(res.status) == list(exp.status) and res.stop_reason == exp.stop_reason
+            assert json.dumps(res.metrics) == json.dumps(exp.metrics)
+            assert run.record(0)["run_id"] == ref.record(0)["run_id"]

@@ -267,6 +267,22 @@ class RunConfig:
         """Run-id of run ``i`` (module docstring)."""
         return hash_id(self.identity(i))
 
+    def structure_key(self) -> str:
+        """Configs with equal keys can run as rows of one batch (:func:`nh_mujoco.runs.simulate_many`):
+        the canonical JSON of everything but what a row may have of its own: the initial states, and for
+        MuJoCo the per-run fields of :data:`nh_mujoco.physics.runner.ROW_FIELDS` (friction, MJCF and
+        payload parameters, seed, noise).  It keeps the vehicle, law, gains, model parameters, backend,
+        SimOptions, timestep, integrator, latency, servo limits, true lengths, settle time, and how the
+        batch executes and records (engine, threads, recording)."""
+        rec = self.record(0)
+        for key in ("q0", "q0_chained", "seed", "controller_title", "state_names", "input_names"):
+            rec.pop(key)
+        if rec["physics"] is not None:
+            from nh_mujoco.physics.runner import ROW_FIELDS
+            for key in ROW_FIELDS:
+                rec["physics"].pop(key)
+        return canonical_json(rec)
+
 
 # --- helpers of build ---------------------------------------------------------------------------------
 

@@ -1,4 +1,5 @@
-"""``simulate(config)``: a :class:`~nh_mujoco.runs.config.RunConfig` in, a finished :class:`Run` out.
+"""``simulate(config)``: a :class:`~nh_mujoco.runs.config.RunConfig` in, a finished :class:`Run` out;
+``simulate_many(configs)``: many, in as few batches as possible.
 
 The one place where a configured run meets the simulators: the ideal sampled-data / continuous loop
 (:func:`nh_mujoco.ideal.simulate`) or the MuJoCo closed loop through the servo layer
@@ -7,15 +8,21 @@ The one place where a configured run meets the simulators: the ideal sampled-dat
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import importlib.metadata
 import platform
+from collections.abc import Sequence
 from typing import Any
+
+import numpy as np
 
 from nh_mujoco.ideal import BatchResult, RunResult
 from nh_mujoco.ideal import simulate as simulate_ideal
-from nh_mujoco.runs.config import RunConfig
+from nh_mujoco.runs.config import Recording, RunConfig
 
+MAX_BATCH_ROWS = 64
+"""Most initial states :func:`simulate_many` puts in one batch."""
 RUN_FORMAT = 2
 """Layout version of run directories (``format`` in run.json and comparison.json).  Format 2: the
 config is a resolved :class:`RunConfig` record with its ``run_id``, and the comparison's stages are
@@ -95,3 +102,70 @@ def simulate(config: RunConfig) -> Run:
 def ideal_reference(config: RunConfig) -> RunConfig:
     """The ideal kinematic run of the same law, gains, model parameters, options and initial states."""
     return dataclasses.replace(config, backend="kinematic", physics=None, recording=type(config.recording)())
+
+
+def simulate_many(configs: Sequence[RunConfig], *, max_rows: int = MAX_BATCH_ROWS) -> list[Run]:
+    """Run ``configs`` in as few batches as possible; run j is ``configs[j]``'s, bit for bit what
+    ``simulate(configs[j])`` gives (its own config, status, metrics and arrays).
+
+    Configs with the same :meth:`RunConfig.structure_key` (they differ only in q0 and, on MuJoCo, in
+    friction, MJCF and payload parameters, seed and noise) share one ``simulate_physics(..., rows=...)``
+    call (the ideal simulator for ``backend="kinematic"``: one vectorised batch) per chunk of whole
+    configs of at most ``max_rows`` initial states (a config of more is a chunk of its own).  Configs
+    that record (``record_states``, ``with_reference``) run one by one.  An error in a batch (e.g. a q0
+    the vehicle cannot take) raises; run that batch's configs alone to find which."""
+    if not (isinstance(max_rows, int) and max_rows >= 1):
+        raise ValueError(f"max_rows must be an integer >= 1, got {max_rows!r}")
+    groups: collections.OrderedDict[str, list[int]] = collections.OrderedDict()
+    for j, config in enumerate(configs):
+        groups.setdefault(config.structure_key(), []).append(j)
+    out: list[Run | None] = [None] * len(configs)
+    for members in groups.values():
+        if len(members) == 1 or configs[members[0]].recording != Recording():
+            for j in members:
+                out[j] = simulate(configs[j])
+            continue
+        for chunk in _chunks(members, [configs[j].n_runs for j in members], max_rows):
+            result = _simulate_rows([configs[j] for j in chunk])
+            start = 0
+            for j in chunk:
+                n = configs[j].n_runs
+                out[j] = Run(configs[j], _rows_of(result, start, start + n))
+                start += n
+    return [run for run in out if run is not None]
+
+
+def _chunks(members: list[int], sizes: list[int], max_rows: int) -> list[list[int]]:
+    """``members`` in order, cut into chunks of at most ``max_rows`` rows (whole members)."""
+    chunks: list[list[int]] = []
+    rows = 0
+    for j, n in zip(members, sizes, strict=True):
+        if not chunks or rows + n > max_rows:
+            chunks.append([])
+            rows = 0
+        chunks[-1].append(j)
+        rows += n
+    return chunks
+
+
+def _simulate_rows(configs: list[RunConfig]) -> BatchResult:
+    """One batch of configs of one structure key: their initial states stacked, each row its config's
+    physics options."""
+    first = configs[0]
+    q0 = np.concatenate([c.q0 for c in configs])
+    ctrl = first.make_controller()
+    if first.backend != "mujoco":
+        return simulate_ideal(ctrl, q0, options=first.options)
+    from nh_mujoco.physics.runner import simulate_physics
+    rows = [c.physics for c in configs for _ in range(c.n_runs)]
+    return simulate_physics(ctrl, q0, options=first.options, physics=first.physics, rows=rows)
+
+
+def _rows_of(result: BatchResult, start: int, stop: int) -> BatchResult:
+    """Rows ``start:stop`` of a batch result, as a result of their own (copies)."""
+    return dataclasses.replace(result, q=result.q[start:stop].copy(), u=result.u[start:stop].copy(),
+                               stop_index=result.stop_index[start:stop].copy(),
+                               status=result.status[start:stop].copy(),
+                               stop_reason=list(result.stop_reason[start:stop]),
+                               metrics=list(result.metrics[start:stop]),
+                               extra={k: v[start:stop].copy() for k, v in result.extra.items()})
