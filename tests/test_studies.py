@@ -290,15 +290,57 @@ def test_sweep_writes_the_expected_rows(tiny_ref):
 
 
 def test_batched_and_single_execution_give_identical_rows(tiny_ref):
-    """The sweep ran the tiny study as two MuJoCo batches of 2 (same friction, 2 ICs); one by one, with
-    a cold ideal cache, every row is the same: batching and chunking do not change a value."""
+    """The sweep ran the tiny study as one MuJoCo batch of 4 (2 frictions x 2 ICs: one structure); one
+    by one, with a cold ideal cache, every row is the same: batching and chunking do not change a value."""
     payloads = [r.payload("tiny") for r in tiny_ref["study"].runs]
     chunks = sweep.make_chunks(list(tiny_ref["study"].runs), 1, True, sweep.MIN_BATCH)
-    assert sorted(len(c) for c in chunks) == [2, 2]
+    assert sorted(len(c) for c in chunks) == [4]
     execute.clear_cache()
     single = pd.DataFrame(execute.execute_chunk(payloads, batch=False)).drop(columns=["wall_time_s"])
     single = single[sorted(single.columns)].sort_values("run_id").reset_index(drop=True)
     assert_same_rows(single, tiny_ref["df"])
+
+
+MODEL_VALUES = """
+seeds = {count = 2, first = 3}
+[study]
+name = "values"
+[base]
+vehicle = "car"
+controller = "homogeneous_tv"
+t_final = 1.0
+dt = 0.01
+noise.theta = 0.01
+[initial]
+coords = "chained"
+points = [[0.3, 0.4, 0.2, 0.5], [0.2, 0.1, 0.1, 0.3]]
+[grid]
+friction = [0.4, 1.0]
+[[zip]]
+chassis_mass = [25.0, 40.0]
+chassis_com = [[0.5, 0.0, 0.02], [0.4, 0.02, 0.05]]
+wheel_kv = [40.0, 30.0]
+"""
+
+
+def test_runs_differing_in_model_values_and_noise_batch_and_the_rows_do_not_depend_on_it(tmp_path):
+    """Friction x payload (+ an MJCF gain) x noise seed x q0: one structure, so one MuJoCo batch in the
+    default chunking; chunks of 5 and one run at a time (unbatched) give the same rows, bit for bit."""
+    study = parse(MODEL_VALUES)
+    assert len(study.runs) == 16
+    assert len({sweep.batch_key(r.config) for r in study.runs}) == 1
+    assert [len(c) for c in sweep.make_chunks(list(study.runs), 16, True, sweep.MIN_BATCH)] == [16]
+    frames = {}
+    for label, kw in (("default", {}), ("five", {"chunk_size": 5}), ("single", {"chunk_size": 1, "batch": False})):
+        execute.clear_cache()
+        res = sweep.run_sweep(study, tmp_path / label, workers=0, progress=False, **kw)
+        assert res.written == 16 and not res.failed
+        frames[label] = frame(tmp_path / label)
+    df = frames["default"]
+    assert (df["error"] == "").all() and df["chassis_mass"].nunique() == 2 and df["seed"].nunique() == 2
+    assert df["final_error_norm"].nunique() == 16          # every axis changes the run
+    assert_same_rows(frames["five"], df)
+    assert_same_rows(frames["single"], df)
 
 
 def test_a_run_that_raises_is_an_error_row(tmp_path, monkeypatch):
@@ -323,7 +365,11 @@ def test_a_run_that_raises_is_an_error_row(tmp_path, monkeypatch):
             raise RuntimeError("solver exploded")
         return real(config)
 
+    def boom_many(configs):
+        return [boom(c) for c in configs]
+
     monkeypatch.setattr(execute, "simulate", boom)
+    monkeypatch.setattr(execute, "simulate_many", boom_many)   # the batched path
     (row,) = execute.execute_chunk([study.runs[0].payload("err")])
     assert row["status"] == "error" and row["error"] == "RuntimeError: solver exploded"
     assert "Traceback" in row["error_detail"] and "boom" in row["error_detail"]

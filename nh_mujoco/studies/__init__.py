@@ -59,8 +59,8 @@ is the key ``true_<length>`` (``true_l = 1.1``: the MJCF's wheelbase differs fro
 ``PhysicsOptions.true_lengths``).
 
 **Seeds.** ``seed`` (a physics option; the ``seeds`` axis sets it) seeds the sensor noise of a run:
-its stream is ``numpy.random.default_rng([seed, 0])`` because runs with noise are run one at a time,
-never batched (in a batch, run i would draw from ``[seed, i]``).  Noise-free runs do not use the seed.
+its stream is ``numpy.random.default_rng([seed, 0])``, alone or as a row of a MuJoCo batch (each row
+draws from its own seed), so noisy runs batch like the others.  Noise-free runs do not use the seed.
 ``[sample]`` draws key k from ``default_rng([seed, h(k)])`` (h: the first 4 bytes of the SHA-256 of
 the key's name), so adding a sampled key leaves the others' draws unchanged; ``[initial] sample``
 draws the (n, dim) box from ``default_rng([seed])``.

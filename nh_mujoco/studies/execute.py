@@ -12,16 +12,17 @@ law, its gains and model parameters, the options and q0, so it is cached per pro
 used, :data:`IDEAL_CACHE_SIZE` entries): a friction or servo sweep computes it once per initial state
 and worker.
 
-**Batching.** Runs of one chunk whose configs differ only in the initial state (same
-:func:`~nh_mujoco.studies.expand.batch_key`) go through one :func:`~nh_mujoco.runs.simulate` call with
-an (N, n) q0: one ``mujoco.batch.Batch`` (one Batch thread per worker) and the vectorised controller;
-their ideal references are one vectorised ideal batch too.  Both are bit-for-bit equal to N single runs
-(tested in ``tests/test_studies.py``), so a row does not depend on how runs were chunked.  Runs with
-sensor noise are never batched: the runner gives run i of a batch the noise stream
-``numpy.random.default_rng([seed, i])``, so a batched noisy run would depend on its row; run alone, a
-run's noise is ``default_rng([seed, 0])`` with ``seed`` its ``seed`` key (default 0).  If a batch
-raises (e.g. one q0 the vehicle cannot realise), each half is run again (down to single runs), so
-that the error lands on the right row and the rest stays batched.
+**Batching.** Runs of one chunk with the same :func:`~nh_mujoco.studies.expand.batch_key` (the
+:meth:`~nh_mujoco.runs.RunConfig.structure_key`: they differ only in the initial state, friction, MJCF
+and payload parameters, seed and sensor noise) go through one :func:`~nh_mujoco.runs.simulate_many`
+call: one ``mujoco.batch.Batch`` per chunk of at most :data:`~nh_mujoco.runs.MAX_BATCH_ROWS` runs (one
+MjModel per distinct model setting, ``Batch.set_models``; one Batch thread per worker) and the
+vectorised controller; the ideal references of runs sharing gains, model and options are one vectorised
+ideal batch too.  Both are bit-for-bit equal to single runs (tested in ``tests/test_studies.py`` and
+``tests/test_physics_runner.py``), so a row does not depend on how runs were chunked; every run draws
+its noise from ``default_rng([seed, 0])`` with ``seed`` its own ``seed`` key (default 0), alone or
+batched.  If a batch raises (e.g. one q0 the vehicle cannot realise), each half is run again (down
+to single runs), so that the error lands on the right row and the rest stays batched.
 
 **Rows** (one dict per run, plain types): ``run_id``, ``study``, ``run_index``, ``case``, ``vehicle``,
 ``controller``, ``ic``, ``ic_label``, ``sample``; every run key of the config as its own column
@@ -61,7 +62,7 @@ from nh_mujoco import errors
 from nh_mujoco.comparison import Stage, deviation
 from nh_mujoco.ideal import BatchResult, RunResult
 from nh_mujoco.kinematics import get_model
-from nh_mujoco.runs import Run, RunConfig, ideal_reference, simulate
+from nh_mujoco.runs import Run, RunConfig, ideal_reference, simulate, simulate_many
 from nh_mujoco.runs import versions as runs_versions
 from nh_mujoco.runs.files import to_jsonable
 from nh_mujoco.studies.canon import canonical_json
@@ -88,7 +89,8 @@ def execute_chunk(payloads: list[Mapping[str, Any]], batch: bool = True) -> list
     """Rows of the runs ``payloads`` (:meth:`~nh_mujoco.studies.expand.RunSpec.payload`), in their order.
 
     Never raises for a run: a run that raises gives a row with status ``error`` and the message.
-    ``batch``: group runs that differ only in q0 into one MuJoCo batch (no effect on the values).
+    ``batch``: group runs of one structure (:func:`~nh_mujoco.studies.expand.batch_key`) into MuJoCo
+    batches (no effect on the values).
     """
     groups: collections.OrderedDict[Any, list[Mapping[str, Any]]] = collections.OrderedDict()
     for p in payloads:
@@ -118,17 +120,17 @@ def _run_single(p: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def _run_batch(group: list[Mapping[str, Any]]) -> list[dict[str, Any]]:
-    """One MuJoCo batch for runs that differ only in q0; if it raises (e.g. one q0 the vehicle cannot
-    realise: the runner refuses it before stepping), each half again, down to single runs, so that the
-    error lands on its own row and the other runs stay batched."""
+    """MuJoCo batches (:func:`~nh_mujoco.runs.simulate_many`) for runs of one structure key; if it
+    raises (e.g. one q0 the vehicle cannot realise: the runner refuses it before stepping), each half
+    again, down to single runs, so that the error lands on its own row and the other runs stay batched."""
     t0 = time.perf_counter()
     try:
         ideals = [x for x in _ideal_runs(group) if not isinstance(x, BaseException)]
         if len(ideals) != len(group):
             raise RuntimeError("an ideal reference raised")
-        run = simulate(_batch_config(group))
+        runs = simulate_many([run_config(p["config"]) for p in group])
         wall = (time.perf_counter() - t0) / len(group)
-        return [_row(p, run, i, ideals[i], wall) for i, p in enumerate(group)]
+        return [_row(p, runs[i], 0, ideals[i], wall) for i, p in enumerate(group)]
     except Exception:
         if len(group) <= 2:
             return [_run_single(p) for p in group]

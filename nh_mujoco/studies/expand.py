@@ -215,13 +215,12 @@ def _describe_axes(labels: Mapping[str, Any]) -> str:
 
 
 def batch_key(config: Mapping[str, Any]) -> str | None:
-    """Runs with equal keys differ only in their initial state and may share one ``mujoco.batch`` call;
-    ``None`` for a run with sensor noise (its draws would depend on its row in the batch, see
-    :mod:`nh_mujoco.studies.execute`)."""
-    if any(k.startswith("noise.") and v != 0 for k, v in config["params"].items()):
-        return None
-    return canonical_json({"vehicle": config["vehicle"], "controller": config["controller"],
-                           "form": "q0" if config["q0"] is not None else "q0_chained", "params": config["params"]})
+    """Runs with equal keys may share one ``mujoco.batch`` call (:func:`nh_mujoco.runs.simulate_many`):
+    the :meth:`~nh_mujoco.runs.RunConfig.structure_key` of their RunConfig, so they differ only in the
+    initial state, friction, MJCF and payload parameters, seed and noise (each run draws its own noise
+    stream, so a row does not depend on its batch).  Never ``None`` now (kept in the signature for
+    callers that treat ``None`` as "run alone")."""
+    return run_config(config).structure_key()
 
 
 def ideal_key(config: Mapping[str, Any]) -> str:
