@@ -1,16 +1,22 @@
 """Throughput of ``nh-mujoco sweep``, from one run: runs/s executed sequentially in this process, on a
-Dask LocalCluster (1 and 2 workers, one run per task), and batched in the worker (runs that differ only
-in q0 as one ``mujoco.batch``), and the overhead of Dask per run.
+Dask LocalCluster (1 and 2 workers, one run per task), and batched in the worker (runs of one structure
+as one ``mujoco.batch``), and the overhead of Dask per run; and the cost of batching model values: a
+sweep whose runs differ in friction x payload x noise seed (and q0) against one of the same size whose
+runs differ only in q0, both as one batch, and the first one run by run (as before those axes batched).
 
     python scripts/bench_sweep.py                     # 16 runs of 5 s, car homogeneous_tv
     python scripts/bench_sweep.py --runs 32 --t-final 10
+    python scripts/bench_sweep.py --no-dask           # the in-process modes only
 
 Every mode runs the same study (``--runs`` initial states sampled in a chained box, no noise) into a
 fresh results directory, with the ideal-reference cache cleared first (in this process and in every
 worker), so each mode does the same work: the MuJoCo runs, their ideal references, the rows, the part
 files.  Cluster start-up (processes, imports in the workers) is timed separately and excluded from the
 rates; it is paid once per sweep.  The machine is shared: the script prints the load average too.
-The default takes ~45 s here; while a mode runs, a progress line goes to stderr every 5 s (also when
+The model-value sweep is friction in {0.6, 1.0} x payload (chassis mass 25 / 40 kg with its centre of
+mass) x 2 noise seeds x ``--runs / 8`` initial states, every run with noise on theta; the q0-only sweep
+has the same noise, one friction, payload and seed, and as many initial states.  The default takes
+~40 s here; while a mode runs, a progress line goes to stderr every 5 s (also when
 stderr is not a terminal), from a thread that sleeps in between.
 """
 
@@ -37,6 +43,16 @@ dt = 0.01
 coords = "chained"
 sample = {{n = {n}, seed = 7, region = {{x1 = [-1.0, 1.0], x2 = [-0.5, 0.5], x3 = [-0.5, 0.5], x4 = [-1.0, 1.0]}}}}
 """
+NOISE = "noise.theta = 0.005\n"
+MODEL_VALUES = """seeds = {{count = 2, first = 1}}
+""" + STUDY.replace("dt = 0.01\n", "dt = 0.01\n" + NOISE) + """
+[grid]
+friction = [0.6, 1.0]
+[[zip]]
+chassis_mass = [25.0, 40.0]
+chassis_com = [[0.5, 0.0, 0.02], [0.45, 0.0, 0.05]]
+"""
+Q0_ONLY = STUDY.replace("dt = 0.01\n", "dt = 0.01\n" + NOISE)
 
 
 @contextlib.contextmanager
@@ -68,6 +84,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--runs", type=int, default=16, help="runs of the study (default 16)")
     ap.add_argument("--t-final", type=float, default=5.0, help="horizon of each run [s] (default 5)")
+    ap.add_argument("--no-dask", action="store_true", help="only the in-process modes (no LocalCluster)")
     ap.add_argument("--profiler", action="store_true", help="keep Dask's default worker profiler (10 ms stack "
                                                             "sampling), which the sweep turns off")
     args = ap.parse_args()
@@ -82,16 +99,17 @@ def main() -> None:
     results: dict[str, float] = {}
     print(f"{n} runs of car homogeneous_tv, {args.t_final:g} s at dt = 0.01; {os.cpu_count()} CPUs; {_load()}")
 
-    def timed(label: str, **kw) -> float:
+    def timed(label: str, the_study=study, **kw) -> float:
         execute.clear_cache()
+        m = len(the_study.runs)
         print(f"  {label} ...", file=sys.stderr, flush=True)
         with ticking(label):
             t0 = time.perf_counter()
-            res = sweep.run_sweep(study, tmp / label, progress=False, **kw)
+            res = sweep.run_sweep(the_study, tmp / label, progress=False, **kw)
             dt = time.perf_counter() - t0
-        assert res.written == n and not res.failed, res
+        assert res.written == m and not res.failed, res
         results[label] = dt
-        print(f"  {label:34s} {dt:8.2f} s   {n / dt:7.2f} runs/s   {1e3 * dt / n:8.1f} ms/run")
+        print(f"  {label:42s} {dt:8.2f} s   {m / dt:7.2f} runs/s   {1e3 * dt / m:8.1f} ms/run")
         return dt
 
     # warm this process (imports, first compile) so that the sequential rows are steady state
@@ -99,6 +117,22 @@ def main() -> None:
     print("in this process (no Dask):")
     seq = timed("sequential, one run at a time", workers=0, chunk_size=1, batch=False)
     seq_b = timed("sequential, one batch of all runs", workers=0, chunk_size=n, batch=True)
+
+    ics = max(1, args.runs // 8)
+    mixed = spec.parse_study(MODEL_VALUES.format(t_final=args.t_final, n=ics), source_name="bench_values.toml")
+    same = spec.parse_study(Q0_ONLY.format(t_final=args.t_final, n=len(mixed.runs)), source_name="bench_q0.toml")
+    m = len(mixed.runs)
+    groups = {sweep.batch_key(r.config) for r in mixed.runs}
+    print(f"model values: {m} runs = friction 2 x payload 2 x noise seed 2 x {ics} initial states (noise on "
+          f"theta), {len(groups)} structure; against {len(same.runs)} runs that differ only in q0 (same noise):")
+    t_same = timed("q0 only, one batch", same, workers=0, chunk_size=m, batch=True)
+    t_mixed = timed("friction x payload x seed x q0, one batch", mixed, workers=0, chunk_size=m, batch=True)
+    t_alone = timed("friction x payload x seed x q0, run by run", mixed, workers=0, chunk_size=1, batch=False)
+    print(f"  model-value batch rate / q0-only batch rate = {t_same / t_mixed:.3f}; batching the model-value "
+          f"sweep: {t_alone / t_mixed:.2f} x its run-by-run rate")
+    if args.no_dask:
+        print(_load())
+        return
 
     for workers in (1, 2):
         print(f"  starting a Dask LocalCluster with {workers} worker(s) ...", file=sys.stderr, flush=True)
