@@ -340,10 +340,14 @@ ROW_AXES = {   # per batchable axis kind: the options of three rows
                 dict(model_overrides={"chassis_com": [0.3, 0.05, 0.08], "chassis_inertia": [0.4, 6.0, 6.2]})],
     "noise": [dict(noise_std={"theta": 0.01}, seed=4), dict(noise_std={"x": 0.02, "phi": 0.01}, seed=4),
               dict(noise_std={"theta": 0.03})],
+    "servo": [dict(servo=ServoLimits(speed=0.8, steer_rate=1.5)), dict(),
+              dict(servo=ServoLimits(acceleration=1.0, steer_range=0.7, wheel_integral_time=0.0))],
+    "latency": [dict(latency=3), dict(), dict(latency=1)],
     "mixed": [dict(friction=0.4, model_overrides={"chassis_mass": 40.0, "wheel_kv": 30.0},
                    noise_std={"theta": 0.01}, seed=1),
               dict(model_overrides={"solref": [0.01, 1.0], "chassis_com": [0.6, 0.0, 0.0]}, seed=2),
-              dict(friction=0.9, noise_std={"x": 0.01, "y": 0.01}, seed=3)],
+              dict(friction=0.9, noise_std={"x": 0.01, "y": 0.01}, seed=3, latency=2,
+                   servo=ServoLimits(speed=1.2))],
 }
 
 
@@ -416,12 +420,17 @@ def test_payload_changes_the_run_and_its_weight():
         assert res.metrics[i]["max_normal_force_over_weight"] == pytest.approx(normal[i].max() / (m * g), rel=1e-3)
 
 
-@pytest.mark.parametrize("field, value", [("timestep", 0.001), ("integrator", "rk4"), ("latency", 1),
-                                          ("servo", ServoLimits(speed=1.0)), ("true_lengths", {"l": 1.1}),
+@pytest.mark.parametrize("field, value", [("timestep", 0.001), ("integrator", "rk4"), ("true_lengths", {"l": 1.1}),
                                           ("settle_time", 0.1)])
 def test_rows_must_share_what_is_not_a_model_value(field, value):
     rows = [PhysicsOptions(), PhysicsOptions(**{field: value}), PhysicsOptions()]
     with pytest.raises(errors.BadParameterError, match=rf"rows\[1\]\.{field} = .* differs from the batch's"):
+        simulate_physics(car_law(), CAR_Q0, options=CAR_OPT, rows=rows)
+
+
+def test_rows_must_share_the_servo_code_path():
+    rows = [PhysicsOptions(), PhysicsOptions(servo=ServoLimits(integrate_from="measured")), PhysicsOptions()]
+    with pytest.raises(errors.BadParameterError, match="'integrate_from' must be the same for every row"):
         simulate_physics(car_law(), CAR_Q0, options=CAR_OPT, rows=rows)
 
 

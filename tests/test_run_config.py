@@ -275,19 +275,22 @@ def _car(settings=None, q0_chained=(0.3, 0.4, 0.2, 0.5), backend="mujoco", **kw)
                            settings=settings or {}, t_final=1.0, dt=0.01, **kw)
 
 
-def test_structure_key_leaves_out_q0_model_values_seed_and_noise_only():
+def test_structure_key_leaves_out_what_a_row_of_a_batch_may_have_of_its_own():
     base = _car().structure_key()
     for same in (_car(q0_chained=(0.1, 0.2, 0.1, 0.2)), _car({"friction": 0.4}), _car({"wheel_kv": 30.0}),
                  _car({"chassis_mass": 40.0, "chassis_com": "0.4,0,0.05", "chassis_inertia": [0.5, 5, 5.2]}),
-                 _car({"seed": 3, "noise.theta": 0.01}), _car({"solref": "0.01,1"})):
+                 _car({"seed": 3, "noise.theta": 0.01}), _car({"solref": "0.01,1"}), _car({"latency": 1}),
+                 _car({"speed": 1.0, "steer_rate": 2.0}), _car({"k_h": 4.0})):
         assert same.structure_key() == base
-    for other in (_car({"latency": 1}), _car({"speed": 1.0}), _car({"k_h": 4.0}), _car({"l": 1.2}),
+    for other in (_car({"integrate_from": "measured"}), _car({"lag_compensation": False}), _car({"l": 1.2}),
                   _car({"timestep": 0.001}), _car({"integrator": "rk4"}), _car({"true_l": 1.1}),
                   _car({"settle_time": 0.1}), _car({"tol": 0.02}), _car({"threads": 1}),
                   _car(record_states=50.0), _car(backend="kinematic")):
         assert other.structure_key() != base
     assert _car(backend="kinematic").structure_key() == _car(q0_chained=(0.1, 0, 0, 0.1),
                                                              backend="kinematic").structure_key()
+    continuous = dict(backend="kinematic", mode="continuous")   # solved run by run: gains stay in the key
+    assert _car(**continuous).structure_key() != _car({"k_h": 4.0}, **continuous).structure_key()
 
 
 def test_simulate_many_batches_by_structure_and_equals_each_run_alone(monkeypatch):
@@ -296,11 +299,12 @@ def test_simulate_many_batches_by_structure_and_equals_each_run_alone(monkeypatc
     from nh_mujoco.physics import runner
     configs = [_car({"friction": 0.4}),
                _car({"wheel_kv": 30.0, "seed": 2, "noise.theta": 0.01}, q0_chained=(0.2, 0.1, 0.1, 0.3)),
-               _car({"latency": 1}),                                                    # a structure of its own
+               _car({"latency": 1, "speed": 1.2, "k_h": 4.0}),
+               _car({"integrate_from": "measured"}),                                    # a structure of its own
                _car({"chassis_mass": 40.0, "noise.x": 0.01}, q0_chained=(0.1, 0.2, -0.1, 0.2)),
                RunConfig.build("car", "homogeneous_tv", q0_chained=[[0.3, 0.4, 0.2, 0.5], [0.25, -0.1, 0.1, 0.4]],
                                backend="mujoco", settings={"solref": "0.01,1"}, t_final=1.0, dt=0.01),
-               _car(backend="kinematic"), _car(backend="kinematic", q0_chained=(0.2, 0.1, 0.1, 0.3))]
+               _car(backend="kinematic"), _car({"k1": 0.7}, backend="kinematic", q0_chained=(0.2, 0.1, 0.1, 0.3))]
     alone = [simulate(c) for c in configs]
     calls = []
     real = runner.simulate_physics
@@ -310,7 +314,7 @@ def test_simulate_many_batches_by_structure_and_equals_each_run_alone(monkeypatc
         return real(ctrl, q0, **kw)
 
     monkeypatch.setattr(runner, "simulate_physics", counting)
-    for max_rows, expect in ((64, [5, 1]), (2, [2, 1, 2, 1])):
+    for max_rows, expect in ((64, [6, 1]), (2, [2, 2, 2, 1])):
         calls.clear()
         runs = nh_mujoco.runs.simulate_many(configs, max_rows=max_rows)
         assert sorted(calls) == sorted(expect)

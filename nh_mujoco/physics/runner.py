@@ -134,16 +134,18 @@ class PhysicsOptions:
             raise errors.BadParameterError(f"threads must be an integer >= 0, got {self.threads!r}")
 
 
-ROW_FIELDS = ("friction", "model_overrides", "noise_std", "seed")
+ROW_FIELDS = ("friction", "model_overrides", "noise_std", "seed", "servo", "latency")
 """The :class:`PhysicsOptions` fields that may differ between the runs of one batch
-(``simulate_physics(rows=...)``): MuJoCo model *values* (ground friction, MJCF parameters, payload) and
-the noise; the model's structure and everything the loop shares stay equal."""
+(``simulate_physics(rows=...)``): MuJoCo model *values* (ground friction, MJCF parameters, payload), the
+noise, the servo layer's numeric limits (:class:`~nh_mujoco.servo.limits.RowLimits`; its code-path
+settings ``integrate_from`` and ``lag_compensation`` are shared) and the latency (each run reads its
+own delay from one delay line); the model's structure and everything the loop shares stay equal."""
 EXECUTION_FIELDS = ("engine", "threads")
 """Fields that choose how a batch executes: the batch's (``physics``), whatever its rows say."""
 SHARED_FIELDS = tuple(f.name for f in dataclasses.fields(PhysicsOptions)
                       if f.name not in ROW_FIELDS + EXECUTION_FIELDS)
-"""The fields every row of a batch must share (timestep, integrator, true_lengths, servo, latency,
-settle_time): they set the loop's period, the servo layer, the delay line or the model's structure."""
+"""The fields every row of a batch must share (timestep, integrator, true_lengths, settle_time): they
+set the loop's period or the model's structure."""
 
 
 def check_rows(physics: PhysicsOptions, rows: Any, n_runs: int) -> list[PhysicsOptions]:
@@ -475,7 +477,8 @@ class PhysicsLoop:
         self.reader, self.contacts = VehicleState(model), WheelContacts(model)
         self.weights = [vehicle_weight(mj) for mj in models]   # run i's weight [N] (payload)
         plants = {id(mj): servo_plant(mj) for mj in distinct}
-        self.servo = servo = make_servo(plants[id(model)], phy.servo)
+        limits = [row.servo for row in rows]
+        self.servo = servo = make_servo(plants[id(model)], phy.servo if len(set(limits)) == 1 else limits)
         if len(distinct) > 1 and len(set(plants.values())) > 1:
             servo.use_plants([plants[id(mj)] for mj in models])
         self.engine = engine = make_engine(model, N, phy, models if len(distinct) > 1 else None)
@@ -489,7 +492,11 @@ class PhysicsLoop:
             std = np.array([float(row.noise_std.get(name, 0.0)) for name in kin.state_names])
             if np.any(std > 0):
                 self.noise[:, i] = np.random.default_rng([row.seed, 0]).standard_normal((K, n)) * std
-        self.history: list[np.ndarray] = [q] * (phy.latency + 1)   # measured states, newest last
+        # the delay line: the measured states of the last max(latency) + 1 periods, newest last; run i
+        # reads its own latency's entry (one group of runs per distinct latency)
+        latency = np.array([row.latency for row in rows])
+        self.history: list[np.ndarray] = [q] * (int(latency.max()) + 1)
+        self.delays = [(len(self.history) - 1 - int(d), np.flatnonzero(latency == d)) for d in np.unique(latency)]
 
         self.t = np.arange(K + 1) * opt.dt
         self.Q = np.empty((N, K + 1, n))
@@ -541,8 +548,13 @@ class PhysicsLoop:
     def measure(self, k: int) -> np.ndarray:
         """The state the controller and the servo see in period ``k``: the measured state ``latency``
         periods old, plus the noise (N, n)."""
-        q_seen: np.ndarray = self.history[0] + self.noise[k]
-        return q_seen
+        if len(self.delays) == 1:
+            q_seen: np.ndarray = self.history[0] + self.noise[k]
+            return q_seen
+        delayed = np.empty_like(self.q)
+        for entry, runs in self.delays:
+            delayed[runs] = self.history[entry][runs]
+        return delayed + self.noise[k]
 
     def command(self, k: int, q_seen: np.ndarray) -> None:
         """Period ``k``'s command from the controller, through the servo layer into the actuator

@@ -17,6 +17,8 @@ from typing import Any
 
 import numpy as np
 
+from nh_mujoco.controllers.base import Controller
+from nh_mujoco.controllers.grouped import grouped
 from nh_mujoco.ideal import BatchResult, RunResult
 from nh_mujoco.ideal import simulate as simulate_ideal
 from nh_mujoco.runs.config import Recording, RunConfig
@@ -153,12 +155,26 @@ def _simulate_rows(configs: list[RunConfig]) -> BatchResult:
     physics options."""
     first = configs[0]
     q0 = np.concatenate([c.q0 for c in configs])
-    ctrl = first.make_controller()
+    ctrl = _controller(configs)
     if first.backend != "mujoco":
         return simulate_ideal(ctrl, q0, options=first.options)
     from nh_mujoco.physics.runner import simulate_physics
     rows = [c.physics for c in configs for _ in range(c.n_runs)]
     return simulate_physics(ctrl, q0, options=first.options, physics=first.physics, rows=rows)
+
+
+def _controller(configs: list[RunConfig]) -> Controller:
+    """The law over the stacked rows of ``configs``: one instance, or one per distinct gains
+    (:func:`nh_mujoco.controllers.grouped.grouped`), each row run with its config's gains."""
+    rows_of: dict[Any, list[int]] = {}
+    start = 0
+    for c in configs:
+        rows_of.setdefault(c.gains, []).extend(range(start, start + c.n_runs))
+        start += c.n_runs
+    if len(rows_of) == 1:
+        return configs[0].make_controller()
+    law, params = configs[0].law, configs[0].model_params
+    return grouped([law(gains=g, model_params=params) for g in rows_of], list(rows_of.values()))
 
 
 def _rows_of(result: BatchResult, start: int, stop: int) -> BatchResult:
