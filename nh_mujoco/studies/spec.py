@@ -1,8 +1,10 @@
 """Study files: TOML loading, validation and expansion into runs with stable run-ids (the public entry).
 
     from nh_mujoco.studies.spec import load_study
-    study = load_study("studies/friction.toml")
-    len(study.runs), study.runs[0].run_id, study.runs[0].config
+    study = load_study("studies/friction.toml")       # parsed, counted and every run checked
+    study.n_runs, study.runs[0].run_id, study.runs[0].config
+    big = load_study("big.toml", check=False)         # parsed and counted only (big.n_runs: no run built)
+    for run in big.iter_runs(): ...                   # the runs, one at a time (checked as they come)
 
 The file format is documented in the package docstring (:mod:`nh_mujoco.studies`) and in
 ``studies/README.md``.  In short: ``[study]`` (name, description), ``[base]`` (run keys shared by every
@@ -53,7 +55,7 @@ from pathlib import Path
 
 from nh_mujoco import errors
 from nh_mujoco.studies.canon import canonical_json
-from nh_mujoco.studies.expand import RunSpec, Study, batch_key, expand, ideal_key
+from nh_mujoco.studies.expand import RunDigest, RunSpec, Study, batch_key, count_runs, expand, ideal_key
 from nh_mujoco.studies.keys import (
     IC_KEYS,
     IDENTITY_KEYS,
@@ -68,12 +70,15 @@ from nh_mujoco.studies.keys import (
 from nh_mujoco.studies.parse import DISTRIBUTIONS, NAME_RE, TOP_LEVEL, Axis, ReportOptions, StudyFile, parse
 
 __all__ = ["DISTRIBUTIONS", "IC_KEYS", "IDENTITY_KEYS", "NAME_RE", "REFUSED", "TOP_LEVEL", "Axis", "Namespace",
-           "ReportOptions", "RunSpec", "Study", "StudyFile", "batch_key", "canonical_json", "check_run", "ideal_key",
-           "load_study", "namespace", "normalize", "parse_study", "physical_q0", "run_config"]
+           "ReportOptions", "RunDigest", "RunSpec", "Study", "StudyFile", "batch_key", "canonical_json", "check_run",
+           "count_runs", "ideal_key", "load_study", "namespace", "normalize", "parse_study", "physical_q0",
+           "run_config"]
 
 
-def load_study(path: str | Path) -> Study:
-    """Read and expand a study file; typed errors name the file, the table and the key."""
+def load_study(path: str | Path, *, check: bool = True) -> Study:
+    """Read and expand a study file; typed errors name the file, the table and the key.  ``check``:
+    validate every run now (:meth:`Study.check`, one pass over them); else only the file is validated
+    and the runs are counted, each checked when iterated."""
     p = Path(path)
     try:
         text = p.read_text()
@@ -81,13 +86,17 @@ def load_study(path: str | Path) -> Study:
         raise errors.BadParameterError(f"study file {str(p)!r} not found") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise errors.BadParameterError(f"study file {str(p)!r} cannot be read: {exc}") from None
-    return parse_study(text, source_name=str(p), default_name=p.stem)
+    return parse_study(text, source_name=str(p), default_name=p.stem, check=check)
 
 
-def parse_study(text: str, *, source_name: str = "<study>", default_name: str = "study") -> Study:
-    """Parse TOML ``text`` into a :class:`Study` (see the module docstring)."""
+def parse_study(text: str, *, source_name: str = "<study>", default_name: str = "study",
+                check: bool = True) -> Study:
+    """Parse TOML ``text`` into a :class:`Study` (see the module docstring; ``check`` as :func:`load_study`)."""
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise errors.BadParameterError(f"{source_name}: not valid TOML: {exc}") from None
-    return expand(parse(data, source_name, default_name, text))
+    study = expand(parse(data, source_name, default_name, text))
+    if check:
+        study.check()
+    return study

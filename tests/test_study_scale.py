@@ -1,0 +1,200 @@
+"""Studies at scale (issue 10 §4): runs counted without expanding them, streamed expansion (one
+validated RunConfig per setting, the same run-ids), the run digest of study.json."""
+
+from __future__ import annotations
+
+import glob
+import itertools
+import json
+import time
+import tracemalloc
+from pathlib import Path
+
+import pytest
+
+from nh_mujoco import errors
+from nh_mujoco.studies import expand, spec
+from nh_mujoco.studies.keys import run_config
+
+REPO = Path(__file__).resolve().parents[1]
+
+TINY = """
+[study]
+name = "tiny"
+[base]
+vehicle = "car"
+controller = "homogeneous_tv"
+t_final = 2.0
+dt = 0.01
+[initial]
+coords = "chained"
+points = [[0.3, 0.4, 0.2, 0.5], [0.2, 0.1, 0.1, 0.3]]
+[grid]
+friction = [0.1, 1.0]
+"""
+
+MIXED = """
+seeds = {count = 2, first = 5}
+[study]
+name = "mixed"
+[base]
+vehicle = "unicycle"
+controller = "aicardi"
+t_final = 1.0
+[initial]
+coords = "physical"
+points = [[-1.0, 1.0, 2.0], [0.5, 0.5, 0.0]]
+[grid]
+latency = [0, 2]
+friction = [0.3, 1]
+[[zip]]
+noise.x = [0.0, 0.001]
+noise.theta = [0.0, 0.002]
+[sample]
+n = 3
+seed = 11
+wheel_kv = {dist = "uniform", low = 2.0, high = 6.0}
+gamma = {dist = "choice", values = [0.5, 1.0]}
+"""
+
+CASES = """
+[study]
+name = "cases"
+[base]
+t_final = 1.0
+[[case]]
+name = "uni"
+vehicle = "unicycle"
+controller = "aicardi"
+[case.initial]
+grid = {x = [-1.0, 0.0, 1.0], y = [1.0, 2.0], theta = 0.5}
+[[case]]
+name = "car"
+vehicle = "car"
+controller = "homogeneous_tv"
+q0_chained = [0.3, 0.4, 0.2, 0.5]
+[grid]
+latency = [0, 1]
+[[zip]]
+friction = [0.5, 1.0, 1.5]
+"""
+
+
+def big(n_keys: int) -> str:
+    """A unicycle study of 10**n_keys runs: n_keys grid keys of 10 values each."""
+    keys = ["friction", "latency", "t_final", "tol", "wheel_kv", "speed", "practical_radius"][:n_keys]
+    values = {"friction": [0.1 * i for i in range(1, 11)], "latency": list(range(10)),
+              "t_final": [1.0 + i for i in range(10)], "tol": [1e-6 * (i + 1) for i in range(10)],
+              "wheel_kv": [2.0 + i for i in range(10)], "speed": [1.0 + 0.1 * i for i in range(10)],
+              "practical_radius": [0.01 * (i + 1) for i in range(10)]}
+    grid = "\n".join(f"{k} = {json.dumps(values[k])}" for k in keys)
+    return f"""
+[study]
+name = "big"
+[base]
+vehicle = "unicycle"
+controller = "aicardi"
+q0 = [-1.0, 1.0, 2.0]
+[grid]
+{grid}
+"""
+
+
+# --- 1. counting ------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("text, n", [(MIXED, 96), (CASES, 3 * 2 * 2 * 3 + 1 * 2 * 3), (TINY, 4)])
+def test_the_count_follows_from_the_parsed_file(text, n):
+    study = spec.parse_study(text, check=False)
+    assert study.n_runs == n == len(spec.parse_study(text).runs)
+    assert [c["n_ics"] for c in study.cases] == ([6, 1] if text is CASES else [2])
+
+
+# --- 3. streamed expansion, run-ids, the digest ----------------------------------------------------------
+
+
+def test_streaming_yields_the_first_runs_without_expanding_the_rest():
+    study = spec.parse_study(big(5), check=False)
+    assert study.n_runs == 10 ** 5
+    tracemalloc.start()
+    t = time.perf_counter()
+    first = list(itertools.islice(study.iter_runs(), 10))
+    elapsed = time.perf_counter() - t
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    print(f"\nfirst 10 of 10^5 runs: {elapsed:.3f} s, peak {peak / 1e6:.1f} MB")
+    assert [r.index for r in first] == list(range(10)) and elapsed < 5.0 and peak < 30e6
+    assert [r.run_id for r in first] == [run_config(r.config).run_id() for r in first]
+    assert "runs" not in study.__dict__            # nothing materialised
+
+
+@pytest.mark.parametrize("text", [MIXED, CASES, TINY.replace('points = [[0.3, 0.4, 0.2, 0.5], [0.2, 0.1, 0.1, 0.3]]',
+                                                             'grid = {x1 = [-0.5, 0.5], x2 = 0.0, x3 = [0.0, 0.2], '
+                                                             'x4 = [1.0, 2.0]}')])
+def test_both_orders_give_the_runs_of_a_run_config_each(text, monkeypatch):
+    study = spec.parse_study(text, check=False)
+    by_index = list(study.iter_runs())
+    batched = list(study.iter_runs(order="batch"))
+    assert [r.index for r in by_index] == list(range(study.n_runs))
+    assert sorted(batched, key=lambda r: r.index) == by_index
+    # the run-ids derived from one template per setting are the run-ids of a RunConfig per run
+    assert [r.run_id for r in by_index] == [run_config(r.config).run_id() for r in by_index]
+    assert [r.labels["q0_physical"] for r in by_index] == [[float(v) for v in run_config(r.config).q0[0]]
+                                                            for r in by_index]
+    # the index order without templates (a case with more axis points than the cache) gives the same
+    monkeypatch.setattr(expand, "TEMPLATE_CACHE", 0)
+    assert list(study.iter_runs()) == by_index
+
+
+def test_shipped_studies_run_ids_are_those_of_a_run_config_per_run():
+    for path in sorted(glob.glob(str(REPO / "studies" / "*.toml"))):
+        study = spec.load_study(path)
+        assert len(study.runs) == study.n_runs
+        assert [r.run_id for r in study.runs] == [run_config(r.config).run_id() for r in study.runs], path
+
+
+def test_a_template_is_built_once_per_setting(monkeypatch):
+    text = TINY.replace('points = [[0.3, 0.4, 0.2, 0.5], [0.2, 0.1, 0.1, 0.3]]',
+                        'grid = {x1 = [-0.5, 0.5], x2 = 0.0, x3 = [0.0, 0.2, 0.4], x4 = 1.0}')
+    built = []
+    real = expand.run_config
+    monkeypatch.setattr(expand, "run_config", lambda config: built.append(1) or real(config))
+    for order in ("index", "batch"):
+        built.clear()
+        assert len(list(spec.parse_study(text, check=False).iter_runs(order=order))) == 12
+        assert len(built) == 2, order                   # 2 frictions, 6 initial states each
+
+
+def test_duplicate_runs_are_still_refused():
+    text = TINY.replace("[grid]\nfriction = [0.1, 1.0]", "[sample]\nn = 6\nlatency = {dist = 'integers', low = 0, "
+                                                          "high = 1}")
+    for order in ("index", "batch"):
+        with pytest.raises(errors.BadParameterError, match=r"runs \d+ and \d+ have the same configuration"):
+            list(spec.parse_study(text, check=False).iter_runs(order=order))
+    twins = """
+[study]
+name = "twins"
+[base]
+vehicle = "car"
+controller = "homogeneous_tv"
+q0_chained = [0.3, 0.4, 0.2, 0.5]
+[[case]]
+name = "a"
+[[case]]
+name = "b"
+friction = 1.0
+"""
+    with pytest.raises(errors.BadParameterError, match="runs 0 and 1 have the same configuration"):
+        spec.parse_study(twins)
+
+
+def test_study_json_records_a_digest_and_lists_the_ids_of_small_studies(monkeypatch):
+    study = spec.parse_study(MIXED)
+    rec = study.record()
+    ids = [r.run_id for r in study.runs]
+    assert rec["n_runs"] == 96 and rec["run_ids"] == ids
+    import hashlib
+    assert rec["run_ids_sha256"] == hashlib.sha256("".join(f"{i}\n" for i in ids).encode()).hexdigest()
+    monkeypatch.setattr(expand, "RECORD_RUN_IDS", 10)
+    large = spec.parse_study(MIXED).record()
+    assert "run_ids" not in large and large["run_ids_sha256"] == rec["run_ids_sha256"]
