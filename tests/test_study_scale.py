@@ -1,5 +1,9 @@
-"""Studies at scale (issue 10 §4): runs counted without expanding them, streamed expansion (one
-validated RunConfig per setting, the same run-ids), the run digest of study.json."""
+"""Studies at scale (issue 10 §4): runs counted without expanding them, the run limit, streamed
+expansion (one validated RunConfig per setting, the same run-ids), the run digest of study.json,
+resume of an extended study.
+
+The sweeps here run the 4-run tiny study of ``test_studies`` (2 s of simulated time per run).
+"""
 
 from __future__ import annotations
 
@@ -10,10 +14,13 @@ import time
 import tracemalloc
 from pathlib import Path
 
+import pandas as pd
 import pytest
 
 from nh_mujoco import errors
-from nh_mujoco.studies import expand, spec
+from nh_mujoco.runs import RunConfig
+from nh_mujoco.studies import cli as studies_cli
+from nh_mujoco.studies import execute, expand, spec, store, sweep
 from nh_mujoco.studies.keys import run_config
 
 REPO = Path(__file__).resolve().parents[1]
@@ -100,7 +107,37 @@ q0 = [-1.0, 1.0, 2.0]
 """
 
 
-# --- 1. counting ------------------------------------------------------------------------
+def write(tmp_path: Path, text: str, name: str = "study.toml") -> Path:
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def frame(root: Path) -> pd.DataFrame:
+    df = store.ResultStore(root).read()
+    df = df.drop(columns=list(execute.NONDETERMINISTIC)).sort_values("run_id").reset_index(drop=True)
+    return df[sorted(df.columns)]
+
+
+def parser():
+    import argparse
+    p = argparse.ArgumentParser()
+    studies_cli.add_parsers(p.add_subparsers(dest="command"))
+    return p
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    """The tiny study, swept in this process one run per chunk (4 parts)."""
+    d = tmp_path_factory.mktemp("tiny")
+    path = write(d, TINY, "tiny.toml")
+    study = spec.load_study(path)
+    res = sweep.run_sweep(study, d / "ref", workers=0, chunk_size=1, progress=False)
+    assert res.written == 4 and res.remaining == 0
+    return {"dir": d, "path": path, "study": study, "out": d / "ref", "res": res, "df": frame(d / "ref")}
+
+
+# --- 1. counting, the dry run ------------------------------------------------------------------------
 
 
 @pytest.mark.parametrize("text, n", [(MIXED, 96), (CASES, 3 * 2 * 2 * 3 + 1 * 2 * 3), (TINY, 4)])
@@ -108,6 +145,66 @@ def test_the_count_follows_from_the_parsed_file(text, n):
     study = spec.parse_study(text, check=False)
     assert study.n_runs == n == len(spec.parse_study(text).runs)
     assert [c["n_ics"] for c in study.cases] == ([6, 1] if text is CASES else [2])
+
+
+def test_dry_run_of_ten_million_runs_builds_no_run(tmp_path, capsys, monkeypatch):
+    path = write(tmp_path, big(7), "big.toml")
+
+    def no_run(*args, **kwargs):
+        raise AssertionError("a dry run builds no RunConfig")
+
+    monkeypatch.setattr(expand, "run_config", no_run)
+    monkeypatch.setattr(RunConfig, "build", no_run)
+    t = time.perf_counter()
+    rc = studies_cli.main(["sweep", str(path), "--out", str(tmp_path / "out"), "--dry-run"])
+    elapsed = time.perf_counter() - t
+    out = capsys.readouterr().out
+    with capsys.disabled():
+        print(f"\ndry run of 10^7 runs: {elapsed:.3f} s")
+    assert rc == 0 and elapsed < 5.0, (rc, elapsed)
+    assert "big: 10000000 runs" in out and "friction [grid: 10]" in out and "practical_radius [grid: 10]" in out
+    assert "limit of 1000000" in out and "--allow-large" in out
+    assert not (tmp_path / "out").exists()
+
+
+def test_dry_run_within_the_limit_checks_every_run(tmp_path, capsys):
+    bad = write(tmp_path, TINY.replace("friction = [0.1, 1.0]", "friction = [1.0, -0.1]"))
+    assert studies_cli.main(["sweep", str(bad), "--out", str(tmp_path / "o"), "--dry-run"]) == 2
+    captured = capsys.readouterr()
+    assert "tiny: 4 runs" in captured.out and "run 1" in captured.err and "friction" in captured.err
+
+
+# --- 2. the run limit --------------------------------------------------------------------------------
+
+
+def test_a_study_over_the_limit_is_refused_in_one_line(tmp_path, capsys):
+    path = write(tmp_path, big(7), "big.toml")
+    rc = studies_cli.main(["sweep", str(path), "--out", str(tmp_path / "out"), "--workers", "0"])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1, err
+    assert "10000000 runs" in err and "limit of 1000000" in err and "--allow-large" in err
+    assert not (tmp_path / "out").exists()
+    assert sweep.RUN_LIMIT == 10 ** 6
+    with pytest.raises(errors.BadParameterError, match="--allow-large"):
+        sweep.run_sweep(spec.load_study(path, check=False), tmp_path / "api", workers=0)
+
+
+def test_allow_large_and_max_runs(tiny, tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(sweep, "RUN_LIMIT", 3)
+    p = parser()
+    base = ["sweep", str(tiny["path"]), "--workers", "0", "--no-progress"]
+    with pytest.raises(errors.BadParameterError, match=r"4 runs, more than the limit of 3 runs: pass --allow-large"):
+        studies_cli.cmd_sweep(p.parse_args(base + ["--out", str(tmp_path / "a"), "--max-runs", "1"]))
+    assert not (tmp_path / "a").exists()
+    # --max-runs keeps its meaning: at most N of the pending runs
+    out = tmp_path / "b"
+    assert studies_cli.cmd_sweep(p.parse_args(base + ["--out", str(out), "--allow-large", "--max-runs", "1"])) == 1
+    assert "1 run(s) written this time" in capsys.readouterr().out
+    rec = json.loads((out / store.STUDY_FILE).read_text())
+    assert "--allow-large" in rec["command"]
+    assert studies_cli.cmd_sweep(p.parse_args(base + ["--out", str(out), "--allow-large", "--resume"])) == 0
+    assert "3 run(s) written this time" in capsys.readouterr().out
+    pd.testing.assert_frame_equal(frame(out), tiny["df"], check_exact=True, check_dtype=False)
 
 
 # --- 3. streamed expansion, run-ids, the digest ----------------------------------------------------------
@@ -198,3 +295,33 @@ def test_study_json_records_a_digest_and_lists_the_ids_of_small_studies(monkeypa
     monkeypatch.setattr(expand, "RECORD_RUN_IDS", 10)
     large = spec.parse_study(MIXED).record()
     assert "run_ids" not in large and large["run_ids_sha256"] == rec["run_ids_sha256"]
+
+
+def test_a_sweep_streams_its_runs(tiny, tmp_path, monkeypatch):
+    def materialised(self):
+        raise AssertionError("a sweep does not hold every run")
+    monkeypatch.setattr(expand.Study, "runs", property(materialised))
+    study = spec.load_study(tiny["path"], check=False)
+    res = sweep.run_sweep(study, tmp_path / "s", workers=0, progress=False)
+    assert res.written == 4
+    pd.testing.assert_frame_equal(frame(tmp_path / "s"), tiny["df"], check_exact=True, check_dtype=False)
+
+
+def test_a_study_extended_with_new_runs_resumes_with_those(tiny, tmp_path, monkeypatch):
+    import shutil
+    out = tmp_path / "r"
+    shutil.copytree(tiny["out"], out)
+    res = sweep.run_sweep(tiny["study"], out, workers=0, resume=True, progress=False)
+    assert res.written == 0 and res.already_done == 4
+    monkeypatch.setattr(expand, "RECORD_RUN_IDS", 1)      # study.json: no run-ids, the digest only
+    extended = spec.parse_study(TINY.replace("friction = [0.1, 1.0]", "friction = [0.1, 1.0, 0.5]"),
+                                source_name="ext.toml")
+    res = sweep.run_sweep(extended, out, workers=0, resume=True, chunk_size=1, progress=False)
+    assert (res.already_done, res.written, res.remaining) == (4, 2, 0)
+    df = frame(out)
+    assert df["run_id"].is_unique and sorted(df["run_id"]) == sorted(r.run_id for r in extended.runs)
+    rec = json.loads((out / store.STUDY_FILE).read_text())
+    assert rec["n_runs"] == 6 and "run_ids" not in rec
+    other = spec.parse_study(TINY.replace("friction = [0.1, 1.0]", "friction = [0.1, 2.0]"), source_name="o.toml")
+    with pytest.raises(errors.OutputError, match="different study expansion.*4 of its 6 row"):
+        sweep.run_sweep(other, out, workers=0, resume=True, progress=False)

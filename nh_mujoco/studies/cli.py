@@ -45,8 +45,11 @@ def add_parsers(subparsers: Any) -> None:
     s.add_argument("--max-runs", help="run at most this many pending runs, then stop (resume for the rest)")
     s.add_argument("--no-batch", action="store_true", help="never group runs into one mujoco.batch (same results)")
     s.add_argument("--no-progress", action="store_true", help="no progress bar")
-    s.add_argument("--dry-run", action="store_true", help="validate and expand the study, print the run count, "
-                                                         "run nothing")
+    s.add_argument("--dry-run", action="store_true", help="validate the study, print its run count and axes (from "
+                                                         "the file: no run built) and check every run when the "
+                                                         "study is within the run limit; run nothing")
+    s.add_argument("--allow-large", action="store_true", help="sweep a study of more runs than the limit "
+                                                             "(sweep.RUN_LIMIT, 1000000)")
     r = subparsers.add_parser(
         "sweep-report", help="plots and a Markdown summary (failure boundaries) of a sweep's results",
         description="Read the results of `nh-mujoco sweep` and write report.md, summary.json and PNGs to --out.")
@@ -91,6 +94,8 @@ def _sweep_command(a: argparse.Namespace) -> str:
         parts += ["--chunk-size", str(a.chunk_size)]
     if a.no_batch:
         parts.append("--no-batch")
+    if a.allow_large:
+        parts.append("--allow-large")
     return " ".join(shlex.quote(p) for p in parts)
 
 
@@ -113,20 +118,16 @@ def cmd_sweep(a: argparse.Namespace) -> int:
         raise errors.BadParameterError("give --workers (a local cluster) or --scheduler (an existing one), not both")
     if a.scheduler is not None and not a.scheduler.strip():
         raise errors.BadParameterError("--scheduler needs an address, e.g. tcp://HOST:8786")
-    study = spec.load_study(a.study)
-    if a.dry_run:
-        cases = ", ".join(f"{c['name']} ({c['controller']} on {c['vehicle']}, {c['n_ics']} initial state(s))"
-                          for c in study.cases)
-        axes = ", ".join(f"{ax.key} [{ax.kind}{'' if not ax.values else ': ' + str(len(ax.values))}]"
-                         for ax in study.axes) or "none"
-        print(f"{study.name}: {len(study.runs)} runs; cases: {cases}; axes: {axes}")
-        return 0
+    study = spec.load_study(a.study, check=False)    # parsed and counted: no run built yet
     from nh_mujoco.studies import sweep
+    if a.dry_run:
+        return _dry_run(study, sweep.RUN_LIMIT)
+    sweep.check_size(study, a.allow_large)
     previous = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         res = sweep.run_sweep(study, a.out, workers=workers, scheduler=a.scheduler, resume=a.resume,
                               chunk_size=chunk, batch=not a.no_batch, max_runs=max_runs,
-                              progress=not a.no_progress, command=_sweep_command(a))
+                              progress=not a.no_progress, command=_sweep_command(a), allow_large=a.allow_large)
     finally:
         signal.signal(signal.SIGTERM, previous)
     statuses = ", ".join(f"{k} {v}" for k, v in sorted(res.statuses.items())) or "none"
@@ -140,6 +141,23 @@ def cmd_sweep(a: argparse.Namespace) -> int:
     if res.remaining:
         print(f"nh-mujoco: {res.remaining} run(s) have no row yet: continue with --resume", file=sys.stderr)
         return EXIT_INCOMPLETE
+    return 0
+
+
+def _dry_run(study: Any, limit: int) -> int:
+    """Print the run count, cases and axes of ``study`` (from the parsed file), then check every run
+    if the study is within ``limit`` runs."""
+    cases = ", ".join(f"{c['name']} ({c['controller']} on {c['vehicle']}, {c['n_ics']} initial state(s))"
+                      for c in study.cases)
+    axes = ", ".join(f"{ax.key} [{ax.kind}{'' if not ax.values else ': ' + str(len(ax.values))}]"
+                     for ax in study.axes) or "none"
+    print(f"{study.name}: {study.n_runs} runs; cases: {cases}; axes: {axes}", flush=True)
+    if study.n_runs > limit:
+        print(f"{study.name}: more than the limit of {limit} runs: a sweep needs --allow-large; the runs are not "
+              f"checked one by one here")
+        return 0
+    study.check()
+    print(f"{study.name}: every run checked")
     return 0
 
 

@@ -11,20 +11,27 @@ have nh_mujoco installed, they import it to run the chunks) — the same code pa
 ``workers=0`` runs the chunks in this process, one after the other (no Dask; for debugging and the
 benchmark).  Only this process writes: workers return rows, so the results need no shared file system.
 
-Chunks: runs that differ only in their initial state (and have no sensor noise) are grouped and
-chunked together, so a worker runs them as one ``mujoco.batch``; the other runs are ordered so that
-runs sharing an ideal reference are neighbours (a worker computes it once) and chunked in that order.
-The chunk size (``chunk_size``, default ``clamp(ceil(pending / (4 workers)), 1, 32)``; batchable runs at
-least :data:`MIN_BATCH` together) trades
-part-file count and batch efficiency against load balance; it never changes a row (see
-:mod:`nh_mujoco.studies.execute`).
+Scale: a study of more than :data:`RUN_LIMIT` runs is refused unless ``allow_large=True``
+(``--allow-large``).  The runs are streamed: the sweep checks them in one pass (run-ids, duplicates,
+the digest ``study.json`` records), then generates the pending ones again, :data:`WINDOW` at a time,
+with the initial states innermost (``Study.iter_runs(order="batch")``), and keeps at most
+:data:`IN_FLIGHT` chunks per worker submitted: memory does not grow with the study.
+
+Chunks: within a window, runs that differ only in their initial state (and have no sensor noise) are
+grouped and chunked together, so a worker runs them as one ``mujoco.batch``; the other runs are ordered
+so that runs sharing an ideal reference are neighbours (a worker computes it once) and chunked in that
+order.  The chunk size (``chunk_size``, default ``clamp(ceil(pending / (4 workers)), 1, 32)``; batchable
+runs at least :data:`MIN_BATCH` together) trades part-file count and batch efficiency against load
+balance; it never changes a row (see :mod:`nh_mujoco.studies.execute`).
 
 Resume, retries, failures: a run-id already in the results is skipped (``resume=True``), so an
-interrupted sweep resumed writes each missing run exactly once.  A run that raises is a row with
-status ``error`` (a result, not retried on resume).  A task that fails for infrastructure reasons is
-retried twice by Dask (``retries=2``), and a task whose worker dies is rescheduled by the scheduler on
-another worker (``distributed.scheduler.allowed-failures``, default 3 deaths); if it still fails its
-runs get no row — they stay pending for ``--resume`` and the sweep reports them and exits 1.
+interrupted sweep resumed writes each missing run exactly once; a study file extended with new runs
+resumes with those (a study whose runs no longer include every row of the results is refused).  A
+run that raises is a row with status ``error`` (a result, not retried on resume).  A task that fails
+for infrastructure reasons is retried twice by Dask (``retries=2``), and a task whose worker dies is
+rescheduled by the scheduler on another worker (``distributed.scheduler.allowed-failures``, default
+3 deaths); if it still fails its runs get no row — they stay pending for ``--resume`` and the sweep
+reports them and exits 1.
 One sweep at a time may write a results directory (lock file).
 """
 
@@ -33,12 +40,14 @@ from __future__ import annotations
 import collections
 import dataclasses
 import datetime
+import itertools
 import logging
 import math
 import os
 import shutil
 import time
 import uuid
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -52,6 +61,12 @@ from nh_mujoco.studies.store import ResultStore
 MAX_AUTO_CHUNK = 32
 MIN_BATCH = 4
 """Batchable runs are chunked at least this many together (if there are as many)."""
+RUN_LIMIT = 1_000_000
+"""A sweep refuses a study of more runs unless ``allow_large`` (``--allow-large``)."""
+WINDOW = 8192
+"""Pending runs chunked together (batch groups and ideal-reference order are formed within a window)."""
+IN_FLIGHT = 4
+"""Chunks submitted to Dask and not yet finished, per worker (the next are submitted as these finish)."""
 
 
 @dataclasses.dataclass
@@ -101,6 +116,14 @@ def auto_chunk_size(pending: int, workers: int) -> int:
     return max(1, min(MAX_AUTO_CHUNK, math.ceil(pending / (4 * max(workers, 1)))))
 
 
+def check_size(study: Study, allow_large: bool = False) -> None:
+    """BadParameterError (one line) for a study of more than :data:`RUN_LIMIT` runs, unless ``allow_large``."""
+    if study.n_runs > RUN_LIMIT and not allow_large:
+        raise errors.BadParameterError(
+            f"{study.path or study.name}: the study expands to {study.n_runs} runs, more than the limit of "
+            f"{RUN_LIMIT} runs: pass --allow-large to sweep it (or shrink its axes)")
+
+
 def make_chunks(runs: list[RunSpec], size: int, batch: bool = True,
                 min_batch: int = 1) -> list[list[RunSpec]]:
     """Chunks of ``size`` runs (batchable groups, same :func:`~nh_mujoco.studies.expand.batch_key`: of
@@ -126,8 +149,22 @@ def make_chunks(runs: list[RunSpec], size: int, batch: bool = True,
     return chunks
 
 
+def stream_chunks(runs: Iterable[RunSpec], size: int, batch: bool = True, min_batch: int = 1,
+                  window: int = WINDOW) -> Iterator[list[RunSpec]]:
+    """:func:`make_chunks` of each ``window`` consecutive runs of ``runs`` (a stream), one chunk at a time."""
+    it = iter(runs)
+    while True:
+        block = list(itertools.islice(it, window))
+        if not block:
+            return
+        yield from make_chunks(block, size, batch, min_batch)
+
+
 def prepare_out(study: Study, out: str | os.PathLike[str], *, resume: bool) -> ResultStore:
-    """Check ``out`` for this study (typed OutputError naming the problem) and return its store."""
+    """Check ``out`` for this study (typed OutputError naming the problem) and return its store.
+
+    With ``resume``, ``out`` must hold results of this study (the same run digest) or of one this study
+    extends: every row's run-id must be a run of ``study`` (checked by a pass over its runs)."""
     root = Path(out)
     if root.exists() and not root.is_dir():
         raise errors.OutputError(f"--out {str(root)!r} exists and is not a directory")
@@ -143,12 +180,22 @@ def prepare_out(study: Study, out: str | os.PathLike[str], *, resume: bool) -> R
             raise errors.OutputError(f"--out {str(root)!r} already holds results of study {existing.get('name')!r} "
                                      f"({done} of {existing.get('n_runs')} runs); pass --resume to continue it, or "
                                      f"choose another --out")
-        old, new = set(existing.get("run_ids", [])), {r.run_id for r in study.runs}
-        if old != new:
-            raise errors.OutputError(
-                f"--out {str(root)!r} holds results of a different study expansion ({existing.get('name')!r}: "
-                f"{len(old - new)} run(s) only in the results, {len(new - old)} only in {study.path}); "
-                f"--resume needs the same study: restore the file or choose another --out")
+        digest = study.check()
+        same = (existing.get("run_ids_sha256") == digest.sha256 and existing.get("n_runs") == digest.n_runs)
+        if not same:
+            foreign = set(store.run_ids())
+            rows = len(foreign)
+            if digest.run_ids is not None:
+                foreign.difference_update(digest.run_ids)
+            else:
+                for r in study.iter_runs(order="batch"):
+                    foreign.discard(r.run_id)
+            if foreign:
+                raise errors.OutputError(
+                    f"--out {str(root)!r} holds results of a different study expansion ({existing.get('name')!r}: "
+                    f"{len(foreign)} of its {rows} row(s) are not runs of {study.path}, which expands to "
+                    f"{study.n_runs} runs); --resume needs the same study (or one extended with new runs): "
+                    f"restore the file or choose another --out")
     anc = root.absolute()
     while not anc.exists():
         anc = anc.parent
@@ -160,7 +207,7 @@ def prepare_out(study: Study, out: str | os.PathLike[str], *, resume: bool) -> R
 def run_sweep(study: Study, out: str | os.PathLike[str], *, workers: int | None = None,
               scheduler: str | None = None, resume: bool = False, chunk_size: int | None = None,
               batch: bool = True, max_runs: int | None = None, progress: bool = True,
-              command: str | None = None) -> SweepSummary:
+              command: str | None = None, allow_large: bool = False) -> SweepSummary:
     """Run the pending runs of ``study`` into the results directory ``out``.
 
     ``workers``: LocalCluster size (default: the machine's cores; 0: in this process, no Dask);
@@ -168,7 +215,9 @@ def run_sweep(study: Study, out: str | os.PathLike[str], *, workers: int | None 
     ``resume``: continue the results in ``out`` (else ``out`` must be new or empty);
     ``chunk_size``: runs per task (default: automatic); ``batch``: MuJoCo batches for runs that differ
     only in q0; ``max_runs``: run at most this many pending runs, then stop (the rest stays pending);
-    ``progress``: tqdm bar on stderr (done / total, rate, ETA); ``command``: recorded in study.json.
+    ``progress``: tqdm bar on stderr (done / total, rate, ETA); ``command``: recorded in study.json;
+    ``allow_large``: accept a study of more than :data:`RUN_LIMIT` runs.  Every run is checked (one
+    pass) before any runs.
     """
     if scheduler is not None and workers is not None:
         raise errors.BadParameterError("give --workers (a local cluster) or --scheduler (an existing one), not both")
@@ -176,6 +225,8 @@ def run_sweep(study: Study, out: str | os.PathLike[str], *, workers: int | None 
         if val is not None and not (isinstance(val, int) and not isinstance(val, bool) and val >= low):
             raise errors.BadParameterError(f"{name} must be an integer >= {low}, got {val!r}")
     t_start = time.perf_counter()
+    check_size(study, allow_large)
+    study.check()
     store = prepare_out(study, out, resume=resume)
     created = not store.root.exists()
     store.root.mkdir(parents=True, exist_ok=True)
@@ -206,15 +257,16 @@ def _sweep(study: Study, store: ResultStore, t_start: float, *, workers: int | N
             raise errors.OutputError(f"--out {str(store.root)!r} holds run-id(s) twice: "
                                      f"{', '.join(sorted(dup)[:5])}: not a dataset this sweep wrote; "
                                      f"use another --out")
-        done = set(store.run_ids())
-        pending = [r for r in study.runs if r.run_id not in done]
-        already = len(study.runs) - len(pending)
+        done = set(store.run_ids())    # prepare_out: each is a run of the study
+        already = len(done)
+        n_pending = study.n_runs - already
         if max_runs is not None:
-            pending = pending[:max_runs]
-        summary = SweepSummary(study.name, store.root, len(study.runs), already, len(pending), 0,
+            n_pending = min(n_pending, max_runs)
+        pending = itertools.islice((r for r in study.iter_runs(order="batch") if r.run_id not in done), n_pending)
+        summary = SweepSummary(study.name, store.root, study.n_runs, already, n_pending, 0,
                                collections.Counter(), [], False, 0.0)
-        if pending:
-            _execute(study, store, pending, summary, workers=workers, scheduler=scheduler,
+        if n_pending:
+            _execute(study, store, pending, n_pending, summary, workers=workers, scheduler=scheduler,
                      chunk_size=chunk_size, batch=batch, progress=progress)
         summary.statuses = dict(summary.statuses)
         summary.elapsed = time.perf_counter() - t_start
@@ -233,24 +285,25 @@ def _record(store: ResultStore, rows: list[dict[str, Any]], summary: SweepSummar
     bar.update(len(rows))
 
 
-def _execute(study: Study, store: ResultStore, pending: list[RunSpec], summary: SweepSummary, *,
-             workers: int | None, scheduler: str | None, chunk_size: int | None, batch: bool,
+def _execute(study: Study, store: ResultStore, pending: Iterable[RunSpec], n_pending: int, summary: SweepSummary,
+             *, workers: int | None, scheduler: str | None, chunk_size: int | None, batch: bool,
              progress: bool) -> None:
     if workers == 0:
-        _execute_here(study, store, pending, summary, chunk_size=chunk_size, batch=batch, progress=progress)
+        _execute_here(study, store, pending, n_pending, summary, chunk_size=chunk_size, batch=batch,
+                      progress=progress)
         return
     connected = _connect(workers, scheduler, summary)
     if connected is not None:
         client, cluster, n_workers = connected
-        _execute_dask(study, store, pending, summary, client, cluster, n_workers, chunk_size=chunk_size,
-                      batch=batch, progress=progress)
+        _execute_dask(study, store, pending, n_pending, summary, client, cluster, n_workers,
+                      chunk_size=chunk_size, batch=batch, progress=progress)
 
 
-def _execute_here(study: Study, store: ResultStore, pending: list[RunSpec], summary: SweepSummary, *,
-                  chunk_size: int | None, batch: bool, progress: bool) -> None:
+def _execute_here(study: Study, store: ResultStore, pending: Iterable[RunSpec], n_pending: int,
+                  summary: SweepSummary, *, chunk_size: int | None, batch: bool, progress: bool) -> None:
     """Run the chunks one after the other in this process (``workers=0``)."""
-    size = chunk_size or auto_chunk_size(len(pending), 1)
-    chunks = make_chunks(pending, size, batch, 1 if chunk_size else MIN_BATCH)
+    size = chunk_size or auto_chunk_size(n_pending, 1)
+    chunks = stream_chunks(pending, size, batch, 1 if chunk_size else MIN_BATCH)
     bar = _bar(study, summary, progress)
     try:
         for chunk in chunks:
@@ -295,25 +348,36 @@ def _connect(workers: int | None, scheduler: str | None, summary: SweepSummary) 
         raise
 
 
-def _execute_dask(study: Study, store: ResultStore, pending: list[RunSpec], summary: SweepSummary, client: Any,
-                  cluster: Any, n_workers: int, *, chunk_size: int | None, batch: bool, progress: bool) -> None:
-    """Submit the chunks to ``client`` and write their rows as they finish; closes the client (and the
-    cluster)."""
-    size = chunk_size or auto_chunk_size(len(pending), n_workers)
-    chunks = make_chunks(pending, size, batch, 1 if chunk_size else MIN_BATCH)
+def _execute_dask(study: Study, store: ResultStore, pending: Iterable[RunSpec], n_pending: int,
+                  summary: SweepSummary, client: Any, cluster: Any, n_workers: int, *, chunk_size: int | None,
+                  batch: bool, progress: bool) -> None:
+    """Submit the chunks to ``client`` (at most :data:`IN_FLIGHT` per worker at a time) and write their
+    rows as they finish; closes the client (and the cluster)."""
+    size = chunk_size or auto_chunk_size(n_pending, n_workers)
+    chunks = stream_chunks(pending, size, batch, 1 if chunk_size else MIN_BATCH)
     token = uuid.uuid4().hex[:8]
     bar = _bar(study, summary, progress)
-    futures = []
+    in_flight: dict[str, tuple[Any, list[RunSpec]]] = {}
+    numbers = itertools.count()
+    done = _distributed().as_completed()
+
+    def submit() -> None:
+        chunk = next(chunks, None)
+        if chunk is not None:
+            fut = client.submit(execute_chunk, [r.payload(study.name) for r in chunk], batch,
+                                key=f"nh-sweep-{study.name}-{token}-{next(numbers):06d}", retries=2, pure=False)
+            in_flight[fut.key] = (fut, chunk)
+            done.add(fut)
+
     try:
-        for i, chunk in enumerate(chunks):
-            futures.append(client.submit(execute_chunk, [r.payload(study.name) for r in chunk], batch,
-                                         key=f"nh-sweep-{study.name}-{token}-{i:06d}", retries=2, pure=False))
-        owner = {f.key: chunk for f, chunk in zip(futures, chunks, strict=False)}
-        for fut in _distributed().as_completed(futures):
+        for _ in range(IN_FLIGHT * max(n_workers, 1)):
+            submit()
+        for fut in done:
+            _, chunk = in_flight.pop(fut.key)
+            submit()
             try:
                 rows = fut.result()
             except Exception as exc:   # the task failed after its retries, or its workers kept dying
-                chunk = owner[fut.key]
                 summary.failed.append(f"{len(chunk)} run(s) ({chunk[0].run_id}, ...): "
                                       f"{' '.join(f'{type(exc).__name__}: {exc}'.split())}")
                 continue
@@ -325,7 +389,7 @@ def _execute_dask(study: Study, store: ResultStore, pending: list[RunSpec], summ
     finally:
         bar.close()
         try:
-            client.cancel([f for f in futures if not f.done()])
+            client.cancel([f for f, _ in in_flight.values() if not f.done()])
         except Exception:
             pass
         client.close()
