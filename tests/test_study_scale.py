@@ -1,6 +1,6 @@
 """Studies at scale (issue 10 §4): runs counted without expanding them, the run limit, streamed
 expansion (one validated RunConfig per setting, the same run-ids), the run digest of study.json,
-resume of an extended study.
+resume of an extended study, and the compaction of part files (crash-safe).
 
 The sweeps here run the 4-run tiny study of ``test_studies`` (2 s of simulated time per run).
 """
@@ -128,7 +128,7 @@ def parser():
 
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):
-    """The tiny study, swept in this process one run per chunk (4 parts)."""
+    """The tiny study, swept in this process one run per chunk (4 parts, then compacted into 1)."""
     d = tmp_path_factory.mktemp("tiny")
     path = write(d, TINY, "tiny.toml")
     study = spec.load_study(path)
@@ -303,25 +303,136 @@ def test_a_sweep_streams_its_runs(tiny, tmp_path, monkeypatch):
     monkeypatch.setattr(expand.Study, "runs", property(materialised))
     study = spec.load_study(tiny["path"], check=False)
     res = sweep.run_sweep(study, tmp_path / "s", workers=0, progress=False)
-    assert res.written == 4
+    assert res.written == 4 and res.compacted == 2      # two batches of 2 initial states: 2 parts, merged
     pd.testing.assert_frame_equal(frame(tmp_path / "s"), tiny["df"], check_exact=True, check_dtype=False)
 
 
-def test_a_study_extended_with_new_runs_resumes_with_those(tiny, tmp_path, monkeypatch):
-    import shutil
+# --- 4. compaction and resume ----------------------------------------------------------------------------
+
+
+def test_a_completed_sweep_is_compacted_and_resumes(tiny, tmp_path, monkeypatch):
+    assert tiny["res"].compacted == 4
+    parts = store.ResultStore(tiny["out"]).part_files()
+    assert len(parts) == 1 and parts[0].name.endswith("-merged.parquet")
     out = tmp_path / "r"
+    import shutil
     shutil.copytree(tiny["out"], out)
+    (before,) = store.ResultStore(out).part_files()
+    # a resumed complete sweep writes nothing
     res = sweep.run_sweep(tiny["study"], out, workers=0, resume=True, progress=False)
-    assert res.written == 0 and res.already_done == 4
-    monkeypatch.setattr(expand, "RECORD_RUN_IDS", 1)      # study.json: no run-ids, the digest only
+    assert res.written == 0 and res.already_done == 4 and res.compacted == 0
+    assert store.ResultStore(out).part_files() == [before]
+    # a study extended with new runs resumes with those only, without listing its run-ids
+    monkeypatch.setattr(expand, "RECORD_RUN_IDS", 1)
     extended = spec.parse_study(TINY.replace("friction = [0.1, 1.0]", "friction = [0.1, 1.0, 0.5]"),
                                 source_name="ext.toml")
     res = sweep.run_sweep(extended, out, workers=0, resume=True, chunk_size=1, progress=False)
-    assert (res.already_done, res.written, res.remaining) == (4, 2, 0)
+    assert (res.already_done, res.written, res.remaining, res.compacted) == (4, 2, 0, 3)
     df = frame(out)
     assert df["run_id"].is_unique and sorted(df["run_id"]) == sorted(r.run_id for r in extended.runs)
+    old = df[df["run_id"].isin(tiny["df"]["run_id"])].reset_index(drop=True)
+    pd.testing.assert_frame_equal(old, tiny["df"], check_exact=True, check_dtype=False)
     rec = json.loads((out / store.STUDY_FILE).read_text())
     assert rec["n_runs"] == 6 and "run_ids" not in rec
+    # a study whose runs miss some rows is another study
     other = spec.parse_study(TINY.replace("friction = [0.1, 1.0]", "friction = [0.1, 2.0]"), source_name="o.toml")
     with pytest.raises(errors.OutputError, match="different study expansion.*4 of its 6 row"):
         sweep.run_sweep(other, out, workers=0, resume=True, progress=False)
+
+
+def test_an_incomplete_sweep_is_not_compacted(tiny, tmp_path):
+    res = sweep.run_sweep(tiny["study"], tmp_path / "p", workers=0, chunk_size=1, max_runs=3, progress=False)
+    assert res.written == 3 and res.compacted == 0 and len(store.ResultStore(tmp_path / "p").part_files()) == 3
+
+
+def _synthetic(root: Path) -> store.ResultStore:
+    st = store.ResultStore(root)
+    st.write_part([{"run_id": "a", "x": 1.0, "status": "ok"}, {"run_id": "b", "x": 2.0, "status": "ok"}])
+    st.write_part([{"run_id": "c", "x": None, "status": "error", "error": "boom"}])
+    st.write_part([{"run_id": "d", "x": 4.0, "status": "ok", "n": 3}])
+    return st
+
+
+def test_compaction_keeps_rows_and_columns(tmp_path):
+    st = _synthetic(tmp_path / "r")
+    before = st.read()
+    assert st.compact() == 3
+    (merged,) = st.part_files()
+    assert merged.name.endswith("-merged.parquet") and not list(st.parts_dir.glob(".tmp-*"))
+    pd.testing.assert_frame_equal(st.read(), before)
+    assert pd.read_parquet(st.parts_dir).sort_values("run_id").reset_index(drop=True).equals(
+        before.reset_index(drop=True))
+    assert st.compact() == 0 and st.part_files() == [merged]
+    st.write_part([{"run_id": "e", "x": 5.0, "status": "ok"}])
+    assert st.compact() == 2 and list(st.read()["run_id"]) == ["a", "b", "c", "d", "e"]
+
+
+@pytest.mark.parametrize("step", ["write", "rename", "remove-some", "remove-none"])
+def test_a_crash_in_compaction_loses_and_doubles_no_row(tmp_path, monkeypatch, step):
+    st = _synthetic(tmp_path / "r")
+    before = st.read()
+    real_remove = store.ResultStore._remove_parts
+    if step == "write":
+        def broken_write(self, table, *args, **kwargs):
+            raise OSError("disk full")
+        monkeypatch.setattr(store.pq.ParquetWriter, "write_table", broken_write)
+    elif step == "rename":
+        def broken_replace(src, dst):
+            raise OSError("killed before the rename")
+        monkeypatch.setattr(store.os, "replace", broken_replace)
+    else:
+        def broken_remove(self, parts):
+            if not parts:                          # finish_compaction before the merge: nothing to remove
+                return
+            if step == "remove-some":
+                real_remove(self, parts[:1])
+            raise OSError("killed while removing the old parts")
+        monkeypatch.setattr(store.ResultStore, "_remove_parts", broken_remove)
+    with pytest.raises(OSError):
+        st.compact()
+    monkeypatch.undo()
+    after = store.ResultStore(st.root)
+    pd.testing.assert_frame_equal(after.read(), before)
+    assert after.duplicates() == {} and sorted(after.run_ids()) == ["a", "b", "c", "d"]
+    assert not list(st.parts_dir.glob(".tmp-*"))
+    files = after._all_parts()
+    if step in ("write", "rename"):
+        assert len(files) == 3 and after.finish_compaction() == 0
+    else:
+        assert any(p.name.endswith("-merged.parquet") for p in files)
+        assert after.finish_compaction() == (2 if step == "remove-some" else 3)
+        (merged,) = after._all_parts()
+        assert merged.name.endswith("-merged.parquet")
+    pd.testing.assert_frame_equal(after.read(), before)
+
+
+class Killed(BaseException):
+    """The sweep process killed (no handler runs)."""
+
+
+def test_a_sweep_resumes_after_a_crashed_compaction(tiny, tmp_path, monkeypatch, capsys):
+    out = tmp_path / "c"
+
+    def broken_remove(self, parts):
+        if len(parts) > 1:
+            raise Killed()
+
+    monkeypatch.setattr(store.ResultStore, "_remove_parts", broken_remove)
+    with pytest.raises(Killed):
+        sweep.run_sweep(tiny["study"], out, workers=0, chunk_size=1, progress=False)
+    monkeypatch.undo()
+    st = store.ResultStore(out)
+    assert len(st._all_parts()) == 5 and len(st.part_files()) == 1 and st.duplicates() == {}
+    pd.testing.assert_frame_equal(frame(out), tiny["df"], check_exact=True, check_dtype=False)
+    res = sweep.run_sweep(tiny["study"], out, workers=0, resume=True, progress=False)
+    assert res.written == 0 and res.already_done == 4 and len(st._all_parts()) == 1
+    pd.testing.assert_frame_equal(frame(out), tiny["df"], check_exact=True, check_dtype=False)
+    # a compaction that fails (disk full) leaves the parts and the completed sweep succeeds
+
+    def full(table, schema):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(store, "_conform", full)
+    res = sweep.run_sweep(tiny["study"], tmp_path / "full", workers=0, chunk_size=2, progress=False)
+    assert res.remaining == 0 and res.compacted == 0 and "were not merged: disk full" in capsys.readouterr().err
+    assert len(store.ResultStore(tmp_path / "full").part_files()) == 2

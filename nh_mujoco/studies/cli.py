@@ -131,8 +131,9 @@ def cmd_sweep(a: argparse.Namespace) -> int:
     finally:
         signal.signal(signal.SIGTERM, previous)
     statuses = ", ".join(f"{k} {v}" for k, v in sorted(res.statuses.items())) or "none"
+    merged = f"; {res.compacted} part files merged into one" if res.compacted else ""
     print(f"{res.study}: {res.written} run(s) written this time ({statuses}); {res.already_done} were already done; "
-          f"{res.remaining} of {res.total} pending; {res.elapsed:.1f} s; results in {res.out}/")
+          f"{res.remaining} of {res.total} pending; {res.elapsed:.1f} s; results in {res.out}/{merged}")
     for msg in res.failed:
         print(f"nh-mujoco: task failed: {msg}", file=sys.stderr)
     if res.interrupted:

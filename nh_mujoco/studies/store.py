@@ -1,8 +1,10 @@
 """The results of a sweep: a Parquet dataset of part files, one per finished chunk, written atomically.
 
     results/
-      study.json             the expanded study (source text, axes, cases, run-ids), versions, command
+      study.json             the expanded study (source text, axes, cases, run count and digest, the
+                             run-ids of a small study), versions, command
       parts/part-<ns>-<pid>-<n>.parquet   one per finished chunk (pyarrow, zstd)
+      parts/part-<ns>-<pid>-<n>-merged.parquet   the parts of a completed sweep, merged (compact)
       .sweep.lock            while a sweep writes (pid and host)
 
 A part file is written to a hidden temporary name in ``parts/`` (same file system), flushed and
@@ -11,7 +13,15 @@ leftover ``.tmp-*`` file is ignored by readers and removed by the next sweep).  
 the parts as they are and removes nothing: a run-id that appears twice is a bug (two sweeps writing at
 once, which the lock prevents), so :meth:`ResultStore.read` keeps it and :meth:`ResultStore.duplicates`
 reports it; ``sweep-report`` refuses such a dataset.  ``pandas.read_parquet("results/parts")`` or
-``pyarrow.dataset.dataset("results/parts")`` read the same rows.
+``pyarrow.dataset.dataset("results/parts")`` read the same rows (except right after a compaction
+killed before its last step, see below, until the next sweep finishes it).
+
+Compaction (:meth:`ResultStore.compact`, when a sweep has a row for every run) merges the parts into
+one ``*-merged.parquet`` part: written to a temporary name and fsynced, renamed into place, then the
+old parts are removed.  The merged part names the parts it replaces (Parquet metadata
+:data:`MERGED_FROM`), and readers skip a part a merged part names: killed at any step, the store
+shows every row exactly once (the old parts, or the merged part); the next sweep removes what a killed
+compaction left (:meth:`ResultStore.finish_compaction`).
 """
 
 from __future__ import annotations
@@ -36,6 +46,12 @@ if TYPE_CHECKING:
 PARTS = "parts"
 STUDY_FILE = "study.json"
 LOCK_FILE = ".sweep.lock"
+MERGED = "-merged"
+"""The name of a merged part ends with this (before ``.parquet``)."""
+MERGED_FROM = b"nh_mujoco.merged_from"
+"""Parquet key-value metadata of a merged part: the JSON list of the part file names it replaces."""
+MERGED_ROW_GROUP = 32768
+"""Rows per row group of a merged part (the parts are read one at a time and written in groups)."""
 _counter = itertools.count()
 
 
@@ -48,9 +64,18 @@ class ResultStore:
 
     # -- files -------------------------------------------------------------------------------------------
     def part_files(self) -> list[Path]:
+        """The part files that hold the rows, in name order (without those a merged part replaces)."""
+        files = self._all_parts()
+        replaced = _replaced(files)
+        return [p for p in files if p.name not in replaced]
+
+    def _all_parts(self) -> list[Path]:
         if not self.parts_dir.is_dir():
             return []
         return sorted(p for p in self.parts_dir.iterdir() if p.suffix == ".parquet" and not p.name.startswith("."))
+
+    def _part_name(self, tag: str = "") -> str:
+        return f"part-{time.time_ns():020d}-{os.getpid()}-{next(_counter):06d}{tag}.parquet"
 
     def clean_tmp(self) -> int:
         """Remove temporary files left by a killed writer; their number."""
@@ -69,7 +94,7 @@ class ResultStore:
         # every key of every row (pyarrow's from_pylist would take the columns of the first row only)
         names = list(dict.fromkeys(k for r in rows for k in r))
         table = pa.table({k: pa.array([r.get(k) for r in rows]) for k in names})
-        name = f"part-{time.time_ns():020d}-{os.getpid()}-{next(_counter):06d}.parquet"
+        name = self._part_name()
         tmp = self.parts_dir / f".tmp-{uuid.uuid4().hex}.parquet"
         try:
             with open(tmp, "wb") as fh:
@@ -83,6 +108,54 @@ class ResultStore:
         _fsync_dir(self.parts_dir)
         return self.parts_dir / name
 
+    # -- compaction ---------------------------------------------------------------------------------------
+    def compact(self) -> int:
+        """Merge the part files into one part (rows in part order, columns unified as :meth:`read_table`
+        unifies them); the number of parts merged (0: there was at most one).  Crash-safe (module
+        docstring); a sweep calls it under its lock."""
+        self.finish_compaction()
+        parts = self.part_files()
+        if len(parts) <= 1:
+            return 0
+        schema = pa.unify_schemas([pq.read_schema(p).remove_metadata() for p in parts],
+                                  promote_options="permissive")
+        schema = schema.with_metadata({MERGED_FROM: json.dumps([p.name for p in parts]).encode()})
+        name = self._part_name(MERGED)
+        tmp = self.parts_dir / f".tmp-{uuid.uuid4().hex}.parquet"
+        try:
+            with pq.ParquetWriter(tmp, schema, compression="zstd") as writer:
+                block: list[pa.Table] = []
+                for p in parts:
+                    block.append(_conform(pq.read_table(p), schema))
+                    if sum(t.num_rows for t in block) >= MERGED_ROW_GROUP:
+                        writer.write_table(pa.concat_tables(block), row_group_size=MERGED_ROW_GROUP)
+                        block = []
+                if block:
+                    writer.write_table(pa.concat_tables(block), row_group_size=MERGED_ROW_GROUP)
+            _fsync_file(tmp)
+            os.replace(tmp, self.parts_dir / name)
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
+        _fsync_dir(self.parts_dir)
+        self._remove_parts(parts)
+        return len(parts)
+
+    def finish_compaction(self) -> int:
+        """Remove the parts a merged part replaces (left by a compaction killed before it removed
+        them); their number."""
+        files = self._all_parts()
+        replaced = _replaced(files)
+        stale = [p for p in files if p.name in replaced]
+        self._remove_parts(stale)
+        return len(stale)
+
+    def _remove_parts(self, parts: list[Path]) -> None:
+        for p in parts:
+            p.unlink(missing_ok=True)
+        if parts:
+            _fsync_dir(self.parts_dir)
+
     # -- reading ----------------------------------------------------------------------------------------
     def run_ids(self) -> list[str]:
         """Run-ids of every row, in part order (only the ``run_id`` column is read)."""
@@ -93,7 +166,7 @@ class ResultStore:
 
     def read_table(self) -> pa.Table:
         """All rows (columns unified across parts: a column a part lacks is null there)."""
-        tables = [pq.read_table(p) for p in self.part_files()]
+        tables = [pq.read_table(p).replace_schema_metadata(None) for p in self.part_files()]
         if not tables:
             return pa.table({"run_id": pa.array([], pa.string())})
         return pa.concat_tables(tables, promote_options="permissive")
@@ -184,6 +257,37 @@ def _alive(pid: Any) -> bool:
     except PermissionError:
         return True
     return True
+
+
+def _replaced(files: list[Path]) -> set[str]:
+    """Names of the part files that the merged parts among ``files`` replace."""
+    out: set[str] = set()
+    for p in files:
+        if p.stem.endswith(MERGED):
+            meta = pq.read_schema(p).metadata or {}
+            out.update(json.loads(meta.get(MERGED_FROM, b"[]")))
+    return out
+
+
+def _conform(table: pa.Table, schema: pa.Schema) -> pa.Table:
+    """``table`` with the columns of ``schema`` (cast to its types; a missing column: nulls)."""
+    cols = []
+    names = set(table.column_names)
+    for field in schema:
+        if field.name in names:
+            col = table.column(field.name)
+            cols.append(col if col.type == field.type else col.cast(field.type))
+        else:
+            cols.append(pa.nulls(table.num_rows, field.type))
+    return pa.Table.from_arrays(cols, schema=schema)
+
+
+def _fsync_file(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
 
 
 def _fsync_dir(path: Path) -> None:

@@ -24,6 +24,9 @@ order.  The chunk size (``chunk_size``, default ``clamp(ceil(pending / (4 worker
 runs at least :data:`MIN_BATCH` together) trades part-file count and batch efficiency against load
 balance; it never changes a row (see :mod:`nh_mujoco.studies.execute`).
 
+Compaction: when a sweep leaves every run of the study with a row, its part files are merged into one
+(:meth:`~nh_mujoco.studies.store.ResultStore.compact`: no row lost or doubled whenever it is killed).
+
 Resume, retries, failures: a run-id already in the results is skipped (``resume=True``), so an
 interrupted sweep resumed writes each missing run exactly once; a study file extended with new runs
 resumes with those (a study whose runs no longer include every row of the results is refused).  A
@@ -45,6 +48,7 @@ import logging
 import math
 import os
 import shutil
+import sys
 import time
 import uuid
 from collections.abc import Iterable, Iterator
@@ -83,6 +87,7 @@ class SweepSummary:
     failed: list[str]          # infrastructure failures (chunks without rows), one message each
     interrupted: bool
     elapsed: float
+    compacted: int = 0         # part files merged into one at the end (0: none)
 
     @property
     def remaining(self) -> int:
@@ -207,7 +212,7 @@ def prepare_out(study: Study, out: str | os.PathLike[str], *, resume: bool) -> R
 def run_sweep(study: Study, out: str | os.PathLike[str], *, workers: int | None = None,
               scheduler: str | None = None, resume: bool = False, chunk_size: int | None = None,
               batch: bool = True, max_runs: int | None = None, progress: bool = True,
-              command: str | None = None, allow_large: bool = False) -> SweepSummary:
+              command: str | None = None, allow_large: bool = False, compact: bool = True) -> SweepSummary:
     """Run the pending runs of ``study`` into the results directory ``out``.
 
     ``workers``: LocalCluster size (default: the machine's cores; 0: in this process, no Dask);
@@ -216,8 +221,8 @@ def run_sweep(study: Study, out: str | os.PathLike[str], *, workers: int | None 
     ``chunk_size``: runs per task (default: automatic); ``batch``: MuJoCo batches for runs that differ
     only in q0; ``max_runs``: run at most this many pending runs, then stop (the rest stays pending);
     ``progress``: tqdm bar on stderr (done / total, rate, ETA); ``command``: recorded in study.json;
-    ``allow_large``: accept a study of more than :data:`RUN_LIMIT` runs.  Every run is checked (one
-    pass) before any runs.
+    ``allow_large``: accept a study of more than :data:`RUN_LIMIT` runs; ``compact``: merge the part
+    files into one when every run has a row.  Every run is checked (one pass) before any runs.
     """
     if scheduler is not None and workers is not None:
         raise errors.BadParameterError("give --workers (a local cluster) or --scheduler (an existing one), not both")
@@ -232,7 +237,7 @@ def run_sweep(study: Study, out: str | os.PathLike[str], *, workers: int | None 
     store.root.mkdir(parents=True, exist_ok=True)
     try:
         return _sweep(study, store, t_start, workers=workers, scheduler=scheduler, chunk_size=chunk_size,
-                      batch=batch, max_runs=max_runs, progress=progress, command=command)
+                      batch=batch, max_runs=max_runs, progress=progress, command=command, compact=compact)
     except BaseException:
         if created and not store.part_files():   # e.g. no scheduler at that address: leave nothing behind
             shutil.rmtree(store.root, ignore_errors=True)
@@ -241,9 +246,10 @@ def run_sweep(study: Study, out: str | os.PathLike[str], *, workers: int | None 
 
 def _sweep(study: Study, store: ResultStore, t_start: float, *, workers: int | None, scheduler: str | None,
            chunk_size: int | None, batch: bool, max_runs: int | None, progress: bool,
-           command: str | None) -> SweepSummary:
+           command: str | None, compact: bool) -> SweepSummary:
     with store.lock():
         store.clean_tmp()
+        store.finish_compaction()
         record = study.record()
         previous = store.read_study() or {}
         now = datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
@@ -268,6 +274,13 @@ def _sweep(study: Study, store: ResultStore, t_start: float, *, workers: int | N
         if n_pending:
             _execute(study, store, pending, n_pending, summary, workers=workers, scheduler=scheduler,
                      chunk_size=chunk_size, batch=batch, progress=progress)
+        del done
+        if compact and summary.remaining == 0 and not summary.failed and not summary.interrupted:
+            try:
+                summary.compacted = store.compact()
+            except OSError as exc:     # e.g. disk full: the parts stay as they are (every row once)
+                print(f"nh-mujoco: warning: the part files of {str(store.root)!r} were not merged: {exc}",
+                      file=sys.stderr)
         summary.statuses = dict(summary.statuses)
         summary.elapsed = time.perf_counter() - t_start
         return summary
