@@ -66,8 +66,11 @@ the key's name), so adding a sampled key leaves the others' draws unchanged; ``[
 draws the (n, dim) box from ``default_rng([seed])``.
 
 **Results** (``--out``): ``study.json`` and ``parts/*.parquet``, one part per finished chunk, written
-atomically; the row columns are listed in :mod:`nh_mujoco.studies.execute`.  Resume, retries and
-failures: :mod:`nh_mujoco.studies.sweep`.  Reports: :mod:`nh_mujoco.studies.report`.
+atomically, merged into one when every run has a row (:mod:`nh_mujoco.studies.store`); the row
+columns are listed in :mod:`nh_mujoco.studies.execute`.  Resume, retries, failures and the run limit
+(:data:`nh_mujoco.studies.sweep.RUN_LIMIT`, ``--allow-large``): :mod:`nh_mujoco.studies.sweep`.
+Reports: :mod:`nh_mujoco.studies.report`.  Runs are counted from the file (``Study.n_runs``) and
+generated one at a time (``Study.iter_runs``), one validated RunConfig per distinct setting.
 
 **Scale.** Measured by ``scripts/bench_sweep.py`` (car, 5 s runs, shared 2-CPU machine): 1.4 s per
 run one at a time (the MuJoCo run and its ideal reference), 0.14-0.18 s per run in batches of 8-16;
