@@ -302,8 +302,8 @@ def test_a_sweep_streams_its_runs(tiny, tmp_path, monkeypatch):
         raise AssertionError("a sweep does not hold every run")
     monkeypatch.setattr(expand.Study, "runs", property(materialised))
     study = spec.load_study(tiny["path"], check=False)
-    res = sweep.run_sweep(study, tmp_path / "s", workers=0, progress=False)
-    assert res.written == 4 and res.compacted == 2      # two batches of 2 initial states: 2 parts, merged
+    res = sweep.run_sweep(study, tmp_path / "s", workers=0, chunk_size=2, progress=False)
+    assert res.written == 4 and res.compacted == 2      # two chunks of 2 runs: 2 parts, merged
     pd.testing.assert_frame_equal(frame(tmp_path / "s"), tiny["df"], check_exact=True, check_dtype=False)
 
 
@@ -436,3 +436,10 @@ def test_a_sweep_resumes_after_a_crashed_compaction(tiny, tmp_path, monkeypatch,
     res = sweep.run_sweep(tiny["study"], tmp_path / "full", workers=0, chunk_size=2, progress=False)
     assert res.remaining == 0 and res.compacted == 0 and "were not merged: disk full" in capsys.readouterr().err
     assert len(store.ResultStore(tmp_path / "full").part_files()) == 2
+
+
+def test_a_report_counts_missing_runs_of_a_study_too_large_to_list_them():
+    from nh_mujoco.studies.report.analysis import missing_runs
+    df = pd.DataFrame({"run_id": ["a", "b", "b"]})
+    assert missing_runs({"n_runs": 5}, df) == 3 and missing_runs({"n_runs": 2}, df) == 0
+    assert missing_runs({"run_ids": ["a", "c"], "n_runs": 2}, df) == 1

@@ -17,8 +17,10 @@ the digest ``study.json`` records), then generates the pending ones again, :data
 with the initial states innermost (``Study.iter_runs(order="batch")``), and keeps at most
 :data:`IN_FLIGHT` chunks per worker submitted: memory does not grow with the study.
 
-Chunks: within a window, runs that differ only in their initial state (and have no sensor noise) are
-grouped and chunked together, so a worker runs them as one ``mujoco.batch``; the other runs are ordered
+Chunks: within a window, runs of one structure (:meth:`nh_mujoco.runs.RunConfig.structure_key`: they
+may differ in initial state, friction, MJCF and payload parameters, seed and noise, servo limits,
+latency and gains) are grouped and chunked together, so a worker runs them as one ``mujoco.batch``;
+the other runs are ordered
 so that runs sharing an ideal reference are neighbours (a worker computes it once) and chunked in that
 order.  The chunk size (``chunk_size``, default ``clamp(ceil(pending / (4 workers)), 1, 32)``; batchable
 runs at least :data:`MIN_BATCH` together) trades part-file count and batch efficiency against load

@@ -525,6 +525,9 @@ def load(results_dir: str | Path) -> tuple[dict[str, Any], pd.DataFrame]:
 
 
 def missing_runs(study: Mapping[str, Any], df: pd.DataFrame) -> int:
-    """Runs of the study (study.json ``run_ids``) that have no row yet (an interrupted sweep)."""
+    """Runs of the study that have no row yet (an interrupted sweep): by run-id where study.json lists
+    them, else (a study too large to list them) by count (``n_runs``)."""
     expected = set(study.get("run_ids") or [])
-    return len(expected - set(df["run_id"])) if expected else 0
+    if expected:
+        return len(expected - set(df["run_id"]))
+    return max(int(study.get("n_runs", 0)) - int(df["run_id"].nunique()), 0)
