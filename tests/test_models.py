@@ -478,3 +478,15 @@ def test_missing_and_malformed_files(tmp_path):
     with pytest.raises(MjcfError, match=r"does not compile: .*mass and inertia"):
         load_model("car", models_dir=tmp_path)
     assert issubclass(MjcfError, errors.NhMujocoError)
+
+
+def test_payload_adds_its_mass_at_the_centre_of_mass():
+    import mujoco
+    base, loaded = load_model("car"), load_model("car", payload=12.0)
+    assert mujoco.mj_getTotalmass(loaded) == pytest.approx(mujoco.mj_getTotalmass(base) + 12.0)
+    b0, b1 = base.body("chassis"), loaded.body("chassis")
+    assert np.allclose(b1.ipos, b0.ipos) and np.allclose(b1.inertia, b0.inertia * (b1.mass[0] / b0.mass[0]))
+    both = load_model("car", chassis_mass=20.0, payload=5.0)
+    assert both.body("chassis").mass[0] == pytest.approx(25.0)
+    with pytest.raises(errors.BadParameterError, match="'payload' of .* must be >= 0"):
+        load_model("car", payload=-1.0)

@@ -163,11 +163,13 @@ _KNOBS: dict[str, _Knob] = {
                                         "its inertia scales with the mass)"),
     "chassis_com": _Knob("all", False, "centre of mass (x, y, z) of the chassis body in the chassis frame, from "
                                        "site ref (x forward, y left, z up) [m]", 3, "finite"),
+    "payload": _Knob("all", True, "mass [kg] carried at the chassis centre of mass, added to the chassis body (its "
+                                  "inertia scales with the mass; a study axis any vehicle takes)"),
     "chassis_inertia": _Knob("all", False, "principal moments of inertia (Ixx, Iyy, Izz) of the chassis body about "
                                            "its centre of mass, along the chassis axes [kg m^2]", 3,
                              "all > 0, each <= the sum of the other two"),
 }
-PAYLOAD = ("chassis_mass", "chassis_com", "chassis_inertia")
+PAYLOAD = ("chassis_mass", "payload", "chassis_com", "chassis_inertia")
 """The payload parameters: the chassis body's inertial (mass, centre of mass, inertia); values only,
 the model's sizes stay (one ``mujoco.batch.Batch`` runs models of different payloads)."""
 PHYSICS_PARAMETERS = {name: f"{knob.text}, {knob.rule or ('>=' if knob.zero_ok else '>') + ' 0'}"
@@ -331,10 +333,11 @@ def _apply(spec: mujoco.MjSpec, vehicle: str, settings: Mapping[str, Any], path:
 def _set_payload(spec: mujoco.MjSpec, settings: Mapping[str, Any]) -> None:
     """The chassis body's inertial from the payload parameters, as an explicit inertial; what is not
     given keeps the value the compiler derives from the (stretched) geoms: mass and centre of mass as
-    they are, the inertia scaled with the mass in its principal frame."""
+    they are, the inertia scaled with the mass in its principal frame.  ``payload`` adds its mass to
+    the chassis mass (the file's or ``chassis_mass``), at the centre of mass."""
     compiled = spec.compile().body("chassis")   # the geom-derived inertial (the lengths applied)
     mass0 = float(compiled.mass[0])
-    mass = float(settings.get("chassis_mass", mass0))
+    mass = float(settings.get("chassis_mass", mass0)) + float(settings.get("payload", 0.0))
     body = spec.body("chassis")
     body.explicitinertial = True
     body.mass = mass
