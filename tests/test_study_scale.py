@@ -443,3 +443,12 @@ def test_a_report_counts_missing_runs_of_a_study_too_large_to_list_them():
     df = pd.DataFrame({"run_id": ["a", "b", "b"]})
     assert missing_runs({"n_runs": 5}, df) == 3 and missing_runs({"n_runs": 2}, df) == 0
     assert missing_runs({"run_ids": ["a", "c"], "n_runs": 2}, df) == 1
+
+
+def test_the_shipped_10k_study_counts_ten_thousand_runs_without_expanding():
+    path = Path(__file__).resolve().parents[1] / "studies" / "robustness_10k.toml"
+    t0 = time.perf_counter()
+    study = spec.load_study(path, check=False)
+    assert study.n_runs == 10_000 and time.perf_counter() - t0 < 5.0
+    first = next(iter(study.iter_runs()))
+    assert first.config["params"]["t_final"] == 20.0 and "payload" in first.config["params"]
