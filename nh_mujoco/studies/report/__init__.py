@@ -28,7 +28,7 @@ Files: ``report.md``, ``heatmap.png`` (success rate over two axes, one panel per
 ``case``), ``vs_<axis>.png`` (final error and max position deviation against each axis: per case the
 median, the interquartile band, the min-max range and every run, x for failures), ``deviations.png``
 (distributions of the max position and heading deviations), ``summary.json`` (the numbers of the
-Markdown, for machines) and, when the part files total less than 1 MB, ``results.parquet`` (every row).
+Markdown, for machines) and, when the part files total less than 8 MB, ``results.parquet`` (every row).
 """
 
 from __future__ import annotations

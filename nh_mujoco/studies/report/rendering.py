@@ -20,8 +20,9 @@ import pandas as pd
 from nh_mujoco.studies import stats
 from nh_mujoco.studies.report.analysis import SUCCESS, VERDICTS, Analysis, Boundary, Levels, Rate, rates_of
 
-RESULTS_COPY_LIMIT = 1_000_000
-"""The rows are copied into the report (``results.parquet``) when the part files total less [bytes]."""
+RESULTS_COPY_LIMIT = 8_000_000
+"""The rows are copied into the report (``results.parquet``) when the part files total less [bytes]
+(8 MB: the 10,000 rows of studies/robustness_10k.toml are 3.3 MB, and they replay by run-id)."""
 
 
 # --- plots -------------------------------------------------------------------------------------------------
