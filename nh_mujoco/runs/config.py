@@ -47,6 +47,7 @@ from nh_mujoco.runs.keys import (
     PHYSICS_SCALARS,
     TRUE_PREFIX,
     RunKey,
+    key_name,
     run_keys,
 )
 
@@ -139,7 +140,7 @@ class RunConfig:
         what = f"parameter of {controller} on {vehicle}"
         for part, values in by_part.items():
             for field, value in values.items():
-                name = _name_in(keys, part, field, what)
+                name = key_name(keys, part, field, what=what)
                 if name in merged:
                     raise errors.BadParameterError(f"run key {name!r} is given twice (as a setting and as an "
                                                    f"argument)")
@@ -292,13 +293,6 @@ class RunConfig:
 
 
 # --- helpers of build ---------------------------------------------------------------------------------
-
-
-def _name_in(keys: Mapping[str, RunKey], part: str, field: str, what: str) -> str:
-    for name, key in keys.items():
-        if key.part == part and key.field == field:
-            return name
-    raise errors.unknown_name(what, field, keys)
 
 
 def _split(keys: Mapping[str, RunKey], settings: Mapping[str, Any], what: str) -> dict[str, dict[str, Any]]:

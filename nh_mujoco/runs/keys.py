@@ -28,6 +28,7 @@ import dataclasses
 import functools
 import inspect
 import re
+from collections.abc import Mapping
 from typing import Any
 
 from nh_mujoco import errors
@@ -208,20 +209,13 @@ def run_keys(vehicle: str, controller: str, backend: str = "mujoco") -> dict[str
     return out
 
 
-def key_name(keys: dict[str, RunKey], part: str, field: str) -> str:
-    """The run-key name of ``field`` of ``part`` (qualified where two parts share the field)."""
+def key_name(keys: Mapping[str, RunKey], part: str, field: str, *, what: str) -> str:
+    """The run-key name of ``field`` of ``part`` (qualified where two parts share the field); an
+    :class:`~nh_mujoco.errors.UnknownNameError` naming ``what`` and listing the keys if there is none."""
     for name, key in keys.items():
         if key.part == part and key.field == field:
             return name
-    raise errors.unknown_name(f"{part} key", field, [k.field for k in keys.values() if k.part == part])
-
-
-def lookup(keys: dict[str, RunKey], name: str, *, what: str) -> RunKey:
-    """``keys[name]``, or an :class:`~nh_mujoco.errors.UnknownNameError` listing the allowed names."""
-    try:
-        return keys[name]
-    except KeyError:
-        raise errors.unknown_name(what, name, keys) from None
+    raise errors.unknown_name(what, field, keys)
 
 
 def keys_markdown() -> str:
