@@ -450,7 +450,7 @@ def test_none_keeps_file_value():
     ("car", {"chassis_inertia": [1.0, -1.0, 1.0]}, errors.BadParameterError, r"'chassis_inertia' .* all > 0"),
     ("car", {"d": 1.0}, errors.UnknownNameError, r"unknown parameter of MuJoCo model car 'd'; allowed: .*\bl\b"),
     ("unicycle", {"l": 1.0}, errors.UnknownNameError, 
-     r"'l'; allowed: chassis_com, chassis_inertia, chassis_mass, friction, solref"),
+     r"'l'; allowed: chassis_com, chassis_inertia, chassis_mass, friction, payload, solref"),
     ("car", {"tiller_kp": 1.0}, errors.UnknownNameError, r"'tiller_kp'"),
     ("car", {"wheel_friction": 1.0}, errors.UnknownNameError, r"floor has priority 1.*set 'friction'"),
     ("bus", {}, errors.UnknownNameError, r"unknown MuJoCo vehicle 'bus'; allowed: car, car_trailer"),
