@@ -13,6 +13,8 @@ fresh results directory, with the ideal-reference cache cleared first (in this p
 worker), so each mode does the same work: the MuJoCo runs, their ideal references, the rows, the part
 files.  Cluster start-up (processes, imports in the workers) is timed separately and excluded from the
 rates; it is paid once per sweep.  The machine is shared: the script prints the load average too.
+The every-axis sweep varies friction, payload, the speed limit, the gain k1, latency and the noise seed
+(two levels each) and is compared with a q0-only sweep of as many runs, both in batches of 64 rows.
 The model-value sweep is friction in {0.6, 1.0} x payload (chassis mass 25 / 40 kg with its centre of
 mass) x 2 noise seeds x ``--runs / 8`` initial states, every run with noise on theta; the q0-only sweep
 has the same noise, one friction, payload and seed, and as many initial states.  The default takes
@@ -53,6 +55,17 @@ chassis_mass = [25.0, 40.0]
 chassis_com = [[0.5, 0.0, 0.02], [0.45, 0.0, 0.05]]
 """
 Q0_ONLY = STUDY.replace("dt = 0.01\n", "dt = 0.01\n" + NOISE)
+EVERY_AXIS = """seeds = {{count = 2, first = 1}}
+""" + STUDY.replace("dt = 0.01\n", "dt = 0.01\n" + NOISE) + """
+[grid]
+friction = [0.6, 1.0]
+payload = [0.0, 10.0]
+speed = [1.5, 2.0]
+k1 = [0.8, 1.0]
+latency = [0, 2]
+"""
+"""Every batchable axis kind at once: model values (friction, payload), a servo limit, a gain, the
+latency and the noise seed: 2^6 = 64 settings x the initial states, one structure."""
 
 
 @contextlib.contextmanager
@@ -130,6 +143,16 @@ def main() -> None:
     t_alone = timed("friction x payload x seed x q0, run by run", mixed, workers=0, chunk_size=1, batch=False)
     print(f"  model-value batch rate / q0-only batch rate = {t_same / t_mixed:.3f}; batching the model-value "
           f"sweep: {t_alone / t_mixed:.2f} x its run-by-run rate")
+    every = spec.parse_study(EVERY_AXIS.format(t_final=args.t_final, n=max(1, args.runs // 16)),
+                             source_name="bench_every.toml")
+    e = len(every.runs)
+    same_e = spec.parse_study(Q0_ONLY.format(t_final=args.t_final, n=e), source_name="bench_q0_every.toml")
+    print(f"every axis kind: {e} runs = friction 2 x payload 2 x speed limit 2 x gain k1 2 x latency 2 x noise "
+          f"seed 2 x {max(1, args.runs // 16)} initial state(s), "
+          f"{len({sweep.batch_key(r.config) for r in every.runs})} structure; against {e} runs differing in q0:")
+    t_same_e = timed("q0 only, one batch (64 rows at most)", same_e, workers=0, chunk_size=64, batch=True)
+    t_every = timed("every axis kind, one batch (64 rows at most)", every, workers=0, chunk_size=64, batch=True)
+    print(f"  every-axis batch rate / q0-only batch rate = {t_same_e / t_every:.3f} (goal >= 0.8)")
     if args.no_dask:
         print(_load())
         return
