@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from study_texts import MIXED, TINY
+from study_common import MIXED, TINY, frame, write
 
 import nh_mujoco
 from nh_mujoco import errors
@@ -51,17 +51,6 @@ def parse(text: str, name: str = "t.toml") -> spec.Study:
     return spec.parse_study(text, source_name=name)
 
 
-def write(tmp_path: Path, text: str, name: str = "study.toml") -> Path:
-    p = tmp_path / name
-    p.write_text(text)
-    return p
-
-
-def frame(root: Path) -> pd.DataFrame:
-    """Rows of a results dir, sorted by run-id, without the non-deterministic column."""
-    df = store.ResultStore(root).read()
-    df = df.drop(columns=list(execute.NONDETERMINISTIC)).sort_values("run_id").reset_index(drop=True)
-    return df[sorted(df.columns)]
 
 
 def assert_same_rows(a: pd.DataFrame, b: pd.DataFrame) -> None:

@@ -16,12 +16,12 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-from study_texts import MIXED, TINY
+from study_common import MIXED, TINY, frame, write
 
 from nh_mujoco import errors
 from nh_mujoco.runs import RunConfig
 from nh_mujoco.studies import cli as studies_cli
-from nh_mujoco.studies import execute, expand, spec, store, sweep
+from nh_mujoco.studies import expand, spec, store, sweep
 from nh_mujoco.studies.keys import run_config
 
 REPO = Path(__file__).resolve().parents[1]
@@ -71,16 +71,6 @@ q0 = [-1.0, 1.0, 2.0]
 """
 
 
-def write(tmp_path: Path, text: str, name: str = "study.toml") -> Path:
-    p = tmp_path / name
-    p.write_text(text)
-    return p
-
-
-def frame(root: Path) -> pd.DataFrame:
-    df = store.ResultStore(root).read()
-    df = df.drop(columns=list(execute.NONDETERMINISTIC)).sort_values("run_id").reset_index(drop=True)
-    return df[sorted(df.columns)]
 
 
 def parser():

@@ -1,4 +1,10 @@
-"""Study files shared by the study tests (tests/test_studies.py, tests/test_study_scale.py)."""
+"""What the study tests share (tests/test_studies.py, tests/test_study_scale.py): study files and helpers."""
+
+from pathlib import Path
+
+import pandas as pd
+
+from nh_mujoco.studies import execute, store
 
 TINY = """
 [study]
@@ -38,3 +44,16 @@ seed = 11
 wheel_kv = {dist = "uniform", low = 2.0, high = 6.0}
 gamma = {dist = "choice", values = [0.5, 1.0]}
 """
+
+
+def write(tmp_path: Path, text: str, name: str = "study.toml") -> Path:
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def frame(root: Path) -> pd.DataFrame:
+    """Rows of a results dir, sorted by run-id, without the non-deterministic column."""
+    df = store.ResultStore(root).read()
+    df = df.drop(columns=list(execute.NONDETERMINISTIC)).sort_values("run_id").reset_index(drop=True)
+    return df[sorted(df.columns)]
