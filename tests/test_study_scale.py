@@ -197,7 +197,10 @@ def test_both_orders_give_the_runs_of_a_run_config_each(text, monkeypatch):
     assert list(study.iter_runs()) == by_index
 
 
+@pytest.mark.slow
 def test_shipped_studies_run_ids_are_those_of_a_run_config_per_run():
+    """Every shipped study (13,000+ runs, a RunConfig built per run: ~9 s, so slow; the same check on
+    small studies is in the default suite)."""
     for path in sorted(glob.glob(str(REPO / "studies" / "*.toml"))):
         study = spec.load_study(path)
         assert len(study.runs) == study.n_runs
