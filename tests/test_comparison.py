@@ -231,12 +231,11 @@ def test_stage_names_and_the_letters_of_format_1(cmp_smooth):
     assert list(LEGACY_STAGE_KEYS) == list("abcde") and tuple(LEGACY_STAGE_KEYS.values()) == STAGE_KEYS
     assert [b.key for b in STAGES] == list(STAGE_KEYS) and all(b.label and b.description for b in STAGES)
     assert all(not s.label.startswith("(") for s in cmp_smooth.stages.values())
-    # the per-stage metrics answer the old letters too (callers not yet moved), but hold the names only
+    # the per-stage metrics are keyed by the names only (format 1's letters are mapped when a file is read)
     status = cmp_smooth.metrics["status"]
-    assert status["b"] == status["ideal"] and status["e"] == status["mujoco"] and list(status) == list(STAGE_KEYS)
-    assert list(json.loads(json.dumps(status))) == list(STAGE_KEYS)
+    assert list(status) == list(STAGE_KEYS) and list(json.loads(json.dumps(status))) == list(STAGE_KEYS)
     with pytest.raises(KeyError):
-        status["f"]
+        status["b"]
 
 
 def test_given_lag_tau_replaces_the_fit():

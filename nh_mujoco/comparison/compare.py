@@ -44,7 +44,7 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from nh_mujoco import errors
-from nh_mujoco.comparison.fileformat import VS_FIRST, StageKeyed
+from nh_mujoco.comparison.fileformat import VS_FIRST
 from nh_mujoco.comparison.lag import LagFit, fit_lag
 from nh_mujoco.comparison.stages import ServoAdapter, lag_substeps, lagged_model
 from nh_mujoco.controllers.base import Controller
@@ -446,10 +446,10 @@ def compare(config: RunConfig | str, controller: str | None = None, q0: Any = No
     metrics = {
         "physics_vs_ideal": deviation(phys, stages[REFERENCE], heading, model),
         "heading_state": heading,
-        "status": StageKeyed({k: s.result.status for k, s in stages.items()}),
-        "final_error_norm": StageKeyed({k: s.result.metrics["final_error_norm"] for k, s in stages.items()}),
-        "settling_time": StageKeyed({k: s.result.metrics["settling_time"] for k, s in stages.items()}),
-        "t_stop": StageKeyed({k: s.result.t_stop for k, s in stages.items()}),
+        "status": {k: s.result.status for k, s in stages.items()},
+        "final_error_norm": {k: s.result.metrics["final_error_norm"] for k, s in stages.items()},
+        "settling_time": {k: s.result.metrics["settling_time"] for k, s in stages.items()},
+        "t_stop": {k: s.result.t_stop for k, s in stages.items()},
         "saturation_fraction": pm["saturation_fraction"],
         "servo_limited_fraction_ideal": stages["servo_limits"].extra_metrics["servo_limited_fraction"],
         "slip": {"max": slip_max, "rms": slip_rms, "max_over_wheels": max(slip_max.values()),

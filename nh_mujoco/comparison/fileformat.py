@@ -24,8 +24,6 @@ from typing import Any
 from nh_mujoco import errors
 from nh_mujoco.runs.execute import READABLE_FORMATS
 
-READ_FORMATS = READABLE_FORMATS
-"""Output-directory formats this version reads (``format`` in run.json / comparison.json)."""
 LEGACY_STAGE_KEYS = {"a": "ideal_fine", "b": "ideal", "c": "servo_limits", "d": "actuator_lag", "e": "mujoco"}
 """Format 1's stage letters -> the stage names of format 2, in budget order."""
 STAGE_KEYED_METRICS = ("status", "final_error_norm", "settling_time", "t_stop")
@@ -36,25 +34,14 @@ VS_FIRST = "vs_ideal_fine"
 _LETTER_PREFIX = re.compile(r"^\([a-e]\) ")
 
 
-class StageKeyed(dict[str, Any]):
-    """``{stage name: value}`` that also answers format 1's letters (``m["status"]["b"]`` is
-    ``m["status"]["ideal"]``) for callers not yet moved to the names; iterating, ``len`` and JSON
-    see the names only."""
-
-    def __missing__(self, key: str) -> Any:
-        if key in LEGACY_STAGE_KEYS:
-            return self[LEGACY_STAGE_KEYS[key]]
-        raise KeyError(key)
-
-
 def check_format(rec: dict[str, Any], path: Path | str) -> int:
     """The ``format`` of record ``rec`` (read from ``path``); :class:`~nh_mujoco.errors.OutputError`
-    unless it is one of :data:`READ_FORMATS`."""
+    unless it is one of :data:`READABLE_FORMATS`."""
     fmt = rec.get("format")
-    if isinstance(fmt, bool) or fmt not in READ_FORMATS:
+    if isinstance(fmt, bool) or fmt not in READABLE_FORMATS:
         raise errors.OutputError(
             f"{str(path)!r} was written by another nh_mujoco version (format {fmt!r}; this version reads "
-            f"format {' and '.join(str(f) for f in READ_FORMATS)}): re-run it with this version")
+            f"format {' and '.join(str(f) for f in READABLE_FORMATS)}): re-run it with this version")
     return int(fmt)
 
 
