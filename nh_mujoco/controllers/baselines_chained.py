@@ -52,6 +52,7 @@ vehicle).
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any, ClassVar
 
 import numpy as np
@@ -259,7 +260,7 @@ ASTOLFI = register_vehicles(AstolfiController, {
 def homogeneous_norm(cols: list[Array], weights: list[int]) -> Array:
     """``rho = (sum_i |x_i|^(p / r_i))^(1/p)``, ``p = lcm(r)``: homogeneous of degree 1 for the dilation
     ``x_i -> lambda^(r_i) x_i``.  Computed scaled by its largest term (no under/overflow); 0 only at 0."""
-    p = int(np.lcm.reduce(np.asarray(weights)))
+    p = math.lcm(*weights)
     sizes = [np.abs(c) ** (1.0 / r) for c, r in zip(cols, weights, strict=False)]
     m = sizes[0]
     for sz in sizes[1:]:

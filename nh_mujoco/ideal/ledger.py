@@ -40,12 +40,21 @@ class RunLedger:
         self.stop_index = np.full(n_runs, n_periods)
         self.last_command = np.full(n_runs, n_periods - 1)
         self.active = np.ones(n_runs, dtype=bool)
+        self.n_active = n_runs
+        # margins of the singular sets at the last ``q_next`` given to mark_singular: the next
+        # period's ``q`` is usually that very array, whose margins need not be computed again
+        self._margins: tuple[np.ndarray | None, list[np.ndarray]] = (None, [])
 
     def __len__(self) -> int:
         return len(self.active)
 
     def any_active(self) -> bool:
-        return bool(self.active.any())
+        return self.n_active > 0
+
+    @property
+    def all_active(self) -> bool:
+        """No run has stopped yet."""
+        return self.n_active == len(self.active)
 
     def stop(self, rows: np.ndarray | Sequence[int] | int, row: int, status: str, reason: str, *,
              keep_command: bool = False) -> np.ndarray:
@@ -61,6 +70,7 @@ class RunLedger:
             self.stop_index[new] = row
             self.last_command[new] = row if keep_command else row - 1
             self.active[new] = False
+            self.n_active -= len(new)
             for i in new:
                 self.reason[i] = reason
         return new
@@ -69,10 +79,17 @@ class RunLedger:
                       row: int, t_row: float) -> np.ndarray:
         """Stop, as ``singular`` at ``row`` (time ``t_row``), every active run whose step
         ``q -> q_next`` entered or crossed one of ``sets`` (the first such set names the reason); the
-        command of the step is kept. Returns the (N,) mask of the runs it stopped."""
+        command of the step is kept. Returns the (N,) mask of the runs it stopped.
+
+        ``q`` and ``q_next`` are not changed afterwards by the caller (the margins of ``q_next`` are
+        kept, and reused when it comes back as the next call's ``q``)."""
         hit_any = np.zeros(len(q), dtype=bool)
-        for ss in sets:
-            hit = self.active & ss.crossed(q, q_next, params)
+        last, kept = self._margins
+        before = kept if last is q and len(kept) == len(sets) else [ss.margin_of(q, params) for ss in sets]
+        after = [ss.margin_of(q_next, params) for ss in sets]
+        self._margins = (q_next, after)
+        for ss, m0, m1 in zip(sets, before, after, strict=True):
+            hit = self.active & ss.crossed_margins(m0, m1)
             if hit.any():
                 self.stop(hit, row, "singular", f"entered singular set {ss.name!r} ({ss.description}) at t={t_row:.6g}")
                 hit_any |= hit

@@ -229,16 +229,17 @@ def _simulate_sampled(ctrl: Controller, q0: np.ndarray, opt: SimOptions) -> Batc
             u = ctrl.step(t[k], q)
             U[:, k] = u
             q_next = _rk4(model, params, t[k], q, u, h, opt.substeps)
-            bad_u = ledger.active & ~np.all(np.isfinite(u), axis=1)
+            bad_u = ledger.active & ~np.isfinite(u).all(axis=1)
             if bad_u.any():
                 ledger.stop(bad_u, k, "diverged", f"non-finite input at t={t[k]:.6g}")
-            bad_q = ledger.active & ~np.all(np.isfinite(q_next) & (np.abs(q_next) <= opt.blowup), axis=1)
+            bad_q = ledger.active & ~(np.abs(q_next) <= opt.blowup).all(axis=1)   # NaN fails <= too
             if bad_q.any():   # the command that blew it up is kept
                 ledger.stop(bad_q, k, "diverged", f"state non-finite or beyond {opt.blowup:g} at t={t[k + 1]:.6g}",
                             keep_command=True)
             still = ledger.active.copy()   # the runs whose step is valid: row k+1 is q_next
             ledger.mark_singular(sets, params, q, q_next, k + 1, t[k + 1])
-            q = np.where(still[:, None], q_next, q)   # stopped runs hold their last valid state
+            # stopped runs hold their last valid state
+            q = q_next if ledger.all_active else np.where(still[:, None], q_next, q)
             Q[:, k + 1] = q
             if not ledger.any_active():
                 Q[:, k + 2:] = q[:, None]

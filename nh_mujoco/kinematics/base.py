@@ -53,18 +53,27 @@ class SingularSet:
         """Boolean mask ``(N,)``: True where ``q`` is in the singular set (or outside the domain)."""
         return self._inside_margin(np.asarray(self.margin(np.atleast_2d(q), params), dtype=float))
 
+    def margin_of(self, q: Array, params: Any) -> Array:
+        """The margin ``(N,)`` of states ``q`` as floats."""
+        return np.asarray(self.margin(np.atleast_2d(q), params), dtype=float)
+
     def crossed(self, q_prev: Array, q: Array, params: Any) -> BoolArray:
         """Mask ``(N,)``: the state entered the set, or stepped over its zero set, since ``q_prev``."""
-        m0 = np.asarray(self.margin(np.atleast_2d(q_prev), params), dtype=float)
-        m1 = np.asarray(self.margin(np.atleast_2d(q), params), dtype=float)
+        return self.crossed_margins(self.margin_of(q_prev, params), self.margin_of(q, params))
+
+    def crossed_margins(self, m0: Array, m1: Array) -> BoolArray:
+        """:meth:`crossed` from the margins before (``m0``) and after (``m1``) the step."""
         stepped_over: BoolArray = np.sign(m0) * np.sign(m1) < 0
         return self._inside_margin(m1) | stepped_over
 
 
 def wrap_angle(a: ArrayLike) -> Array:
     """Wrap angles to ``[-pi, pi)``; angles already inside are returned exactly (no rounding of tiny values)."""
-    a = np.asarray(a, dtype=float)
-    return np.where((a >= -np.pi) & (a < np.pi), a, (a + np.pi) % (2.0 * np.pi) - np.pi)
+    arr = np.asarray(a, dtype=float)
+    inside = (arr >= -np.pi) & (arr < np.pi)
+    if inside.all():   # the usual case, without computing the wrapped values (a new array, as np.where's)
+        return arr.copy() if arr is a else arr
+    return np.where(inside, arr, (arr + np.pi) % (2.0 * np.pi) - np.pi)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -306,15 +306,20 @@ class BatchEngine(Engine):
         self.batch = mujoco.batch.Batch(model, n, nthread=threads)
         if any(m is not model for m in self.models):
             self.batch.set_models(self.models)
-        # a derived field bound between calls reads zero until the next call: bind before stepping
-        self.batch.bind("sensordata")
+        # a derived field bound between calls reads zero until the next call: bind before stepping;
+        # the views stay valid (bound once: a bind costs more than the copy)
+        self._views = {name: self.batch.bind(name) for name in ("qpos", "qvel", "ctrl", "sensordata")}
         self._errors: dict[int, str] = {}
 
+    def _view(self, field: str) -> np.ndarray:
+        view = self._views.get(field)
+        return self.batch.bind(field) if view is None else view
+
     def get(self, field: str) -> np.ndarray:
-        return np.array(self.batch.bind(field), dtype=float)
+        return np.array(self._view(field), dtype=float)
 
     def set(self, field: str, values: np.ndarray, ids: np.ndarray | None = None) -> None:
-        view = self.batch.bind(field)
+        view = self._view(field)
         if ids is None:
             view[...] = values
         else:
@@ -563,16 +568,20 @@ class PhysicsLoop:
         ledger, t, servo = self.ledger, self.t, self.servo
         u = self.ctrl.step(t[k], q_seen)
         self.U[:, k] = u
-        bad_u = ledger.active & ~np.all(np.isfinite(u), axis=1)
-        if bad_u.any():
-            ledger.stop(bad_u, k, "diverged", f"non-finite input from the controller at t={t[k]:.6g}")
-        active = ledger.active
-        ctrl_new = servo.command(t[k], q_seen, np.where(active[:, None], u, 0.0),
-                                 wheel_speeds=self.reader.wheel_speeds(self.qvel))
-        self.ctrl_mj = np.where(active[:, None], ctrl_new, self.ctrl_mj)
+        finite = np.isfinite(u).all(axis=1)
+        if not finite.all():
+            ledger.stop(ledger.active & ~finite, k, "diverged", f"non-finite input from the controller at t={t[k]:.6g}")
+        wheels = self.reader.wheel_speeds(self.qvel)
+        if ledger.all_active:   # the usual period: every run is commanded
+            self.ctrl_mj = servo.command(t[k], q_seen, u, wheel_speeds=wheels)
+            self.engine.set("ctrl", self.ctrl_mj)
+        else:
+            active = ledger.active
+            ctrl_new = servo.command(t[k], q_seen, np.where(active[:, None], u, 0.0), wheel_speeds=wheels)
+            self.ctrl_mj = np.where(active[:, None], ctrl_new, self.ctrl_mj)
+            self.engine.set("ctrl", self.ctrl_mj, active.nonzero()[0])
         self.applied[:, k] = servo.applied
         self.flags_rec[k] = servo.flags_array
-        self.engine.set("ctrl", self.ctrl_mj, active.nonzero()[0])
 
     def step(self, k: int) -> tuple[dict[int, str], np.ndarray, np.ndarray]:
         """MuJoCo advances the active runs by one control period (recording the states after each chunk
@@ -591,10 +600,37 @@ class PhysicsLoop:
         """Stop the runs that diverged in period ``k`` (at row ``k``: a MuJoCo error or warning, a
         non-finite or huge state, a tipped chassis) or entered a singular set (at row ``k + 1``); write
         row ``k + 1`` (stopped runs repeat their last valid state) and the period's records."""
-        ledger, t, engine, reader = self.ledger, self.t, self.engine, self.reader
+        ledger, t, engine = self.ledger, self.t, self.engine
         q = self.q
-        q_next = reader.read(qpos, previous=q)
+        q_next = self.reader.read(qpos, previous=q)
         warn = engine.warnings()
+        if errs or not self._valid_period(warn, qpos, qvel, q_next):
+            self._stop_diverged(k, errs, warn, qpos, qvel, q_next)
+        still = ledger.active.copy()   # the runs whose step is valid: row k+1 is q_next
+        ledger.mark_singular(self.sets, self.params, q, q_next, k + 1, t[k + 1])
+        self.q = q = q_next if still.all() else np.where(still[:, None], q_next, q)
+        self.Q[:, k + 1] = q
+        self.contact_rec[k] = engine.get("sensordata")[:, self.contacts.columns]
+        for name, val in self.servo.steering_command.items():
+            self.steer_rec[k, self.steer_col[name]] = val
+        self.still_rec[k] = still
+        self.done = k + 1
+        self.history = self.history[1:] + [q]
+
+    def _valid_period(self, warn: np.ndarray, qpos: np.ndarray, qvel: np.ndarray, q_next: np.ndarray) -> bool:
+        """True if no active run can have diverged in this period (a quick test over all runs, the
+        runs that stopped before included): no new MuJoCo warning, every value finite and the
+        kinematic state within ``blowup``, every chassis upright; False sends the period to the
+        run-by-run test of :meth:`_stop_diverged`."""
+        return bool((warn <= self.warn0).all() and np.isfinite(qpos.sum() + qvel.sum())
+                    and np.abs(q_next).max() <= self.opt.blowup
+                    and self.reader.uprightness(qpos).min() >= self.upright_min)
+
+    def _stop_diverged(self, k: int, errs: dict[int, str], warn: np.ndarray, qpos: np.ndarray, qvel: np.ndarray,
+                       q_next: np.ndarray) -> None:
+        """Stop, as ``diverged`` at row ``k``, the active runs with a MuJoCo error or warning, a
+        non-finite or huge state or a tipped chassis in period ``k`` (the first of these names the reason)."""
+        ledger, t, reader = self.ledger, self.t, self.reader
         new_warn = np.any(warn > self.warn0, axis=1)
         finite = np.all(np.isfinite(np.concatenate([qpos, qvel, q_next], axis=1)), axis=1)
         huge = ~np.all(np.abs(q_next) <= self.opt.blowup, axis=1)
@@ -616,16 +652,6 @@ class PhysicsLoop:
                 why = f"the vehicle tipped over (chassis tilted more than {TIP_LIMIT_DEG:g} deg)"
             # the period that diverged was stepped: its command is kept
             ledger.stop(i, k, "diverged", f"{why} during [{t[k]:.6g}, {t[k + 1]:.6g}] s", keep_command=True)
-        still = ledger.active.copy()   # the runs whose step is valid: row k+1 is q_next
-        ledger.mark_singular(self.sets, self.params, q, q_next, k + 1, t[k + 1])
-        self.q = q = np.where(still[:, None], q_next, q)
-        self.Q[:, k + 1] = q
-        self.contact_rec[k] = engine.get("sensordata")[:, self.contacts.columns]
-        for name, val in self.servo.steering_command.items():
-            self.steer_rec[k, self.steer_col[name]] = val
-        self.still_rec[k] = still
-        self.done = k + 1
-        self.history = self.history[1:] + [q]
 
     def result(self) -> BatchResult:
         """The :class:`BatchResult`: the records decoded into the ``extra`` columns (values of periods

@@ -152,17 +152,17 @@ _SLACK = 1e-12
 
 def clip(x: Array, bound: float | Array) -> tuple[Array, BoolArray]:
     """``x`` clipped to ``[-bound, bound]`` and the mask of rows the clip changed."""
-    out = np.clip(x, -bound, bound)
+    out = x.clip(-bound, bound)
     return out, np.abs(x) > bound * (1.0 + _SLACK)
 
 
 def rate_limit(prev: Array, target: Array, step: float | Array) -> tuple[Array, BoolArray]:
     """Move from ``prev`` towards ``target`` by at most ``step``; the mask of rows where it held back."""
-    out = np.clip(target, prev - step, prev + step)
+    out = target.clip(prev - step, prev + step)
     return out, np.abs(target - prev) > step * (1.0 + _SLACK)
 
 
 def clip_range(x: Array, low: Array, high: Array) -> tuple[Array, BoolArray]:
     """``x`` (N, k) clipped column-wise to ``[low, high]`` (k,); the mask (N,) of rows with any clip."""
-    out = np.clip(x, low, high)
-    return out, np.any(out != x, axis=1)
+    out = x.clip(low, high)
+    return out, (out != x).any(axis=1)

@@ -88,6 +88,7 @@ class Servo:
         self._lag = np.asarray(plant.lag, dtype=float) if self.limits.lag_compensation else np.zeros(plant.nu)
         self._integral_limit: float | Array = plant.wheel_integral_limit
         self._drive = [plant.index(a) for a in plant.drive]
+        self._columns = {a: plant.index(a) for a in plant.actuators}
         # fastest wheel command that stays inside every driven wheel's ctrlrange, both directions
         self._wheel_max = float(min(np.min(-self._low[self._drive]), np.min(self._high[self._drive])))
         self.dt: float | None = None
@@ -158,6 +159,9 @@ class Servo:
         self.applied = np.zeros((n, self.model.m))
         self._counts = np.zeros((len(self.all_limits), n), dtype=int)
         self._flags = np.zeros((len(self.all_limits), n), dtype=bool)
+        self._no_timeout = np.zeros(n, dtype=bool)
+        ti = self.row_limits.value("wheel_integral_time")
+        self._integral_on = bool(np.any(np.asarray(ti) > 0))
         self._reset_state(q0)
 
     def hold(self, q: Array, clip: bool = True) -> Array:
@@ -189,35 +193,12 @@ class Servo:
         if u.shape != self._last_u.shape:
             raise errors.BadShapeError(f"u for the {self.model.name} servo must have shape {self._last_u.shape} "
                                        f"({', '.join(self.model.input_names)}), got {u.shape}")
-        valid = np.all(np.isfinite(u), axis=1)
-        self._last_u = np.where(valid[:, None], u, self._last_u)
-        self._t_valid = np.where(valid, float(t), self._t_valid)
-        timed_out = (float(t) - self._t_valid) > self.row_limits.value("command_timeout") * (1.0 + 1e-9)
-        u_eff = np.where(timed_out[:, None], 0.0, self._last_u)
+        u_eff, timed_out = self._resolve_timeout(float(t), u)
         flags: dict[str, BoolArray] = {"timeout": timed_out}
         applied, wheels, ramps = self._limit(q, u_eff, flags)
-        # driven wheels: speed (+ acceleration lead), then the position servos: midpoint (+ rate feed-forward)
-        dt = self.dt
-        ti = self.row_limits.value("wheel_integral_time")
-        if wheel_speeds is not None and np.any(ti > 0):
-            # the speed error of the period just ended, against the speed commanded over it
-            err = self._wheel_prev - _as_2d_float(wheel_speeds)
-            bound = self._integral_limit
-            # a missing (non-finite) reading leaves the integral as it is; so does a row with the loop off
-            keep = np.isfinite(err)
-            if isinstance(ti, float):
-                gain: float | Array = dt / ti
-            else:
-                gain = np.divide(dt, ti, out=np.zeros_like(ti), where=ti > 0)[:, None]
-                keep &= np.asarray(ti > 0)[:, None]
-            self._integral = np.where(keep, np.clip(self._integral + gain * err, -bound, bound), self._integral)
-        ctrl = np.zeros((len(u), self.plant.nu))
-        for c, col in enumerate(self._drive):
-            ctrl[:, col] = (wheels[:, c] + self._lag[..., col] * (wheels[:, c] - self._wheel_prev[:, c]) / dt
-                            + self._integral[:, c])
-        for name, (start, end) in ramps.items():
-            col = self.plant.index(name)
-            ctrl[:, col] = 0.5 * (start + end) + self._lag[..., col] * (end - start) / dt
+        if wheel_speeds is not None and self._integral_on:
+            self._integrate_wheels(_as_2d_float(wheel_speeds))
+        ctrl = self._controls(wheels, ramps)
         ctrl, flags["ctrlrange"] = clip_range(ctrl, self._low, self._high)
         self._wheel_prev = wheels
         self.applied = applied
@@ -225,6 +206,47 @@ class Servo:
         for c, k in enumerate(self.all_limits):
             self._flags[c] = flags[k]
         self._counts = self._counts + self._flags
+        return ctrl
+
+    def _resolve_timeout(self, t: float, u: Array) -> tuple[Array, BoolArray]:
+        """(the command to limit, the mask of timed-out rows): the rows of ``u`` that are finite
+        become the last valid command; a row whose last valid command is older than
+        ``command_timeout`` is commanded zero."""
+        valid: BoolArray = np.asarray(np.isfinite(u).all(axis=1))
+        if valid.all():   # the usual period: every row commanded, none timed out
+            self._last_u = u.copy()
+            self._t_valid = np.full(len(u), t)
+            return self._last_u, self._no_timeout
+        self._last_u = np.where(valid[:, None], u, self._last_u)
+        self._t_valid = np.where(valid, t, self._t_valid)
+        timed_out: BoolArray = np.asarray((t - self._t_valid) > self.row_limits.value("command_timeout") * (1.0 + 1e-9))
+        return np.where(timed_out[:, None], 0.0, self._last_u), timed_out
+
+    def _integrate_wheels(self, wheel_speeds: Array) -> None:
+        """The wheel loop's integral, from the speed error of the period just ended against the speed
+        commanded over it; a missing (non-finite) reading leaves it as it is, as does a row with the
+        loop off."""
+        assert self.dt is not None, "command() checks that reset() set dt"
+        err = self._wheel_prev - wheel_speeds
+        bound, ti = self._integral_limit, self.row_limits.value("wheel_integral_time")
+        keep = np.isfinite(err)
+        if isinstance(ti, float):
+            gain: float | Array = self.dt / ti
+        else:
+            gain = np.divide(self.dt, ti, out=np.zeros_like(ti), where=ti > 0)[:, None]
+            keep &= np.asarray(ti > 0)[:, None]
+        self._integral = np.where(keep, (self._integral + gain * err).clip(-bound, bound), self._integral)
+
+    def _controls(self, wheels: Array, ramps: Ramps) -> Array:
+        """ctrl (N, nu) before the ctrlrange clip: the driven wheels' speeds (+ acceleration lead and
+        the integral), the position servos' ramp midpoints (+ rate feed-forward)."""
+        assert self.dt is not None, "command() checks that reset() set dt"
+        dt, drive = self.dt, self._drive
+        ctrl = np.zeros((len(wheels), self.plant.nu))
+        ctrl[:, drive] = wheels + self._lag[..., drive] * (wheels - self._wheel_prev) / dt + self._integral
+        for name, (start, end) in ramps.items():
+            col = self._columns[name]
+            ctrl[:, col] = 0.5 * (start + end) + self._lag[..., col] * (end - start) / dt
         return ctrl
 
     # -- shared pieces for the subclasses ----------------------------------------------------------
@@ -325,7 +347,7 @@ class AckermannServo(Servo):
         start = current if self.limits.integrate_from == "commanded" else self.model.get(q, state)
         if not (cached and start is current):
             # ``current`` is last period's ``end``, already clipped to the range: clipping it again is the identity
-            start = np.clip(start, -lim.value(limit_range), lim.value(limit_range))
+            start = np.asarray(start).clip(-lim.value(limit_range), lim.value(limit_range))
         end, flags[limit_range] = clip(start + self.dt * rate, lim.value(limit_range))
         applied[:, col] = (end - start) / self.dt
         return start, end
