@@ -21,7 +21,13 @@ controller, the servo layer, the state reading and the checks. Both sides run in
 interleaved (closed, raw, raw, closed, ...), ``--repeats`` times; the table gives medians. The
 closed-loop time is the whole call (model compile, settling, result assembly included).
 
-Goals (issue 3 §6): single <= 1.5, batch <= 1.15. Where a goal is missed, the script prints where the
+Goals (the studies-at-scale issue, §2): single <= 6 (wall, and its idle-machine estimate); batch of 64
+<= 1.10 in wall time (and its idle-machine estimate) and <= 1.15 in CPU time. On 2 cores the batch's
+physics keeps both busy, so with P the runner's Python CPU per period the wall ratio is
+1 + 2 P / (raw CPU per period) when P runs serially with the physics, and at best 1 + 2 P_half / (raw CPU)
+when the Python work of one half of the batch overlaps the stepping of the other, P_half being that work
+for half the rows -- most of P, as numpy's cost per call does not shrink with the rows (and the CPU ratio
+grows by 2 P_half - P). Where a goal is missed, the script prints where the
 closed-loop time goes, from one instrumented run per engine: each stage of the runner is wrapped by a
 timer (exclusive times; the wrappers cost ~0.3 us per call), and the rest of the runner's loop body
 (checks and bookkeeping) is the remainder.
@@ -56,7 +62,7 @@ from nh_mujoco.progress import Ticker
 from nh_mujoco.servo import servos as servo_mod
 from nh_mujoco.thesis import ICS
 
-GOAL_SINGLE, GOAL_BATCH = 1.5, 1.15
+GOAL_SINGLE, GOAL_BATCH, GOAL_BATCH_CPU = 6.0, 1.10, 1.15
 T_FINAL, T_FINAL_FULL = 5.0, 10.0   # default horizon [s] (1-2 min in all), --full (2-4 min)
 
 
@@ -264,6 +270,15 @@ class Row:
     def goal(self) -> float:
         return GOAL_SINGLE if self.engine == "loop" else GOAL_BATCH
 
+    @property
+    def cpu_goal(self) -> float:
+        """The CPU-time goal (the loop's is its wall goal: one thread)."""
+        return GOAL_SINGLE if self.engine == "loop" else GOAL_BATCH_CPU
+
+    @property
+    def missed(self) -> bool:
+        return max(self.ratio, self.idle_estimate) > self.goal or self.cpu_ratio > self.cpu_goal
+
 
 def bench_case(case: Case, engine: str, n: int, opt: SimOptions, repeats: int, threads: int) -> Row:
     phy = runner.PhysicsOptions(engine=engine, threads=threads if engine == "batch" else 0)
@@ -348,7 +363,7 @@ def print_rows(rows: list[Row]) -> None:
     for r in rows:
         c, w = statistics.median(r.closed), statistics.median(r.raw)
         print(f"{r.case.vehicle:12s} {r.case.law:15s} {r.engine:6s} {r.n:3d} {r.periods:7d} {r.steps:9d} "
-              f"{c:9.3f} {w:8.3f} {r.ratio:6.2f} {r.goal:5.2f}  {'yes' if r.ratio <= r.goal else 'NO ':3s}   "
+              f"{c:9.3f} {w:8.3f} {r.ratio:6.2f} {r.goal:5.2f}  {'NO ' if r.missed else 'yes':3s}   "
               f"{'yes' if r.same else 'NO ':3s}   {r.cpu_ratio:9.2f} {r.idle_estimate:9.2f}  "
               f"{1e6 * c / r.periods:7.0f} / {1e6 * w / r.periods:.0f}")
 
@@ -420,19 +435,20 @@ def main(argv=None) -> int:
           "process CPU time (all threads); idle est. = 1 + threads * (CPU closed - CPU raw) / CPU raw, the wall "
           "ratio of an idle machine when the runner's Python work is serial and the physics parallel; same = the "
           "raw replay ends bit-identical to the closed loop")
-    missed = [r for r in rows if max(r.ratio, r.idle_estimate) > r.goal]
+    missed = [r for r in rows if r.missed]
     head = [r for r in rows if r.case == cases[0]]
 
     def met(x: float, goal: float) -> str:
         return "met" if x <= goal else "NOT met"
     print("\nverdict: " + "; ".join(
         f"{r.engine} N={r.n} ({r.case.vehicle} {r.case.law}) wall ratio {r.ratio:.2f} vs goal {r.goal:g}: "
-        f"{met(r.ratio, r.goal)}, idle-machine estimate {r.idle_estimate:.2f}: {met(r.idle_estimate, r.goal)}"
+        f"{met(r.ratio, r.goal)}, idle-machine estimate {r.idle_estimate:.2f}: {met(r.idle_estimate, r.goal)}, "
+        f"CPU ratio {r.cpu_ratio:.2f} vs {r.cpu_goal:g}: {met(r.cpu_ratio, r.cpu_goal)}"
         for r in head)
           + (f"; {len(missed)} of {len(rows)} rows miss their goal by one measure or both" if missed
              else "; every row meets its goal by both measures"))
     for r in head:
-        if max(r.ratio, r.idle_estimate) > r.goal:
+        if r.missed:
             print_breakdown(r)
     return 0
 
