@@ -59,7 +59,7 @@ import numpy as np
 
 from nh_mujoco import errors
 from nh_mujoco.controllers.chained_base import ChainedGains, ChainedLaw, register_vehicles, require_hurwitz
-from nh_mujoco.kinematics.base import Array, BoolArray, require_positive
+from nh_mujoco.kinematics.base import Array, BoolArray, columns, require_positive
 
 
 def sigma_process_gains(length: int, k: float, poles: tuple[float, ...]) -> Array:
@@ -260,14 +260,22 @@ ASTOLFI = register_vehicles(AstolfiController, {
 def homogeneous_norm(cols: list[Array], weights: list[int]) -> Array:
     """``rho = (sum_i |x_i|^(p / r_i))^(1/p)``, ``p = lcm(r)``: homogeneous of degree 1 for the dilation
     ``x_i -> lambda^(r_i) x_i``.  Computed scaled by its largest term (no under/overflow); 0 only at 0."""
-    p = math.lcm(*weights)
-    sizes = [np.abs(c) ** (1.0 / r) for c, r in zip(cols, weights, strict=False)]
+    return norm_of_sizes(homogeneous_sizes(cols, weights), math.lcm(*weights))
+
+
+def homogeneous_sizes(cols: list[Array], weights: list[int]) -> list[Array]:
+    """``|x_i|^(1 / r_i)``: each coordinate's size of degree 1 (the terms :func:`homogeneous_norm` adds)."""
+    return [np.abs(c) ** (1.0 / r) for c, r in zip(cols, weights, strict=True)]
+
+
+def norm_of_sizes(sizes: list[Array], p: int) -> Array:
+    """:func:`homogeneous_norm` from the sizes of :func:`homogeneous_sizes` and ``p = lcm(r)``."""
     m = sizes[0]
     for sz in sizes[1:]:
         m = np.maximum(m, sz)
     ms = np.where(m > 0, m, 1.0)
-    acc = np.zeros_like(m)
-    for sz in sizes:
+    acc = (sizes[0] / ms) ** p      # each term >= +0, so 0 + term would be the term itself
+    for sz in sizes[1:]:
         acc = acc + (sz / ms) ** p
     return m * acc ** (1.0 / p)
 
@@ -351,8 +359,10 @@ class HomogeneousTvController(ChainedLaw):
         g = self.gains
         (cols,) = self.chain_columns(x)
         weights = list(range(1, len(cols) + 1))
-        excite = homogeneous_norm(cols, weights)
-        rho = homogeneous_norm([x[:, 0]] + cols, [1] + weights)
+        p = math.lcm(*weights)
+        sizes = homogeneous_sizes(cols, weights)      # the chain's sizes, shared by both norms
+        excite = norm_of_sizes(sizes, p)
+        rho = norm_of_sizes(homogeneous_sizes([x[:, 0]], [1]) + sizes, p)   # lcm(1, r) = p
         rho = np.where(rho > 0, rho, 1.0)          # rho = 0 only at x = 0, where every numerator is 0
         v1 = -g.k1 * x[:, 0] + g.k_h * excite * np.sin(g.omega * t)
         a1 = np.abs(v1)
@@ -360,7 +370,7 @@ class HomogeneousTvController(ChainedLaw):
         for j, (kj, col) in enumerate(zip(g.path, cols, strict=False)):
             scaled = divide_by_power(col, rho, j + 1)     # x_{2+j} / rho^(j+1): degree (j+1) - (j+1) = 0
             v2 = v2 - kj * (a1 if j % 2 == 0 else v1) * scaled
-        return np.stack([v1, v2], axis=-1)
+        return columns(v1, v2)
 
 
 HOMOGENEOUS_TV = register_vehicles(HomogeneousTvController, {

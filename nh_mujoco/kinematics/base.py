@@ -67,6 +67,15 @@ class SingularSet:
         return self._inside_margin(m1) | stepped_over
 
 
+def columns(*cols: Array) -> Array:
+    """The (N, k) array of the k columns ``cols`` (each (N,)): ``np.stack(cols, axis=-1)``, the same
+    values, without its cost per call (the laws assemble their outputs every control period)."""
+    out = np.empty((len(cols[0]), len(cols)), dtype=np.result_type(*cols))   # complex steps stay complex
+    for i, col in enumerate(cols):
+        out[:, i] = col
+    return out
+
+
 def wrap_angle(a: ArrayLike) -> Array:
     """Wrap angles to ``[-pi, pi)``; angles already inside are returned exactly (no rounding of tiny values)."""
     arr = np.asarray(a, dtype=float)

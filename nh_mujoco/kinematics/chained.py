@@ -28,7 +28,7 @@ from typing import Any, Callable
 import numpy as np
 
 from nh_mujoco import errors
-from nh_mujoco.kinematics.base import Array, SingularSet
+from nh_mujoco.kinematics.base import Array, SingularSet, columns
 from nh_mujoco.kinematics.vehicles import CarParams, CarTrailerParams, FiretruckParams, UnicycleParams
 
 
@@ -76,32 +76,32 @@ class ChainedForm:
 
 def _uni_to(q: Array, p: UnicycleParams) -> Array:
     x, y, th = q.T
-    return np.stack([th, x * np.cos(th) + y * np.sin(th), x * np.sin(th) - y * np.cos(th)], axis=-1)
+    return columns(th, x * np.cos(th) + y * np.sin(th), x * np.sin(th) - y * np.cos(th))
 
 
 def _uni_from(xc: Array, p: UnicycleParams) -> Array:
     x1, x2, x3 = xc.T
-    return np.stack([x2 * np.cos(x1) + x3 * np.sin(x1), x2 * np.sin(x1) - x3 * np.cos(x1), x1], axis=-1)
+    return columns(x2 * np.cos(x1) + x3 * np.sin(x1), x2 * np.sin(x1) - x3 * np.cos(x1), x1)
 
 
 def _uni_u_to(q: Array, u: Array, p: UnicycleParams) -> Array:
     x3 = _uni_to(q, p)[:, 2]
     v, w = u.T
     # (6.24) corrected (ERRATA): v2 = u2 - x3 u1, not u2 - z3 u1.
-    return np.stack([w, v - x3 * w], axis=-1)
+    return columns(w, v - x3 * w)
 
 
 def _uni_u_from(q: Array, vc: Array, p: UnicycleParams) -> Array:
     x3 = _uni_to(q, p)[:, 2]
     v1, v2 = vc.T
-    return np.stack([v2 + x3 * v1, v1], axis=-1)
+    return columns(v2 + x3 * v1, v1)
 
 
 def unicycle_inputs_to_chained_as_printed(q: Array, u: Array) -> Array:
     """(6.24) exactly as printed, ``v2 = u2 - z3 u1`` with z3 = y. Kept only to document the erratum."""
     x, y, th = np.atleast_2d(q).T
     v, w = np.atleast_2d(u).T
-    return np.stack([w, v - y * w], axis=-1)
+    return columns(w, v - y * w)
 
 
 UNICYCLE = ChainedForm(
@@ -143,13 +143,13 @@ def _tractor_a1_a2(th: Array, ph: Array, l: float) -> tuple[Array, Array]:
 
 def _car_to(q: Array, p: CarParams) -> Array:
     x, y, th, ph = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    return np.stack([x, _tractor_x2(th, ph, p.l), np.tan(th), y], axis=-1)
+    return columns(x, _tractor_x2(th, ph, p.l), np.tan(th), y)
 
 
 def _car_from(xc: Array, p: CarParams) -> Array:
     x1, x2, x3, x4 = xc.T
     th = np.arctan(x3)
-    return np.stack([x1, x4, th, _tractor_phi(th, x2, p.l)], axis=-1)
+    return columns(x1, x4, th, _tractor_phi(th, x2, p.l))
 
 
 def _car_u_to(q: Array, u: Array, p: CarParams) -> Array:
@@ -158,14 +158,14 @@ def _car_u_to(q: Array, u: Array, p: CarParams) -> Array:
     # (6.31) corrected (ERRATA): v1 = cos(theta) u2 (drive speed), not cos(theta) u1.
     v1 = np.cos(th) * v
     a1, a2 = _tractor_a1_a2(th, ph, p.l)
-    return np.stack([v1, a1 * v1 + a2 * ph_rate], axis=-1)
+    return columns(v1, a1 * v1 + a2 * ph_rate)
 
 
 def _car_u_from(q: Array, vc: Array, p: CarParams) -> Array:
     th, ph = q[:, 2], q[:, 3]
     v1, v2 = vc.T
     a1, a2 = _tractor_a1_a2(th, ph, p.l)
-    return np.stack([v1 / np.cos(th), (v2 - a1 * v1) / a2], axis=-1)
+    return columns(v1 / np.cos(th), (v2 - a1 * v1) / a2)
 
 
 def car_inputs_to_chained_as_printed(q: Array, u: Array, l: float = 1.0) -> Array:
@@ -176,7 +176,7 @@ def car_inputs_to_chained_as_printed(q: Array, u: Array, l: float = 1.0) -> Arra
     c3 = np.cos(th) ** 3
     v1 = np.cos(th) * ph_rate
     v2 = (1 + np.tan(ph) ** 2) / (l * c3) * ph_rate + 3 * np.tan(th) * np.tan(ph) ** 2 / (l ** 2 * c3) * v
-    return np.stack([v1, v2], axis=-1)
+    return columns(v1, v2)
 
 
 CAR = ChainedForm(
@@ -222,7 +222,7 @@ def firetruck_input_coefficients(q: Array, p: FiretruckParams) -> tuple[Array, A
 def _fire_to(q: Array, p: FiretruckParams) -> Array:
     x, y, th0, ph0, th1, ph1 = q.T
     x5 = -np.sin(th1 - th0 + ph1) / (p.l1 * np.cos(ph1) * np.cos(th0))
-    return np.stack([x, _tractor_x2(th0, ph0, p.l0), np.tan(th0), y, x5, th1], axis=-1)
+    return columns(x, _tractor_x2(th0, ph0, p.l0), np.tan(th0), y, x5, th1)
 
 
 def _fire_from(xc: Array, p: FiretruckParams) -> Array:
@@ -231,20 +231,20 @@ def _fire_from(xc: Array, p: FiretruckParams) -> Array:
     dl = x6 - th0  # hitch angle theta1 - theta0
     # x5 = -(sin dl + cos dl tan phi1) / (l1 cos th0)  =>  tan phi1 = (-l1 cos(th0) x5 - sin dl) / cos dl
     ph1 = np.arctan((-p.l1 * np.cos(th0) * x5 - np.sin(dl)) / np.cos(dl))
-    return np.stack([x1, x4, th0, _tractor_phi(th0, x2, p.l0), x6, ph1], axis=-1)
+    return columns(x1, x4, th0, _tractor_phi(th0, x2, p.l0), x6, ph1)
 
 
 def _fire_u_to(q: Array, u: Array, p: FiretruckParams) -> Array:
     v, ph0_rate, ph1_rate = u.T
     a1, a2, a3, a4 = firetruck_input_coefficients(q, p)
     v1 = np.cos(q[:, 2]) * v
-    return np.stack([v1, a1 * v1 + a2 * ph0_rate, a3 * v1 + a4 * ph1_rate], axis=-1)
+    return columns(v1, a1 * v1 + a2 * ph0_rate, a3 * v1 + a4 * ph1_rate)
 
 
 def _fire_u_from(q: Array, vc: Array, p: FiretruckParams) -> Array:
     v1, v2, v3 = vc.T
     a1, a2, a3, a4 = firetruck_input_coefficients(q, p)
-    return np.stack([v1 / np.cos(q[:, 2]), (v2 - a1 * v1) / a2, (v3 - a3 * v1) / a4], axis=-1)
+    return columns(v1 / np.cos(q[:, 2]), (v2 - a1 * v1) / a2, (v3 - a3 * v1) / a4)
 
 
 def _fire_margin(q: Array, p: FiretruckParams) -> Array:
@@ -309,16 +309,14 @@ def _ct_to(q: Array, p: CarTrailerParams) -> Array:
     x, y, th, ph, th1 = q.T
     A, B, _, _ = _ct_pieces(q, p)
     x3 = np.tan(th - th1) / (p.d * np.cos(th1) ** 3)
-    return np.stack([x + _ct_x1_offset(th1, p.d), A * np.tan(ph) + B, x3, np.tan(th1), y - p.d * np.sin(th1)],
-                    axis=-1)
+    return columns(x + _ct_x1_offset(th1, p.d), A * np.tan(ph) + B, x3, np.tan(th1), y - p.d * np.sin(th1))
 
 
 def _ct_from(xc: Array, p: CarTrailerParams) -> Array:
     x1, x2, x3, x4, x5 = xc.T
     th1 = np.arctan(x4)
     al = np.arctan(p.d * np.cos(th1) ** 3 * x3)
-    q = np.stack([x1 - _ct_x1_offset(th1, p.d), x5 + p.d * np.sin(th1), th1 + al, np.zeros_like(x1), th1],
-                 axis=-1)
+    q = columns(x1 - _ct_x1_offset(th1, p.d), x5 + p.d * np.sin(th1), th1 + al, np.zeros_like(x1), th1)
     A, B, _, _ = _ct_pieces(q, p)  # A, B do not depend on phi
     q[:, 3] = np.arctan((x2 - B) / A)
     return q
@@ -328,7 +326,7 @@ def _ct_u_to(q: Array, u: Array, p: CarTrailerParams) -> Array:
     v, ph_rate = u.T
     _, _, a, b = _ct_pieces(q, p)
     th, th1 = q[:, 2], q[:, 4]
-    return np.stack([np.cos(th1) * np.cos(th - th1) * v, a * v + b * ph_rate], axis=-1)
+    return columns(np.cos(th1) * np.cos(th - th1) * v, a * v + b * ph_rate)
 
 
 def _ct_u_from(q: Array, vc: Array, p: CarTrailerParams) -> Array:
@@ -336,7 +334,7 @@ def _ct_u_from(q: Array, vc: Array, p: CarTrailerParams) -> Array:
     _, _, a, b = _ct_pieces(q, p)
     th, th1 = q[:, 2], q[:, 4]
     v = v1 / (np.cos(th1) * np.cos(th - th1))
-    return np.stack([v, (v2 - a * v) / b], axis=-1)
+    return columns(v, (v2 - a * v) / b)
 
 
 def _ct_margin(q: Array, p: CarTrailerParams) -> Array:
