@@ -69,7 +69,22 @@ class _Grouped(Controller):
                             xi.shape[1])
 
     def singular_sets(self) -> tuple[SingularSet, ...]:
-        return self.members[0].singular_sets()
+        """The law's singular sets, each row's margin computed by its own member (a margin may depend
+        on the gains: each row is checked exactly as alone)."""
+        per_member = [m.singular_sets() for m in self.members]
+        return tuple(SingularSet(first.name, self._margin_of(j, per_member), first.description,
+                                 domain=first.domain, tol=first.tol)
+                     for j, first in enumerate(per_member[0]))
+
+    def _margin_of(self, j: int, per_member: list[tuple[SingularSet, ...]]) -> Any:
+        def margin(q: Array, params: Any) -> Array:
+            q = np.atleast_2d(q)
+            self._check_rows(len(q))
+            out = np.empty(len(q))
+            for sets, r in zip(per_member, self.rows, strict=True):
+                out[r] = np.asarray(sets[j].margin(q[r], params), dtype=float)
+            return out
+        return margin
 
     def run_info(self) -> dict[str, Array]:
         infos = [(r, c.run_info()) for c, r in zip(self.members, self.rows, strict=True)]
@@ -91,6 +106,12 @@ class _Grouped(Controller):
                 "rows_per_group": [r.tolist() for r in self.rows]}
 
 
+def _set_signature(ctrl: Controller) -> list[tuple[str, str, bool, float]]:
+    """What the members of a group must share of their singular sets (the margins may differ: each
+    row's is its member's)."""
+    return [(s.name, s.description, s.domain, s.tol) for s in ctrl.singular_sets()]
+
+
 def grouped(members: Sequence[Controller], rows: Sequence[Any]) -> Controller:
     """A controller over a batch: row indices ``rows[g]`` are run by ``members[g]`` (same law, same
     model parameters; each row in exactly one group)."""
@@ -103,9 +124,10 @@ def grouped(members: Sequence[Controller], rows: Sequence[Any]) -> Controller:
         if type(m) is not law or m.model_params != first.model_params:
             raise errors.BadParameterError(f"grouped members must be one law ({law.__name__}) on one model; got "
                                            f"{type(m).__name__} with {m.model_params}")
-        if [s.name for s in m.singular_sets()] != [s.name for s in first.singular_sets()]:
-            raise errors.BadParameterError(f"the singular sets of {law.__name__} depend on its gains: its rows "
-                                           f"cannot share a batch")
+        if _set_signature(m) != _set_signature(first):
+            raise errors.BadParameterError(
+                f"the singular sets of {law.__name__} (names, descriptions, domain, tolerance) depend on its "
+                f"gains: {_set_signature(m)} vs {_set_signature(first)}; its rows cannot share a batch")
     idx = tuple(np.asarray(r, dtype=np.int64) for r in rows)
     every = np.sort(np.concatenate(idx)) if idx else np.zeros(0, dtype=np.int64)
     if not np.array_equal(every, np.arange(len(every))):

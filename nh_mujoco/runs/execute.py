@@ -122,7 +122,7 @@ def simulate_many(configs: Sequence[RunConfig], *, max_rows: int = MAX_BATCH_ROW
     for j, config in enumerate(configs):
         groups.setdefault(config.structure_key(), []).append(j)
     out: list[Run | None] = [None] * len(configs)
-    for members in groups.values():
+    for members in (sub for group in groups.values() for sub in _by_singular_sets(configs, group)):
         if len(members) == 1 or configs[members[0]].recording != Recording():
             for j in members:
                 out[j] = simulate(configs[j])
@@ -135,6 +135,23 @@ def simulate_many(configs: Sequence[RunConfig], *, max_rows: int = MAX_BATCH_ROW
                 out[j] = Run(configs[j], _rows_of(result, start, start + n))
                 start += n
     return [run for run in out if run is not None]
+
+
+def _by_singular_sets(configs: Sequence[RunConfig], members: list[int]) -> list[list[int]]:
+    """``members`` (of one structure key) split where the law's singular sets (names, descriptions,
+    domain, tolerance) differ with the gains: such rows cannot share one grouped controller
+    (:func:`~nh_mujoco.controllers.grouped.grouped`), so each kind runs as a batch of its own."""
+    if len({configs[j].gains for j in members}) == 1:
+        return [members]
+    kinds: dict[Any, list[int]] = {}
+    signature: dict[Any, Any] = {}
+    for j in members:
+        c = configs[j]
+        if c.gains not in signature:
+            sets = c.law(gains=c.gains, model_params=c.model_params).singular_sets()
+            signature[c.gains] = tuple((s.name, s.description, s.domain, s.tol) for s in sets)
+        kinds.setdefault(signature[c.gains], []).append(j)
+    return list(kinds.values())
 
 
 def _chunks(members: list[int], sizes: list[int], max_rows: int) -> list[list[int]]:
