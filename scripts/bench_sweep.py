@@ -2,7 +2,10 @@
 Dask LocalCluster (1 and 2 workers, one run per task), and batched in the worker (runs of one structure
 as one ``mujoco.batch``), and the overhead of Dask per run; and the cost of batching model values: a
 sweep whose runs differ in friction x payload x noise seed (and q0) against one of the same size whose
-runs differ only in q0, both as one batch, and the first one run by run (as before those axes batched).
+runs differ only in q0, both as one batch, and the first one run by run (as before those axes batched);
+and a sweep whose runs differ in every batchable axis kind against a q0-only sweep of its size, in this
+process and on 2 workers, and against its raw-stepping limit (its runs' physics replayed by
+``Batch.step`` alone with the recorded controls, on all CPUs).
 
     python scripts/bench_sweep.py                     # 16 runs of 5 s, car homogeneous_tv
     python scripts/bench_sweep.py --runs 32 --t-final 10
@@ -66,6 +69,57 @@ latency = [0, 2]
 """
 """Every batchable axis kind at once: model values (friction, payload), a servo limit, a gain, the
 latency and the noise seed: 2^6 = 64 settings x the initial states, one structure."""
+
+
+@contextlib.contextmanager
+def recording_batches(records: list[dict]):
+    """While the block runs, every ``BatchEngine`` of the physics runner records into ``records``: its
+    models, the full state before its first two steps (placed, settled) and every step's active rows,
+    nstep and controls, so that :func:`replay` can step the same physics without the closed loop."""
+    import numpy as np
+
+    from nh_mujoco.physics import runner
+    init, step = runner.BatchEngine.__init__, runner.BatchEngine.step
+
+    def recording_init(engine, *args, **kwargs):
+        init(engine, *args, **kwargs)
+        engine._bench_record = {"model": engine.model, "models": list(engine.models), "n": engine.n,
+                                "states": [], "calls": []}
+        records.append(engine._bench_record)
+
+    def recording_step(engine, active, nstep):
+        rec = engine._bench_record
+        if len(rec["calls"]) < 2:
+            rec["states"].append(np.array(engine.batch.state))
+        rec["calls"].append((np.array(active, dtype=bool), int(nstep), engine.get("ctrl")))
+        step(engine, active, nstep)
+
+    runner.BatchEngine.__init__, runner.BatchEngine.step = recording_init, recording_step
+    try:
+        yield
+    finally:
+        runner.BatchEngine.__init__, runner.BatchEngine.step = init, step
+
+
+def replay(records: list[dict], threads: int = 0) -> float:
+    """Wall time of stepping the recorded batches again with raw ``mujoco.batch.Batch.step`` (their
+    own per-row models, the recorded controls and active rows; ``threads`` 0: all CPUs): the
+    physics-only limit of the runs that recorded them."""
+    import mujoco
+    import mujoco.batch
+
+    t0 = time.perf_counter()
+    for rec in records:
+        b = mujoco.batch.Batch(rec["model"], rec["n"], nthread=threads)
+        if any(m is not rec["model"] for m in rec["models"]):
+            b.set_models(rec["models"])
+        ctrl = b.bind("ctrl")
+        for j, (active, nstep, values) in enumerate(rec["calls"]):
+            if j < 2:
+                b.state[...] = rec["states"][j]
+            ctrl[...] = values
+            b.step(ids=active, nstep=nstep)
+    return time.perf_counter() - t0
 
 
 @contextlib.contextmanager
@@ -153,6 +207,12 @@ def main() -> None:
     t_same_e = timed("q0 only, one batch (64 rows at most)", same_e, workers=0, chunk_size=64, batch=True)
     t_every = timed("every axis kind, one batch (64 rows at most)", every, workers=0, chunk_size=64, batch=True)
     print(f"  every-axis batch rate / q0-only batch rate = {t_same_e / t_every:.3f} (goal >= 0.8)")
+    records: list[dict] = []
+    with recording_batches(records):
+        sweep.run_sweep(every, tmp / "every-axis, recorded", progress=False, workers=0, chunk_size=64, batch=True)
+    t_raw = min(replay(records) for _ in range(3))
+    print(f"  raw-stepping limit of the every-axis runs (their physics replayed with Batch.step on all "
+          f"{os.cpu_count()} CPUs, {len(records)} batch(es)): {t_raw:.2f} s, {e / t_raw:.2f} runs/s")
     if args.no_dask:
         print(_load())
         return
@@ -169,9 +229,9 @@ def main() -> None:
         print(f"Dask LocalCluster, {workers} worker(s){' with the profiler on' if args.profiler else ''} "
               f"(start-up and warm-up {start:.1f} s, not in the rates):")
 
-        def dask(label: str, client=client, address=cluster.scheduler_address, **kw) -> float:
+        def dask(label: str, the_study=study, client=client, address=cluster.scheduler_address, **kw) -> float:
             client.run(execute.clear_cache)
-            return timed(label, scheduler=address, **kw)
+            return timed(label, the_study, scheduler=address, **kw)
 
         d1 = dask(f"{workers}w: one run per task", chunk_size=1, batch=False)
         if workers == 1:
@@ -186,6 +246,11 @@ def main() -> None:
             db = dask(f"{workers}w: batched in worker ({size} per task)", chunk_size=size, batch=True)
             print(f"  speed-up over sequential: {seq / d1:.2f} x one run per task, {seq / db:.2f} x batched "
                   f"(sequential batched: {seq / seq_b:.2f} x)")
+            size_e = -(-e // workers)
+            dq = dask(f"{workers}w: q0 only ({size_e} per task)", same_e, chunk_size=size_e, batch=True)
+            de = dask(f"{workers}w: every axis kind ({size_e} per task)", every, chunk_size=size_e, batch=True)
+            print(f"  on {workers} workers: every-axis rate / q0-only rate = {dq / de:.3f} (goal >= 0.8); "
+                  f"every-axis rate / its raw-stepping limit = {t_raw / de:.3f} (goal >= 0.6)")
         client.close()
         cluster.close()
     print(_load())
