@@ -343,6 +343,7 @@ ROW_AXES = {   # per batchable axis kind: the options of three rows
     "servo": [dict(servo=ServoLimits(speed=0.8, steer_rate=1.5)), dict(),
               dict(servo=ServoLimits(acceleration=1.0, steer_range=0.7, wheel_integral_time=0.0))],
     "latency": [dict(latency=3), dict(), dict(latency=1)],
+    "true_lengths": [dict(true_lengths={"l": 1.1}), dict(), dict(true_lengths={"l": 0.9})],
     "mixed": [dict(friction=0.4, model_overrides={"chassis_mass": 40.0, "wheel_kv": 30.0},
                    noise_std={"theta": 0.01}, seed=1),
               dict(model_overrides={"solref": [0.01, 1.0], "chassis_com": [0.6, 0.0, 0.0]}, seed=2),
@@ -420,7 +421,7 @@ def test_payload_changes_the_run_and_its_weight():
         assert res.metrics[i]["max_normal_force_over_weight"] == pytest.approx(normal[i].max() / (m * g), rel=1e-3)
 
 
-@pytest.mark.parametrize("field, value", [("timestep", 0.001), ("integrator", "rk4"), ("true_lengths", {"l": 1.1}),
+@pytest.mark.parametrize("field, value", [("timestep", 0.001), ("integrator", "rk4"),
                                           ("settle_time", 0.1)])
 def test_rows_must_share_what_is_not_a_model_value(field, value):
     rows = [PhysicsOptions(), PhysicsOptions(**{field: value}), PhysicsOptions()]

@@ -280,10 +280,10 @@ def test_structure_key_leaves_out_what_a_row_of_a_batch_may_have_of_its_own():
     for same in (_car(q0_chained=(0.1, 0.2, 0.1, 0.2)), _car({"friction": 0.4}), _car({"wheel_kv": 30.0}),
                  _car({"chassis_mass": 40.0, "chassis_com": "0.4,0,0.05", "chassis_inertia": [0.5, 5, 5.2]}),
                  _car({"seed": 3, "noise.theta": 0.01}), _car({"solref": "0.01,1"}), _car({"latency": 1}),
-                 _car({"speed": 1.0, "steer_rate": 2.0}), _car({"k_h": 4.0})):
+                 _car({"speed": 1.0, "steer_rate": 2.0}), _car({"k_h": 4.0}), _car({"true_l": 1.1})):
         assert same.structure_key() == base
     for other in (_car({"integrate_from": "measured"}), _car({"lag_compensation": False}), _car({"l": 1.2}),
-                  _car({"timestep": 0.001}), _car({"integrator": "rk4"}), _car({"true_l": 1.1}),
+                  _car({"timestep": 0.001}), _car({"integrator": "rk4"}),
                   _car({"settle_time": 0.1}), _car({"tol": 0.02}), _car({"threads": 1}),
                   _car(record_states=50.0), _car(backend="kinematic")):
         assert other.structure_key() != base

@@ -134,18 +134,20 @@ class PhysicsOptions:
             raise errors.BadParameterError(f"threads must be an integer >= 0, got {self.threads!r}")
 
 
-ROW_FIELDS = ("friction", "model_overrides", "noise_std", "seed", "servo", "latency")
+ROW_FIELDS = ("friction", "model_overrides", "true_lengths", "noise_std", "seed", "servo", "latency")
 """The :class:`PhysicsOptions` fields that may differ between the runs of one batch
-(``simulate_physics(rows=...)``): MuJoCo model *values* (ground friction, MJCF parameters, payload), the
-noise, the servo layer's numeric limits (:class:`~nh_mujoco.servo.limits.RowLimits`; its code-path
-settings ``integrate_from`` and ``lag_compensation`` are shared) and the latency (each run reads its
-own delay from one delay line); the model's structure and everything the loop shares stay equal."""
+(``simulate_physics(rows=...)``): MuJoCo model *values* (ground friction, MJCF parameters, payload, the
+true lengths of a model-parameter error: the state reader and the servo layer then use each run's own
+geometry), the noise, the servo layer's numeric limits (:class:`~nh_mujoco.servo.limits.RowLimits`; its
+code-path settings ``integrate_from`` and ``lag_compensation`` are shared) and the latency (each run
+reads its own delay from one delay line); the model's structure and everything the loop shares stay
+equal."""
 EXECUTION_FIELDS = ("engine", "threads")
 """Fields that choose how a batch executes: the batch's (``physics``), whatever its rows say."""
 SHARED_FIELDS = tuple(f.name for f in dataclasses.fields(PhysicsOptions)
                       if f.name not in ROW_FIELDS + EXECUTION_FIELDS)
-"""The fields every row of a batch must share (timestep, integrator, true_lengths, settle_time): they
-set the loop's period or the model's structure."""
+"""The fields every row of a batch must share (timestep, integrator, settle_time): they set the loop's
+period or the model's structure."""
 
 
 def check_rows(physics: PhysicsOptions, rows: Any, n_runs: int) -> list[PhysicsOptions]:
@@ -171,7 +173,8 @@ def check_rows(physics: PhysicsOptions, rows: Any, n_runs: int) -> list[PhysicsO
 def _model_key(physics: PhysicsOptions) -> str:
     """Equal for options that build the same MuJoCo model (friction and MJCF parameters; the shared
     fields are equal within a batch)."""
-    return repr((physics.friction, sorted((k, v) for k, v in physics.model_overrides.items())))
+    return repr((physics.friction, sorted((k, v) for k, v in physics.model_overrides.items()),
+                 sorted(physics.true_lengths.items())))
 
 
 def steps_per_period(dt: float, timestep: float) -> int:
@@ -479,7 +482,8 @@ class PhysicsLoop:
         for other in distinct:
             if not np.array_equal(other.qpos0, model.qpos0):
                 raise errors.BadParameterError("the runs of a batch must share the model's initial pose qpos0")
-        self.reader, self.contacts = VehicleState(model), WheelContacts(model)
+        self.reader = VehicleState(model, models if len(distinct) > 1 else None)
+        self.contacts = WheelContacts(model)
         self.weights = [vehicle_weight(mj) for mj in models]   # run i's weight [N] (payload)
         plants = {id(mj): servo_plant(mj) for mj in distinct}
         limits = [row.servo for row in rows]

@@ -36,6 +36,8 @@ ground (0 for pure rolling).
 
 from __future__ import annotations
 
+from typing import Any
+
 import mujoco
 import numpy as np
 
@@ -59,9 +61,14 @@ def wheelbase_key(vehicle: str) -> str | None:
 
 
 class VehicleState:
-    """Named reader/writer of one vehicle's kinematic state on ``(N, nq)`` qpos arrays."""
+    """Named reader/writer of one vehicle's kinematic state on ``(N, nq)`` qpos arrays.
 
-    def __init__(self, model: mujoco.MjModel):
+    ``models`` (one per row, compiled from the same spec as ``model``): rows whose true geometry
+    differs (a model-parameter error per run) are read with their own lengths (the reference site's
+    offset, wheelbase, front track and ride height become (N,) columns where they differ; the same
+    operations, elementwise, so a row reads exactly what a reader of its own model reads)."""
+
+    def __init__(self, model: mujoco.MjModel, models: list[mujoco.MjModel] | None = None):
         self.vehicle = vehicle_of(model)
         self.kin = get_model(self.vehicle)
         self.layout = layout(self.vehicle)
@@ -74,23 +81,35 @@ class VehicleState:
         ref = model.site("ref")
         if int(ref.bodyid[0]) != chassis:
             raise errors.BadParameterError(f"site 'ref' of {self.vehicle} must sit on the chassis body")
-        self._ref = np.array(ref.pos, dtype=float)
         self._adr = {name: int(model.joint(name).qposadr[0]) for name in self.layout.joints[1:]}
         self._dof = {name: int(model.joint(name).dofadr[0]) for name in self.layout.joints[1:]}
-        geo = geometry(model)
-        key = wheelbase_key(self.vehicle)
-        self.wheelbase = geo[key] if key else 0.0
-        self.front_track = geo.get("front_track", 0.0)
-        # height of the chassis origin above the ground when the driven wheels touch it (level chassis)
-        data = mujoco.MjData(model)
-        mujoco.mj_kinematics(model, data)
-        z_chassis = data.body(chassis).xpos[2]
-        drops = [z_chassis - data.body(w).xpos[2] + model.geom(w).size[2] for w in self.layout.drive]
-        self.ride_height = float(max(drops))
+        rows = [model] if models is None else list(models)
+        for other in rows:
+            if (other.nq, other.nv) != (model.nq, model.nv):
+                raise errors.BadParameterError(f"the models of a batch must have the sizes of the first: "
+                                               f"nq, nv = {other.nq}, {other.nv} vs {model.nq}, {model.nv}")
+        known: dict[int, tuple[np.ndarray, float, float, float]] = {}
+        geo = [known.setdefault(id(m), self._geometry(m, chassis)) if id(m) not in known else known[id(m)]
+               for m in rows]
+        self._ref = _per_row([g[0] for g in geo])   # (3,) or, where the rows differ, (3, N)
+        self.wheelbase, self.front_track, self.ride_height = (_per_row([g[i] for g in geo]) for i in (1, 2, 3))
         self._names = self.kin.state_names
         # column of each state read() fills, and the qpos/qvel addresses it reads
         self._col = {name: self.kin.index(name) for name in self._names}
         self._drive_dof = np.array([self._dof[name] for name in self.layout.drive], dtype=np.intp)
+
+    def _geometry(self, model: mujoco.MjModel, chassis: int) -> tuple[np.ndarray, float, float, float]:
+        """(site ``ref``'s offset in the chassis frame, wheelbase, front track, ride height) of ``model``;
+        the ride height is that of the chassis origin above the ground when the driven wheels touch it
+        (level chassis)."""
+        geo = geometry(model)
+        key = wheelbase_key(self.vehicle)
+        data = mujoco.MjData(model)
+        mujoco.mj_kinematics(model, data)
+        z_chassis = data.body(chassis).xpos[2]
+        drops = [z_chassis - data.body(w).xpos[2] + model.geom(w).size[2] for w in self.layout.drive]
+        return (np.array(model.site("ref").pos, dtype=float), float(geo[key]) if key else 0.0,
+                float(geo.get("front_track", 0.0)), float(max(drops)))
 
     # -- reading ----------------------------------------------------------------------------------
     def _quat(self, qpos: np.ndarray) -> np.ndarray:
@@ -199,6 +218,15 @@ class VehicleState:
         qpos[:, self._free] = self.kin.get(q, self._names[0]) - offset[:, 0]
         qpos[:, self._free + 1] = self.kin.get(q, self._names[1]) - offset[:, 1]
         return qpos
+
+
+def _per_row(values: list) -> Any:
+    """The value of every row, if they are all equal (a float, or a (3,) offset); else the rows' values
+    as an (N,) array (offsets: (3, N), unpacked by component)."""
+    first = values[0]
+    if all(np.array_equal(v, first) for v in values[1:]):
+        return first
+    return np.stack([np.asarray(v, dtype=float) for v in values], axis=-1)
 
 
 def servo_plant(model: mujoco.MjModel) -> ServoPlant:

@@ -272,11 +272,10 @@ class RunConfig:
         """Configs with equal keys can run as rows of one batch (:func:`nh_mujoco.runs.simulate_many`):
         the canonical JSON of everything but what a row may have of its own: the initial states, and for
         MuJoCo the per-run fields of :data:`nh_mujoco.physics.runner.ROW_FIELDS` (friction, MJCF and
-        payload parameters, seed, noise, the servo's numeric limits, latency) and, for the sampled loops,
-        the law's gains.  It keeps the vehicle, law, model parameters, backend, SimOptions, timestep,
-        integrator, the servo's code-path
-        settings, true lengths, settle time, and how the batch executes and records (engine, threads,
-        recording)."""
+        payload parameters, true lengths, seed, noise, the servo's numeric limits, latency) and, for the
+        sampled loops, the law's gains.  It keeps the vehicle, law, model parameters, backend,
+        SimOptions, timestep, integrator, the servo's code-path settings, settle time, and how the batch
+        executes and records (engine, threads, recording)."""
         rec = self.record(0)
         for key in ("q0", "q0_chained", "seed", "controller_title", "state_names", "input_names"):
             rec.pop(key)

@@ -68,7 +68,7 @@ class ServoPlant:
         return len(self.actuators)
 
 
-def ackermann_angles(phi: Array, wheelbase: float, front_track: float) -> tuple[Array, Array]:
+def ackermann_angles(phi: Array, wheelbase: float | Array, front_track: float | Array) -> tuple[Array, Array]:
     """Front-wheel angles (left, right) of bicycle angle ``phi``:
     ``tan(phi_l,r) = l tan(phi) / (l -+ (ft/2) tan(phi))``.
 
@@ -80,7 +80,7 @@ def ackermann_angles(phi: Array, wheelbase: float, front_track: float) -> tuple[
     return np.arctan2(wheelbase * s, wheelbase * c - h * s), np.arctan2(wheelbase * s, wheelbase * c + h * s)
 
 
-def bicycle_angle(phi_l: Array, phi_r: Array, wheelbase: float, front_track: float) -> Array:
+def bicycle_angle(phi_l: Array, phi_r: Array, wheelbase: float | Array, front_track: float | Array) -> Array:
     """Bicycle-equivalent steering angle of measured front-wheel angles: the mean of the two inverse
     Ackermann values ``atan(l tan(phi_l) / (l + (ft/2) tan(phi_l)))`` and
     ``atan(l tan(phi_r) / (l - (ft/2) tan(phi_r)))``.
@@ -98,15 +98,15 @@ def bicycle_angle(phi_l: Array, phi_r: Array, wheelbase: float, front_track: flo
     return 0.5 * (from_l + from_r)
 
 
-def differential_wheel_speeds(v: Array, phi: Array, wheelbase: float, track: float,
-                              radius: float) -> tuple[Array, Array]:
+def differential_wheel_speeds(v: Array, phi: Array, wheelbase: float | Array, track: float | Array,
+                              radius: float | Array) -> tuple[Array, Array]:
     """Electronic differential: rear-wheel speeds (left, right) [rad/s] for rear-axle speed ``v`` on the
     curvature ``kappa = tan(phi) / l`` of bicycle angle ``phi``: ``omega_l,r = v (1 -+ kappa track/2) / r``."""
     kappa = np.tan(phi) / wheelbase
     return v * (1.0 - 0.5 * kappa * track) / radius, v * (1.0 + 0.5 * kappa * track) / radius
 
 
-def diff_drive_wheel_speeds(v: Array, omega: Array, track: float,
-                            radius: float) -> tuple[Array, Array]:
+def diff_drive_wheel_speeds(v: Array, omega: Array, track: float | Array,
+                            radius: float | Array) -> tuple[Array, Array]:
     """Differential-drive inverse kinematics: ``omega_l,r = (v -+ omega track/2) / r`` [rad/s]."""
     return (v - 0.5 * omega * track) / radius, (v + 0.5 * omega * track) / radius

@@ -47,6 +47,29 @@ from nh_mujoco.servo.limits import ServoLimits, clip, clip_range, rate_limit, ro
 Ramps = dict[str, tuple[Array, Array]]
 """{position-servo actuator: (start, end) of its ramp over the period}."""
 
+GEOMETRY = ("wheel_radius", "track", "wheelbase", "front_track")
+"""The :class:`ServoPlant` lengths the servo computes with; per row in a batch of vehicles whose true
+geometry differs (:meth:`Servo.use_plants`)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class RowGeometry:
+    """The servo's lengths [m]: each a float (every row the same: the arithmetic of a single run) or an
+    (N,) array (row i's value), so that a row computes exactly what the servo of its own plant does."""
+
+    wheel_radius: float | Array
+    track: float | Array
+    wheelbase: float | Array
+    front_track: float | Array
+
+    @classmethod
+    def of(cls, plants: Sequence[ServoPlant]) -> RowGeometry:
+        values: dict[str, float | Array] = {}
+        for name in GEOMETRY:
+            col = [float(getattr(p, name)) for p in plants]
+            values[name] = col[0] if len(set(col)) == 1 else np.asarray(col, dtype=float)
+        return cls(**values)
+
 
 def _as_2d_float(x: ArrayLike) -> Array:
     """``x`` as a 2-D float array; an array that already is one is returned as it is (no copy)."""
@@ -55,7 +78,7 @@ def _as_2d_float(x: ArrayLike) -> Array:
     return np.atleast_2d(np.asarray(x, dtype=float))
 
 
-def _differential_factors(phi: Array, wheelbase: float, track: float) -> tuple[Array, Array]:
+def _differential_factors(phi: Array, wheelbase: float | Array, track: float | Array) -> tuple[Array, Array]:
     """``(1 -+ kappa track/2)`` of :func:`~nh_mujoco.servo.geometry.differential_wheel_speeds`, the
     same operations in the same order, so that ``v * f / r`` equals its result bit for bit."""
     kappa = np.tan(phi) / wheelbase
@@ -79,6 +102,7 @@ class Servo:
             raise errors.UnknownNameError(
                 f"{type(self).__name__} drives {', '.join(self.vehicles)}, not {plant.vehicle!r}")
         self.plant = plant
+        self.geo = RowGeometry.of([plant])
         self.row_limits = row_limits(limits)
         self.limits = self.row_limits.first
         self.model = get_model(plant.vehicle)
@@ -127,16 +151,18 @@ class Servo:
 
     # -- public -------------------------------------------------------------------------------
     def use_plants(self, plants: Sequence[ServoPlant]) -> None:
-        """Run i uses the lag and the wheel-integral bound of ``plants[i]`` (one per run of the next
-        :meth:`reset`): runs of one batch on models that differ in masses, gains or force limits.
-        Every other field (geometry, actuators, ctrl ranges) must be that of :attr:`plant`.  Each run
-        computes exactly what a servo of its own plant computes (the same operations, elementwise)."""
+        """Run i uses the lag, the wheel-integral bound and the lengths (:data:`GEOMETRY`) of
+        ``plants[i]`` (one per run of the next :meth:`reset`): runs of one batch on models that differ
+        in masses, gains, force limits or their true geometry. The actuators and ctrl ranges must be
+        those of :attr:`plant`.  Each run computes exactly what a servo of its own plant computes (the
+        same operations, elementwise)."""
         for i, p in enumerate(plants):
-            if dataclasses.replace(p, lag=self.plant.lag,
-                                   wheel_integral_limit=self.plant.wheel_integral_limit) != self.plant:
+            if dataclasses.replace(p, lag=self.plant.lag, wheel_integral_limit=self.plant.wheel_integral_limit,
+                                   **{name: getattr(self.plant, name) for name in GEOMETRY}) != self.plant:
                 raise errors.BadParameterError(
-                    f"servo plant {i} differs from the servo's in more than its lag and wheel integral limit "
-                    f"(geometry, actuators or ctrl ranges): {p} vs {self.plant}")
+                    f"servo plant {i} differs from the servo's in more than its lag, wheel integral limit and "
+                    f"lengths (actuators or ctrl ranges): {p} vs {self.plant}")
+        self.geo = RowGeometry.of(plants)
         lag = np.array([p.lag for p in plants], dtype=float)
         self._lag = lag if self.limits.lag_compensation else np.zeros_like(lag)
         self._integral_limit = np.array([[p.wheel_integral_limit] for p in plants], dtype=float)
@@ -292,19 +318,19 @@ class DiffDriveServo(Servo):
         self._w = np.zeros(len(q0))
 
     def _limit(self, q: Array, u: Array, flags: dict[str, BoolArray]) -> tuple[Array, Array, Ramps]:
-        lim, p = self.row_limits, self.plant
+        lim, geo = self.row_limits, self.geo
         iv, iw = self.model.input_index("v"), self.model.input_index("omega")
         v = self._speed(u[:, iv], self._v, flags, "speed", "acceleration", lim.value("speed"),
                         lim.value("acceleration"))
         w = self._speed(u[:, iw], self._w, flags, "yaw_rate", "yaw_acceleration", lim.value("yaw_rate"),
                         lim.value("yaw_acceleration"))
-        scale = self._wheel_scale(*diff_drive_wheel_speeds(v, w, p.track, p.wheel_radius), flags)
+        scale = self._wheel_scale(*diff_drive_wheel_speeds(v, w, geo.track, geo.wheel_radius), flags)
         v, w = v * scale, w * scale
         self._v, self._w = v, w
         applied = np.zeros_like(u)
         applied[:, iv], applied[:, iw] = v, w
         wheels = np.empty((len(v), 2))
-        wheels[:, 0], wheels[:, 1] = diff_drive_wheel_speeds(v, w, p.track, p.wheel_radius)
+        wheels[:, 0], wheels[:, 1] = diff_drive_wheel_speeds(v, w, geo.track, geo.wheel_radius)
         return applied, wheels, {}
 
 
@@ -332,7 +358,8 @@ class AckermannServo(Servo):
 
     def _hold_angles(self, q: Array) -> dict[str, Array]:
         p = self.plant
-        left, right = ackermann_angles(self.model.get(q, self.model.steering_states[0]), p.wheelbase, p.front_track)
+        left, right = ackermann_angles(self.model.get(q, self.model.steering_states[0]), self.geo.wheelbase,
+                                       self.geo.front_track)
         return {p.steer[0]: left, p.steer[1]: right}
 
     def _steer_ramp(self, q: Array, u: Array, applied: Array, state: str, limit_range: str, limit_rate: str,
@@ -353,7 +380,7 @@ class AckermannServo(Servo):
         return start, end
 
     def _limit(self, q: Array, u: Array, flags: dict[str, BoolArray]) -> tuple[Array, Array, Ramps]:
-        lim, p, m = self.row_limits, self.plant, self.model
+        lim, p, m, geo = self.row_limits, self.plant, self.model, self.geo
         iv = m.input_index("v")
         v = self._speed(u[:, iv], self._v, flags, "speed", "acceleration", lim.value("speed"),
                         lim.value("acceleration"))
@@ -368,13 +395,13 @@ class AckermannServo(Servo):
         if cache is not None and cached and start is cache[0]:
             ls, rs = cache[1]
         else:
-            ls, rs = ackermann_angles(start, p.wheelbase, p.front_track)
-        le, re = ackermann_angles(end, p.wheelbase, p.front_track)
+            ls, rs = ackermann_angles(start, geo.wheelbase, geo.front_track)
+        le, re = ackermann_angles(end, geo.wheelbase, geo.front_track)
         self._ack_cache = (end, (le, re))
         ramps[p.steer[0]], ramps[p.steer[1]] = (ls, le), (rs, re)
         mid = 0.5 * (start + end)
-        fl, fr = _differential_factors(mid, p.wheelbase, p.track)
-        r = p.wheel_radius
+        fl, fr = _differential_factors(mid, geo.wheelbase, geo.track)
+        r = geo.wheel_radius
         v = v * self._wheel_scale(v * fl / r, v * fr / r, flags)
         self._v = v
         applied[:, iv] = v
