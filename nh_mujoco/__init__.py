@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING as _TYPE_CHECKING
 from typing import Any as _Any
 
 if _TYPE_CHECKING:
+    from nh_mujoco.controllers.base import Controller  # noqa: F401
     from nh_mujoco.runs import Run, RunConfig
 
 __version__ = "0.1.0"
@@ -41,4 +42,7 @@ def __getattr__(name: str) -> _Any:
     if name == "RunConfig":      # lazily: importing nh_mujoco stays light
         from nh_mujoco.runs import RunConfig
         return RunConfig
+    if name == "Controller":     # the base class of every law, the shipped ones and the user's
+        from nh_mujoco.controllers.base import Controller
+        return Controller
     raise AttributeError(f"module 'nh_mujoco' has no attribute {name!r}")

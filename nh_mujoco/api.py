@@ -125,4 +125,17 @@ def catalogue() -> dict[str, Any]:
         law = next(law for law, per in sorted(controllers.REGISTRY.items()) if vehicle in per)
         keys[vehicle] = [k.record() for k in run_keys(vehicle, law, "mujoco").values()
                          if k.part not in ("gains", "model")]
-    return {"vehicles": vehicles, "controllers": ctrls, "run_keys": keys}
+    return {"vehicles": vehicles, "controllers": ctrls, "installed_controllers": _installed_laws(),
+            "run_keys": keys}
+
+
+def _installed_laws() -> dict[str, dict[str, Any]]:
+    """The laws installed packages register (entry points): {name: {source, vehicle | error}}."""
+    from nh_mujoco.controllers import loading
+    out: dict[str, dict[str, Any]] = {}
+    for name, source in sorted(loading.entry_points().items()):
+        try:
+            out[name] = {"source": source, "vehicle": loading.law_class(source).vehicle}
+        except errors.NhMujocoError as exc:
+            out[name] = {"source": source, "error": str(exc)}
+    return out

@@ -56,7 +56,8 @@ def _add_run_arguments(r: argparse.ArgumentParser, *, backend: bool) -> None:
                         "with --run-id; --set NAME=VALUE changes it")
     r.add_argument("--run-id", help="with --config RESULTS_DIR: the sweep row to replay")
     r.add_argument("--vehicle", help="vehicle or plant (see `nh-mujoco list`)")
-    r.add_argument("--controller", help="control law (see `nh-mujoco list`)")
+    r.add_argument("--controller", help="control law: a name (see `nh-mujoco list`), PATH.py:Class or "
+                                        "package.module:Class (docs/writing_a_controller.md)")
     g = r.add_mutually_exclusive_group()
     g.add_argument("--q0", help="initial state in the vehicle's state order, e.g. --q0=-1,1,2")
     g.add_argument("--q0-chained", help="initial state in chained coordinates x1,...,xn")
@@ -237,7 +238,7 @@ def _cmd_run(a) -> int:
     run = api.simulate(config)
     path = run.save(final, force=a.force)
     r = run.run(0)
-    print(f"{config.controller} on {config.vehicle}: {r.status} ({r.stop_reason}); "
+    print(f"{_law_name(config.controller)} on {config.vehicle}: {r.status} ({r.stop_reason}); "
           f"final |q - q*| = {r.metrics['final_error_norm']:.4g}; wrote {path}/")
     if opt is not None and video is not None:
         return _render_saved(path, Path(video), opt, force=a.force)
@@ -255,7 +256,8 @@ def _cmd_compare(a) -> int:
     cmp = compare(config.with_recording(_record_rate(a, opt)))
     path = cmp.save(final, force=a.force)
     m = cmp.metrics
-    print(f"{a.controller} on {a.vehicle}: ideal {m['status']['ideal']}, MuJoCo {m['status']['mujoco']}; "
+    print(f"{_law_name(config.controller)} on {config.vehicle}: ideal {m['status']['ideal']}, "
+          f"MuJoCo {m['status']['mujoco']}; "
           f"max position deviation {m['physics_vs_ideal']['max_position_deviation']:.4g} m; wrote {path}/")
     print(cmp.budget_table())
     if opt is not None:
@@ -279,6 +281,11 @@ def _cmd_render(a) -> int:
     return _render_saved(a.run_dir, out, opt, force=a.force)
 
 
+def _law_name(spec: str) -> str:
+    from nh_mujoco.controllers import loading
+    return loading.display(spec)
+
+
 def _cmd_list(a) -> int:
     from nh_mujoco import api
     cat = api.catalogue()
@@ -296,6 +303,9 @@ def _cmd_list(a) -> int:
         for veh, c in per.items():
             params = ", ".join(f"{k}={val}" for k, val in c["parameters"].items()) or "-"
             print(f"      {veh}: {params}")
+    for name, c in cat["installed_controllers"].items():
+        print(f"  {name} (installed: {c['source']}): {c.get('vehicle') or c.get('error')}")
+    print("  your own: --controller PATH.py:Class or package.module:Class (docs/writing_a_controller.md)")
     _print_run_keys(cat["run_keys"])
     return 0
 

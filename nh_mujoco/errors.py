@@ -38,6 +38,11 @@ class OutputError(NhMujocoError):
     """An output location that cannot be written."""
 
 
+class UserLawError(NhMujocoError):
+    """A law brought from outside the package that breaks the controller contract or fails while it
+    runs (wrong output shape, non-finite output, an exception in its code)."""
+
+
 def unknown_name(kind: str, name: str, allowed: Iterable[str]) -> UnknownNameError:
     allowed = sorted(allowed)
     return UnknownNameError(

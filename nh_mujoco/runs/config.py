@@ -35,7 +35,8 @@ from typing import Any
 import numpy as np
 
 from nh_mujoco import errors
-from nh_mujoco.controllers.base import Controller, controller_class
+from nh_mujoco.controllers import loading
+from nh_mujoco.controllers.base import Controller
 from nh_mujoco.ideal import SimOptions
 from nh_mujoco.ideal.sim import check_q0
 from nh_mujoco.kinematics import get_model
@@ -111,7 +112,7 @@ class RunConfig:
     # --- construction -------------------------------------------------------------------------
 
     @classmethod
-    def build(cls, vehicle: str, controller: str, *, q0: Any = None, q0_chained: Any = None,
+    def build(cls, vehicle: str, controller: str | type, *, q0: Any = None, q0_chained: Any = None,
               backend: str = "kinematic", settings: Mapping[str, Any] | None = None,
               gains: Mapping[str, Any] | None = None, model_params: Mapping[str, Any] | None = None,
               friction: Any = None, noise_std: Mapping[str, Any] | None = None,
@@ -123,7 +124,8 @@ class RunConfig:
         their part; further keyword arguments are :class:`~nh_mujoco.ideal.SimOptions` fields.  Bad
         input raises a typed error (:mod:`nh_mujoco.errors`) naming the value and what is allowed."""
         get_model(vehicle)
-        law = controller_class(controller, vehicle)
+        controller = loading.pin(controller)      # a file or module law: its path and hash (loading)
+        law = loading.law_class(controller, vehicle)
         if backend not in BACKENDS:
             raise errors.unknown_name("backend", backend, BACKENDS)
         mujoco = backend == "mujoco"
@@ -137,7 +139,7 @@ class RunConfig:
         SimOptions.from_kwargs(**options)        # unknown option names: today's message
         by_part = {"gains": gains or {}, "model": model_params or {}, "noise": noise_std or {}, "options": options,
                    "physics": {} if friction is None else {"friction": friction}}
-        what = f"parameter of {controller} on {vehicle}"
+        what = f"parameter of {loading.display(controller)} on {vehicle}"
         for part, values in by_part.items():
             for field, value in values.items():
                 name = key_name(keys, part, field, what=what)
@@ -146,7 +148,8 @@ class RunConfig:
                                                    f"argument)")
                 merged[name] = value
         parts = _split(keys, merged, what)
-        gains_obj = make_params(law.Gains, parts["gains"], owner=f"controller {controller} on {vehicle}")
+        gains_obj = make_params(law.Gains, parts["gains"],
+                                owner=f"controller {loading.display(controller)} on {vehicle}")
         params = get_model(vehicle).params(**parts["model"])
         opt = _sim_options(parts["options"])
         q0_arr, xc, batch = _initial_states(vehicle, params, q0, q0_chained)
@@ -206,11 +209,13 @@ class RunConfig:
 
     @property
     def law(self) -> type[Controller]:
-        return controller_class(self.controller, self.vehicle)
+        return loading.law_class(self.controller, self.vehicle)
 
     def make_controller(self) -> Controller:
-        """A fresh instance of the configured law."""
-        return self.law(gains=self.gains, model_params=self.model_params)
+        """A fresh instance of the configured law (a law from outside the package checked on every call:
+        :func:`nh_mujoco.controllers.loading.checked`)."""
+        ctrl = self.law(gains=self.gains, model_params=self.model_params)
+        return ctrl if loading.is_shipped(self.controller) else loading.checked(ctrl)
 
     def keys(self) -> dict[str, RunKey]:
         return run_keys(self.vehicle, self.controller, self.backend)
@@ -257,6 +262,7 @@ class RunConfig:
         rec = self.record(i)
         for key in ("controller_title", "state_names", "input_names", "seed", "recording"):
             rec.pop(key)
+        rec["controller"] = loading.parse(self.controller).identity()   # a file law by its content, not its path
         if rec["physics"] is not None:
             for key in EXECUTION_KEYS:
                 rec["physics"].pop(key)

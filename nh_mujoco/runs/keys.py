@@ -32,7 +32,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from nh_mujoco import errors
-from nh_mujoco.controllers.base import controller_class
+from nh_mujoco.controllers import loading
 from nh_mujoco.ideal import SimOptions
 from nh_mujoco.kinematics import get_model
 
@@ -187,7 +187,7 @@ def run_keys(vehicle: str, controller: str, backend: str = "mujoco") -> dict[str
     Unknown names raise :class:`~nh_mujoco.errors.UnknownNameError` (listing the allowed); a name in
     two parts is a bug of nh_mujoco and raises too."""
     model = get_model(vehicle)
-    cls = controller_class(controller, vehicle)
+    cls = loading.law_class(controller, vehicle)
     groups = [_dataclass_keys(SimOptions, "options"), _dataclass_keys(cls.Gains, "gains"),
               _dataclass_keys(model.params_cls, "model")]
     if backend == "mujoco":

@@ -53,13 +53,14 @@ import json
 import math
 import time
 import traceback
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
 from nh_mujoco import errors
 from nh_mujoco.comparison import Stage, deviation
+from nh_mujoco.controllers import loading
 from nh_mujoco.ideal import BatchResult, RunResult
 from nh_mujoco.kinematics import get_model
 from nh_mujoco.runs import Run, RunConfig, ideal_reference, simulate, simulate_many
@@ -80,18 +81,32 @@ NONDETERMINISTIC = ("wall_time_s",)
 SKIP_METRICS = ("saturation_count",)   # the fractions carry the same information
 
 
+def law_sources(controllers: Iterable[str]) -> list[tuple[str, str]]:
+    """(source text, file name) of every law file among ``controllers`` (pinned specs), for the workers."""
+    out = []
+    for spec in dict.fromkeys(controllers):
+        src = loading.source_of(spec)
+        if src is not None:
+            out.append(src)
+    return out
+
+
 def clear_cache() -> None:
     """Forget the cached ideal references (tests, benchmarks)."""
     _IDEAL.clear()
 
 
-def execute_chunk(payloads: list[Mapping[str, Any]], batch: bool = True) -> list[dict[str, Any]]:
+def execute_chunk(payloads: list[Mapping[str, Any]], batch: bool = True,
+                  sources: Sequence[tuple[str, str]] = ()) -> list[dict[str, Any]]:
     """Rows of the runs ``payloads`` (:meth:`~nh_mujoco.studies.expand.RunSpec.payload`), in their order.
 
     Never raises for a run: a run that raises gives a row with status ``error`` and the message.
     ``batch``: group runs of one structure (:func:`~nh_mujoco.studies.expand.batch_key`) into MuJoCo
-    batches (no effect on the values).
+    batches (no effect on the values). ``sources``: (source text, file name) of the study's law files
+    (:func:`law_sources`): a worker runs the code the study was configured with, by its content.
     """
+    for text, filename in sources:
+        loading.provide(text, filename)
     groups: collections.OrderedDict[Any, list[Mapping[str, Any]]] = collections.OrderedDict()
     for p in payloads:
         key = batch_key(p["config"]) if batch else None

@@ -15,9 +15,11 @@ import dataclasses
 import math
 import re
 from collections.abc import Callable, Mapping
+from pathlib import Path
 from typing import Any
 
 from nh_mujoco import errors
+from nh_mujoco.controllers import loading
 from nh_mujoco.kinematics import get_model
 from nh_mujoco.kinematics.chained import CHAINED
 from nh_mujoco.studies.canon import canonical_json, finite, is_number
@@ -156,6 +158,11 @@ class _Parser:
     def where(self, table: str, key: str | None = None) -> str:
         return f"{self.src}: {table}" + (f" {key}" if key else "")
 
+    def base_dir(self) -> Path | None:
+        """The directory of the study file (relative law paths start there), None for a text."""
+        path = Path(self.src)
+        return path.parent if path.is_file() else None
+
     # -- tables --------------------------------------------------------------------------------------
     def study(self) -> StudyFile:
         for key in self.data:
@@ -267,11 +274,13 @@ class _Parser:
                     f"{self.where(label)}: {key!r} is required (a name; see `nh-mujoco list`), "
                     f"in [base] or in every [[case]]")
         vehicle, controller = merged.pop("vehicle"), merged.pop("controller")
-        try:
+        try:   # a law file: its path relative to the study file, pinned with its content's hash
+            controller = loading.pin(controller, base_dir=self.base_dir())
             ns = namespace(vehicle, controller)
         except errors.NhMujocoError as exc:
             raise type(exc)(f"{self.where(label)}: {exc}") from None
-        name = f"{vehicle}_{controller}" if implicit else c.get("name")
+        law = loading.parse(controller)
+        name = f"{vehicle}_{law.cls or law.target}" if implicit else c.get("name")
         if not (isinstance(name, str) and NAME_RE.match(name)):
             raise errors.BadParameterError(f"{self.where(label, 'name')} is required: letters, digits, '_', "
                                            f"'-' or '.', got {name!r}")

@@ -60,7 +60,7 @@ from typing import Any
 from nh_mujoco import errors
 from nh_mujoco.progress import Progress
 from nh_mujoco.studies import execute
-from nh_mujoco.studies.execute import execute_chunk
+from nh_mujoco.studies.execute import execute_chunk, law_sources
 from nh_mujoco.studies.expand import RunSpec, Study, batch_key, ideal_key
 from nh_mujoco.studies.store import ResultStore
 
@@ -376,10 +376,12 @@ def _execute_dask(study: Study, store: ResultStore, pending: Iterable[RunSpec], 
     numbers = itertools.count()
     done = _distributed().as_completed()
 
+    sources = law_sources(c["controller"] for c in study.cases)   # the workers run the study's law files
+
     def submit() -> None:
         chunk = next(chunks, None)
         if chunk is not None:
-            fut = client.submit(execute_chunk, [r.payload(study.name) for r in chunk], batch,
+            fut = client.submit(execute_chunk, [r.payload(study.name) for r in chunk], batch, sources,
                                 key=f"nh-sweep-{study.name}-{token}-{next(numbers):06d}", retries=2, pure=False)
             in_flight[fut.key] = (fut, chunk)
             done.add(fut)
