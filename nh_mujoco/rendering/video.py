@@ -184,7 +184,11 @@ def load_replay(run_dir: os.PathLike[str] | str) -> Replay:
     Raises :class:`~nh_mujoco.errors.OutputError` naming the problem when the directory is missing,
     incomplete (no run.json / comparison.json, no trajectory, a physics run without states.npz) or
     written by another version."""
-    d = Path(run_dir)
+    from nh_mujoco.runs.files import check_path_name
+    d = check_path_name(run_dir, "run directory")
+    if d.exists() and not d.is_dir():
+        raise errors.OutputError(f"run directory {str(d)!r} is not a directory (give the output directory of "
+                                 f"`nh-mujoco run` or `nh-mujoco compare`)")
     if not d.is_dir():
         raise errors.OutputError(f"run directory {str(d)!r} does not exist")
     ideal: Path2 | None
@@ -272,13 +276,13 @@ def replay_of(run: Run, *, ideal: Run | None = None, states: RecordedStates | No
 
 def check_video_path(path: os.PathLike[str] | str, *, force: bool = False) -> Path:
     """Check, creating nothing, that an mp4 can be written at ``path``; OutputError naming it if not."""
-    p = Path(path)
+    from nh_mujoco.runs.files import check_path_name, unwritable_ancestor
+    p = check_path_name(path, "video path")
     if p.suffix.lower() != ".mp4":
         raise errors.OutputError(f"video path {str(p)!r} must end in .mp4")
     if p.exists() and (p.is_dir() or not force):
         raise errors.OutputError(f"video {str(p)!r} exists{' and is a directory' if p.is_dir() else ''}; "
                                  f"choose another path or pass --force")
-    from nh_mujoco.runs.files import unwritable_ancestor
     anc = unwritable_ancestor(p)
     if anc is not None:
         raise errors.OutputError(f"video {str(p)!r} cannot be written: {str(anc)!r} is not a writable directory")

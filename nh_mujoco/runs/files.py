@@ -38,6 +38,36 @@ def to_jsonable(obj: Any) -> Any:
     return obj
 
 
+def check_path_name(path: os.PathLike[str] | str, what: str) -> Path:
+    """``path`` as a Path, or OutputError naming it when a component or the whole is longer than the
+    file system allows (ENAMETOOLONG: every later stat or mkdir would raise it)."""
+    p = Path(path)
+    anc = p.absolute()
+    while True:
+        try:
+            if anc.exists():
+                break
+        except OSError:
+            pass
+        if anc.parent == anc:
+            break
+        anc = anc.parent
+    try:
+        name_max = os.pathconf(anc, "PC_NAME_MAX")
+        path_max = os.pathconf(anc, "PC_PATH_MAX")
+    except (OSError, ValueError):
+        name_max, path_max = 255, 4096
+    for part in p.absolute().parts:
+        if len(os.fsencode(part)) > name_max:
+            raise errors.OutputError(f"{what} {str(p)!r} cannot be used: its component {part[:40]!r}... is "
+                                     f"{len(os.fsencode(part))} bytes, too long for the file system (at most "
+                                     f"{name_max})")
+    if len(os.fsencode(str(p.absolute()))) >= path_max:
+        raise errors.OutputError(f"{what} {str(p)[:60]!r}... cannot be used: the path is too long for the file "
+                                 f"system (at most {path_max - 1} bytes)")
+    return p
+
+
 def unwritable_ancestor(path: Path) -> Path | None:
     """The nearest existing ancestor of ``path`` when it is not a writable directory (None: writable)."""
     anc = Path(path).absolute().parent
@@ -53,7 +83,7 @@ def check_out(out: os.PathLike | str, *, force: bool = False) -> Path:
     exists and is not a directory, exists and is not empty (unless ``force``), or
     its nearest existing ancestor is not a writable directory.
     """
-    final = Path(out)
+    final = check_path_name(out, "--out")
     if final.exists() and not final.is_dir():
         raise errors.OutputError(f"--out {str(final)!r} exists and is not a directory")
     if final.is_dir() and any(final.iterdir()) and not force:

@@ -505,7 +505,11 @@ def _conditional(df: pd.DataFrame, cases: list[str], levels: Mapping[str, Levels
 
 def load(results_dir: str | Path) -> tuple[dict[str, Any], pd.DataFrame]:
     """``(study.json, rows)`` of a results directory; typed errors if it is not one or is inconsistent."""
-    store = ResultStore(results_dir)
+    from nh_mujoco.runs.files import check_path_name
+    store = ResultStore(check_path_name(results_dir, "results directory"))
+    if store.root.exists() and not store.root.is_dir():
+        raise errors.BadParameterError(f"results directory {str(store.root)!r} is not a directory (give the --out "
+                                       f"of a sweep)")
     if not store.root.is_dir():
         raise errors.BadParameterError(f"results directory {str(store.root)!r} not found")
     study = store.read_study()
