@@ -11,9 +11,6 @@ import sys as _sys
 from typing import TYPE_CHECKING as _TYPE_CHECKING
 from typing import Any as _Any
 
-if _TYPE_CHECKING:
-    from nh_mujoco.runs import Run, RunConfig
-
 __version__ = "0.1.0"
 
 # MuJoCo reads MUJOCO_GL once, when it is first imported: off-screen EGL unless the user chose a
@@ -25,20 +22,22 @@ if _sys.platform.startswith("linux") and "MUJOCO_GL" not in _os.environ:
         _os.environ["MUJOCO_GL"] = "egl"
 
 
-def simulate(*args: _Any, **kwargs: _Any) -> "Run":
-    """See :func:`nh_mujoco.api.simulate`."""
-    from nh_mujoco.api import simulate as _simulate
-    return _simulate(*args, **kwargs)
+if _TYPE_CHECKING:
+    from nh_mujoco.api import load_config as load_config
+    from nh_mujoco.api import simulate as simulate
+    from nh_mujoco.runs import RunConfig as RunConfig
 
-
-def load_config(*args: _Any, **kwargs: _Any) -> "RunConfig":
-    """See :func:`nh_mujoco.api.load_config`."""
-    from nh_mujoco.api import load_config as _load_config
-    return _load_config(*args, **kwargs)
+_LAZY = {"simulate": "nh_mujoco.api", "load_config": "nh_mujoco.api", "RunConfig": "nh_mujoco.runs"}
+"""Names imported when first used, so that importing nh_mujoco stays light; ``nh_mujoco.simulate``
+is :func:`nh_mujoco.api.simulate` itself (``help()`` shows its signature and docstring)."""
 
 
 def __getattr__(name: str) -> _Any:
-    if name == "RunConfig":      # lazily: importing nh_mujoco stays light
-        from nh_mujoco.runs import RunConfig
-        return RunConfig
+    if name in _LAZY:
+        import importlib
+        return getattr(importlib.import_module(_LAZY[name]), name)
     raise AttributeError(f"module 'nh_mujoco' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(list(globals()) + list(_LAZY))

@@ -22,6 +22,7 @@ from typing import Any
 from nh_mujoco import controllers, errors
 from nh_mujoco.runs import READABLE_FORMATS, RUN_FORMAT, Run, RunConfig, run_keys, versions
 from nh_mujoco.runs import simulate as simulate_config
+from nh_mujoco.runs.config import check_length
 
 __all__ = ["RUN_FORMAT", "Run", "RunConfig", "catalogue", "load_config", "simulate", "versions"]
 
@@ -30,7 +31,8 @@ def simulate(vehicle: str | RunConfig, controller: str | None = None, q0: Any = 
              overrides: Mapping[str, Any] | None = None, gains: Mapping[str, Any] | None = None,
              model_params: Mapping[str, Any] | None = None, backend: str = "kinematic",
              friction: float | None = None, noise_std: Mapping[str, float] | None = None,
-             record_states: float | None = None, with_reference: bool = False, **options: Any) -> Run:
+             record_states: float | None = None, with_reference: bool = False, allow_long: bool = False,
+             **options: Any) -> Run:
     """Run ``controller`` on ``vehicle`` from ``q0`` (physical order) or ``q0_chained``; or run a
     :class:`~nh_mujoco.runs.RunConfig` given as the only argument.
 
@@ -45,11 +47,14 @@ def simulate(vehicle: str | RunConfig, controller: str | None = None, q0: Any = 
     faster (``run.states(i)``, saved as ``states.npz``: what ``nh-mujoco render`` replays).
     ``with_reference``: for the MuJoCo backend, also run the ideal kinematic loop of the same law,
     gains and q0 (``run.reference``, saved as ``trajectory_ideal.csv``: the ghost of a video).
+    ``allow_long``: run more than :data:`~nh_mujoco.runs.config.LONG_RUN_PERIODS` control periods
+    (``t_final / dt``; refused otherwise, see ``nh-mujoco run --allow-long``).
     """
     if isinstance(vehicle, RunConfig):
         if controller is not None or q0 is not None or q0_chained is not None or overrides or options:
             raise errors.BadParameterError("simulate(config) takes the RunConfig alone; change it with "
                                            "config.replace(name=value)")
+        check_length(vehicle, allow_long)
         return simulate_config(vehicle)
     if controller is None:
         raise errors.BadParameterError("simulate needs a vehicle and a controller (or a RunConfig)")
@@ -57,6 +62,7 @@ def simulate(vehicle: str | RunConfig, controller: str | None = None, q0: Any = 
                              settings=overrides, gains=gains, model_params=model_params, friction=friction,
                              noise_std=noise_std, record_states=record_states, with_reference=with_reference,
                              **options)
+    check_length(config, allow_long)
     return simulate_config(config)
 
 
@@ -64,7 +70,8 @@ def load_config(source: str | Path, *, run_id: str | None = None, backend: str |
     """The :class:`~nh_mujoco.runs.RunConfig` recorded in ``source``: a run's ``run.json`` (or its
     directory), a comparison's ``comparison.json`` (its MuJoCo run), or a sweep's results directory
     with ``run_id`` (that row's resolved config).  ``backend``: the backend the caller needs."""
-    path = Path(source)
+    from nh_mujoco.runs.files import check_path_name
+    path = check_path_name(source, "recorded run")
     if path.is_dir() and not (path / "run.json").is_file() and not (path / "comparison.json").is_file():
         if run_id is None:
             raise errors.BadParameterError(f"{path} is not a run or comparison directory; for a sweep's results "

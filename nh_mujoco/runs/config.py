@@ -52,6 +52,14 @@ from nh_mujoco.runs.keys import (
 )
 
 BACKENDS = ("kinematic", "mujoco")
+LONG_RUN_PERIODS = 1_000_000
+"""A run of more control periods (``t_final / dt``) is refused unless the caller allows it
+(``allow_long=True``, ``--allow-long``): at the MuJoCo backend's few thousand periods per second, 10^6
+periods take several minutes (the hard cap of the simulators is 10^7)."""
+MAX_SETTLE_TIME = 10.0
+"""Longest ``settle_time`` [s] (the vehicles come to rest on the ground within the default 0.2 s)."""
+MAX_SEED = 2**63 - 1
+"""Largest noise ``seed`` (Parquet rows store it as a 64-bit integer)."""
 
 
 def canonical_json(obj: Any) -> str:
@@ -123,7 +131,16 @@ class RunConfig:
         their part; further keyword arguments are :class:`~nh_mujoco.ideal.SimOptions` fields.  Bad
         input raises a typed error (:mod:`nh_mujoco.errors`) naming the value and what is allowed."""
         get_model(vehicle)
+        if not isinstance(controller, str):
+            from nh_mujoco.controllers import REGISTRY
+            raise errors.unknown_name("controller", controller, (k for k in REGISTRY if not k.startswith("_")))
         law = controller_class(controller, vehicle)
+        for what, given in (("settings (overrides)", settings), ("gains", gains), ("model_params", model_params),
+                            ("noise_std", noise_std)):
+            if given is not None and not isinstance(given, Mapping):
+                raise errors.BadParameterError(f"{what} must be a mapping of run key to value, e.g. "
+                                               f"{{'gamma': 1.5}}; got {given!r}")
+        _check_recording(record_states)
         if backend not in BACKENDS:
             raise errors.unknown_name("backend", backend, BACKENDS)
         mujoco = backend == "mujoco"
@@ -145,7 +162,7 @@ class RunConfig:
                     raise errors.BadParameterError(f"run key {name!r} is given twice (as a setting and as an "
                                                    f"argument)")
                 merged[name] = value
-        parts = _split(keys, merged, what)
+        parts = _split(keys, merged, what, vehicle)
         gains_obj = make_params(law.Gains, parts["gains"], owner=f"controller {controller} on {vehicle}")
         params = get_model(vehicle).params(**parts["model"])
         opt = _sim_options(parts["options"])
@@ -154,6 +171,7 @@ class RunConfig:
         if physics is not None:
             from nh_mujoco.physics.runner import steps_per_period
             steps_per_period(opt.dt, physics.timestep)
+            _check_physics_bounds(physics, opt)
         law(gains=gains_obj, model_params=params)      # a law refuses its gains here (e.g. not Hurwitz)
         return cls(vehicle, controller, backend, gains_obj, params, opt, q0_arr, xc, batch, physics,
                    Recording(record_states, bool(with_reference)))
@@ -295,7 +313,8 @@ class RunConfig:
 # --- helpers of build ---------------------------------------------------------------------------------
 
 
-def _split(keys: Mapping[str, RunKey], settings: Mapping[str, Any], what: str) -> dict[str, dict[str, Any]]:
+def _split(keys: Mapping[str, RunKey], settings: Mapping[str, Any], what: str,
+           vehicle: str) -> dict[str, dict[str, Any]]:
     parts: dict[str, dict[str, Any]] = {p: {} for p in ("options", "gains", "model", "physics", "noise", "servo",
                                                            "mjcf", "true_model")}
     for name, value in settings.items():
@@ -304,8 +323,62 @@ def _split(keys: Mapping[str, RunKey], settings: Mapping[str, Any], what: str) -
         key = keys[name]
         if isinstance(value, bool) and key.type in ("int", "float"):
             raise errors.BadParameterError(f"parameter {name!r} must be a number, got {value!r}")
+        if key.part == "mjcf" and key.type in MJCF_COUNTS:
+            count = MJCF_COUNTS[key.type]
+            items = _mjcf_value(vehicle, name, value)
+            if np.ndim(items) != 1 or len(items) != count:
+                raise errors.BadParameterError(f"parameter {name!r} takes {count} numbers ({key.type}), got "
+                                               f"{value!r}")
+        if key.part == "true_model":
+            length = coerce_like(1.0, value, name=name, owner="physics")
+            if not (np.isfinite(length) and length > 0):
+                raise errors.BadParameterError(f"parameter {name!r} (a true length) must be a finite number > 0 "
+                                               f"[m], got {length!r}")
         parts[key.part][key.field] = value
     return parts
+
+
+def periods(options: SimOptions) -> int:
+    """Control periods of a run of these options (``t_final / dt``, rounded)."""
+    return int(round(options.t_final / options.dt))
+
+
+def check_length(config: RunConfig, allow_long: bool = False) -> None:
+    """BadParameterError (one line) for a run of more than :data:`LONG_RUN_PERIODS` control periods,
+    unless ``allow_long``."""
+    n = periods(config.options)
+    if n > LONG_RUN_PERIODS and not allow_long:
+        o = config.options
+        raise errors.BadParameterError(
+            f"t_final / dt = {o.t_final:g} / {o.dt:g} = {n:.3g} control periods, more than the limit of "
+            f"{LONG_RUN_PERIODS:.0e} per run (minutes to hours of computing): pass --allow-long "
+            f"(allow_long=True) to run it, or shorten t_final")
+
+
+def _check_recording(record_states: Any) -> None:
+    if record_states is None:
+        return
+    if isinstance(record_states, bool) or not isinstance(record_states, (int, float)) or \
+            not (np.isfinite(record_states) and record_states > 0):
+        raise errors.BadParameterError(f"record_states must be a rate in Hz, a finite number > 0 (or None), "
+                                       f"got {record_states!r}")
+
+
+def _check_physics_bounds(phy: Any, opt: SimOptions) -> None:
+    """Bounds of the physics options that depend on the run (checks PhysicsOptions.validate does not
+    make): the latency within the horizon (its delay line holds latency + 1 states), the settle time,
+    the seed a non-negative 64-bit integer."""
+    n = periods(opt)
+    if phy.latency > n:
+        raise errors.BadParameterError(
+            f"latency ({phy.latency} control periods) must be at most the run's {n} control periods "
+            f"(t_final / dt = {opt.t_final:g} / {opt.dt:g}); a longer delay only ever shows the controller q0: "
+            f"allowed: integers 0..{n}")
+    if phy.settle_time > MAX_SETTLE_TIME:
+        raise errors.BadParameterError(f"settle_time ({phy.settle_time:g} s) must be at most {MAX_SETTLE_TIME:g} s "
+                                       f"(the vehicles are at rest within the default 0.2 s)")
+    if not 0 <= phy.seed <= MAX_SEED:
+        raise errors.BadParameterError(f"seed must be an integer >= 0 and <= 2**63 - 1, got {phy.seed!r}")
 
 
 def _sim_options(values: Mapping[str, Any]) -> SimOptions:
@@ -320,6 +393,17 @@ def _initial_states(vehicle: str, params: Any, q0: Any, q0_chained: Any) -> tupl
     if (q0 is None) == (q0_chained is None):
         raise errors.BadParameterError("give exactly one of q0 and q0_chained")
     model = get_model(vehicle)
+    for name, given in (("q0", q0), ("q0_chained", q0_chained)):
+        if given is not None:
+            _check_not_bools(name, given)
+            try:
+                shape = np.shape(given)
+            except ValueError:      # ragged lists
+                raise errors.BadShapeError(f"{name} must be one state or a list of states of equal length, got "
+                                           f"{given!r}") from None
+            if len(shape) == 2 and shape[0] == 0:
+                raise errors.BadShapeError(f"{name} must hold at least one initial state, got shape "
+                                           f"{np.shape(given)}")
     if q0_chained is None:
         return check_q0(model, q0), None, np.ndim(q0) == 2
     cf = get_chained(vehicle)
@@ -333,6 +417,22 @@ def _initial_states(vehicle: str, params: Any, q0: Any, q0_chained: Any) -> tupl
     if not np.all(np.isfinite(xc)):
         raise errors.NonFiniteError(f"q0_chained must be finite, got {xc.tolist()}")
     return check_q0(model, cf.from_chained(xc, params)), xc, np.ndim(q0_chained) == 2
+
+
+def _check_not_bools(name: str, given: Any) -> None:
+    """Booleans are not coordinates (numpy would take True for 1.0)."""
+    if isinstance(given, (bool, np.bool_)) or (isinstance(given, np.ndarray) and given.dtype == bool):
+        raise errors.BadParameterError(f"{name} must be numbers, got {given!r}")
+    if isinstance(given, (list, tuple)):
+        for item in given:
+            if isinstance(item, (bool, np.bool_)):
+                raise errors.BadParameterError(f"{name} must be numbers, got {list(given)!r}")
+            if isinstance(item, (list, tuple, np.ndarray)):
+                _check_not_bools(name, item)
+
+
+MJCF_COUNTS = {"pair of floats": 2, "3 floats": 3}
+"""Values an MJCF run key of each type takes."""
 
 
 def _mjcf_value(vehicle: str, name: str, value: Any) -> Any:

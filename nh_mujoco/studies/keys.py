@@ -26,6 +26,7 @@ from nh_mujoco import errors
 from nh_mujoco.kinematics import get_model
 from nh_mujoco.kinematics.base import coerce_like
 from nh_mujoco.runs import RunConfig, RunKey, run_keys
+from nh_mujoco.runs.config import check_length
 from nh_mujoco.studies.canon import canonical_json, finite, is_number
 
 REFUSED = {
@@ -129,6 +130,7 @@ def check_run(config: Mapping[str, Any]) -> None:
     """Typed error unless every value of ``config`` is valid for its run (as ``--set``) and its MJCF
     compiles; the initial state's realisability and singular sets are checked by the run itself."""
     cfg = run_config(config)
+    check_length(cfg)       # a study has no --allow-long: a run of more periods is refused
     phy = cfg.physics
     _check_model(cfg.vehicle, canonical_json({"mjcf": dict(phy.model_overrides), "friction": phy.friction,
                                               "model": dataclasses.asdict(cfg.model_params),
