@@ -6,6 +6,11 @@
       parts/part-<ns>-<pid>-<n>.parquet   one per finished chunk (pyarrow, zstd)
       parts/part-<ns>-<pid>-<n>-merged.parquet   the parts of a completed sweep, merged (compact)
       .sweep.lock            while a sweep writes (pid and host)
+      unreadable/            part files a resumed sweep found unreadable (truncated by a disk-full or power
+                             cut, or not a part of a sweep), moved aside; their runs are run again
+
+A part that cannot be read is never deleted: reading the store raises a typed error naming it, and
+``sweep --resume`` moves it into ``unreadable/`` with a message (:meth:`ResultStore.set_aside_unreadable`).
 
 A part file is written to a hidden temporary name in ``parts/`` (same file system), flushed and
 fsynced, then renamed into place: a kill at any moment leaves either the whole part or none (a
@@ -29,6 +34,7 @@ from __future__ import annotations
 import itertools
 import json
 import os
+import re
 import socket
 import time
 import uuid
@@ -46,6 +52,8 @@ if TYPE_CHECKING:
 PARTS = "parts"
 STUDY_FILE = "study.json"
 LOCK_FILE = ".sweep.lock"
+UNREADABLE = "unreadable"
+"""Directory (in the results) of the part files a resumed sweep could not read."""
 MERGED = "-merged"
 """The name of a merged part ends with this (before ``.parquet``)."""
 MERGED_FROM = b"nh_mujoco.merged_from"
@@ -68,6 +76,34 @@ class ResultStore:
         files = self._all_parts()
         replaced = _replaced(files)
         return [p for p in files if p.name not in replaced]
+
+    def unreadable(self) -> dict[Path, str]:
+        """{part file: why} of the part files that cannot be read as rows of a sweep (a truncated file,
+        not Parquet, no ``run_id`` column)."""
+        out = {}
+        for p in self.part_files():
+            why = part_problem(p)
+            if why is not None:
+                out[p] = why
+        return out
+
+    def set_aside_unreadable(self) -> list[tuple[Path, Path, str]]:
+        """Move every unreadable part into ``unreadable/`` (never deleted); ``[(part, new path, why)]``.
+        A sweep calls it under its lock, before it reads the run-ids."""
+        moved = []
+        for p, why in self.unreadable().items():
+            dest_dir = self.root / UNREADABLE
+            dest_dir.mkdir(exist_ok=True)
+            dest = dest_dir / p.name
+            n = 0
+            while dest.exists():
+                n += 1
+                dest = dest_dir / f"{p.stem}.{n}{p.suffix}"
+            os.replace(p, dest)
+            moved.append((p, dest, why))
+        if moved:
+            _fsync_dir(self.parts_dir)
+        return moved
 
     def _all_parts(self) -> list[Path]:
         if not self.parts_dir.is_dir():
@@ -157,16 +193,31 @@ class ResultStore:
             _fsync_dir(self.parts_dir)
 
     # -- reading ----------------------------------------------------------------------------------------
-    def run_ids(self) -> list[str]:
-        """Run-ids of every row, in part order (only the ``run_id`` column is read)."""
+    def run_ids(self, *, skip_unreadable: bool = False) -> list[str]:
+        """Run-ids of every row, in part order (only the ``run_id`` column is read).  An unreadable part
+        raises OutputError naming it (``skip_unreadable``: its rows are left out)."""
         out: list[str] = []
         for p in self.part_files():
-            out.extend(pq.read_table(p, columns=["run_id"]).column("run_id").to_pylist())
+            if skip_unreadable and part_problem(p) is not None:
+                continue
+            out.extend(self._read(p, columns=["run_id"]).column("run_id").to_pylist())
         return out
+
+    def _read(self, p: Path, columns: list[str] | None = None) -> pa.Table:
+        """One part (``pq.read_table``), or OutputError naming it and what to do."""
+        why = part_problem(p)
+        if why is None:
+            try:
+                return pq.read_table(p, columns=columns)
+            except (OSError, pa.ArrowException) as exc:
+                why = _short(exc)
+        raise errors.OutputError(
+            f"part file {str(p)!r} cannot be read ({why}): resume the sweep (nh-mujoco sweep STUDY --out "
+            f"{str(self.root)} --resume) to move it into {UNREADABLE}/ and run its runs again")
 
     def read_table(self) -> pa.Table:
         """All rows (columns unified across parts: a column a part lacks is null there)."""
-        tables = [pq.read_table(p).replace_schema_metadata(None) for p in self.part_files()]
+        tables = [self._read(p).replace_schema_metadata(None) for p in self.part_files()]
         if not tables:
             return pa.table({"run_id": pa.array([], pa.string())})
         return pa.concat_tables(tables, promote_options="permissive")
@@ -260,13 +311,34 @@ def _alive(pid: Any) -> bool:
 
 
 def _replaced(files: list[Path]) -> set[str]:
-    """Names of the part files that the merged parts among ``files`` replace."""
+    """Names of the part files that the merged parts among ``files`` replace (an unreadable merged part
+    replaces nothing: the parts it names, if still there, hold the rows)."""
     out: set[str] = set()
     for p in files:
         if p.stem.endswith(MERGED):
-            meta = pq.read_schema(p).metadata or {}
-            out.update(json.loads(meta.get(MERGED_FROM, b"[]")))
+            try:
+                meta = pq.read_schema(p).metadata or {}
+                out.update(json.loads(meta.get(MERGED_FROM, b"[]")))
+            except (OSError, ValueError, pa.ArrowException):
+                continue
     return out
+
+
+def part_problem(p: Path) -> str | None:
+    """Why the part file ``p`` cannot be read as rows of a sweep, or None."""
+    try:
+        schema = pq.read_schema(p)
+    except (OSError, pa.ArrowException) as exc:
+        return _short(exc)
+    if "run_id" not in schema.names:
+        return f"no run_id column (columns: {', '.join(schema.names[:5]) or 'none'}): not a part of a sweep"
+    return None
+
+
+def _short(exc: BaseException) -> str:
+    """One line of a pyarrow error, without the path it repeats."""
+    msg = re.sub(r"^Could not open Parquet input source '[^']*': ", "", " ".join(str(exc).split()))
+    return f"{type(exc).__name__}: {msg.split('. ')[0].rstrip('.')}"
 
 
 def _conform(table: pa.Table, schema: pa.Schema) -> pa.Table:
@@ -312,7 +384,7 @@ def row_config(root: str | os.PathLike[str], run_id: str) -> dict[str, Any]:
         raise errors.BadParameterError(f"{str(root)!r} holds no sweep results (no part files, no results.parquet)")
     rows = 0
     for p in sources:
-        table = pq.read_table(p, columns=["run_id", "status", "resolved_json", "error"])
+        table = store._read(p, columns=["run_id", "status", "resolved_json", "error"])
         ids = table.column("run_id").to_pylist()
         rows += len(ids)
         if run_id in ids:

@@ -59,10 +59,11 @@ from typing import Any
 
 from nh_mujoco import errors
 from nh_mujoco.progress import Progress
+from nh_mujoco.runs import files as run_files
 from nh_mujoco.studies import execute
 from nh_mujoco.studies.execute import execute_chunk
 from nh_mujoco.studies.expand import RunSpec, Study, batch_key, ideal_key
-from nh_mujoco.studies.store import ResultStore
+from nh_mujoco.studies.store import LOCK_FILE, ResultStore
 
 MAX_AUTO_CHUNK = 32
 MIN_BATCH = 4
@@ -112,11 +113,24 @@ existing cluster, set them in its Dask configuration."""
 
 
 def local_cluster(n_workers: int) -> Any:
-    """``LocalCluster(n_workers, threads_per_worker=1)`` (processes) with :data:`WORKER_CONFIG`."""
+    """``LocalCluster(n_workers, threads_per_worker=1)`` (processes) with :data:`WORKER_CONFIG`.
+
+    The nanny and worker processes are started with SIGINT ignored (inherited across their exec): Ctrl-C
+    on the terminal reaches the whole process group, and only this process should handle it (it
+    stops the sweep and closes the cluster) -- else every worker prints a KeyboardInterrupt traceback."""
+    import signal
+    import threading
+
     import dask
-    with dask.config.set(WORKER_CONFIG):
-        return _distributed().LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                                           dashboard_address=":0", silence_logs=logging.ERROR)
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+    try:
+        with dask.config.set(WORKER_CONFIG):
+            return _distributed().LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                                               dashboard_address=":0", silence_logs=logging.ERROR)
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, previous)
 
 
 def auto_chunk_size(pending: int, workers: int) -> int:
@@ -172,7 +186,7 @@ def prepare_out(study: Study, out: str | os.PathLike[str], *, resume: bool) -> R
 
     With ``resume``, ``out`` must hold results of this study (the same run digest) or of one this study
     extends: every row's run-id must be a run of ``study`` (checked by a pass over its runs)."""
-    root = Path(out)
+    root = run_files.check_path_name(out, "--out")
     if root.exists() and not root.is_dir():
         raise errors.OutputError(f"--out {str(root)!r} exists and is not a directory")
     store = ResultStore(root)
@@ -183,14 +197,14 @@ def prepare_out(study: Study, out: str | os.PathLike[str], *, resume: bool) -> R
                                      f"missing); choose an empty or new directory")
     else:
         if not resume:
-            done = len(store.run_ids())
+            done = len(store.run_ids(skip_unreadable=True))
             raise errors.OutputError(f"--out {str(root)!r} already holds results of study {existing.get('name')!r} "
                                      f"({done} of {existing.get('n_runs')} runs); pass --resume to continue it, or "
                                      f"choose another --out")
         digest = study.check()
         same = (existing.get("run_ids_sha256") == digest.sha256 and existing.get("n_runs") == digest.n_runs)
         if not same:
-            foreign = set(store.run_ids())
+            foreign = set(store.run_ids(skip_unreadable=True))   # the unreadable: set aside under the lock
             rows = len(foreign)
             if digest.run_ids is not None:
                 foreign.difference_update(digest.run_ids)
@@ -235,57 +249,91 @@ def run_sweep(study: Study, out: str | os.PathLike[str], *, workers: int | None 
     check_size(study, allow_large)
     study.check()
     store = prepare_out(study, out, resume=resume)
-    created = not store.root.exists()
-    store.root.mkdir(parents=True, exist_ok=True)
+    created = _create(store.root)
+    lock = store.lock()
+    try:
+        lock.acquire()
+    except BaseException:
+        if created:
+            _remove_if_empty(store.root)     # another sweep took it between our mkdir and our lock: its own
+        raise
     try:
         return _sweep(study, store, t_start, workers=workers, scheduler=scheduler, chunk_size=chunk_size,
                       batch=batch, max_runs=max_runs, progress=progress, command=command, compact=compact)
     except BaseException:
         if created and not store.part_files():   # e.g. no scheduler at that address: leave nothing behind
-            shutil.rmtree(store.root, ignore_errors=True)
+            for p in store.root.iterdir():        # under our lock: nothing of another sweep's is here
+                if p.name != LOCK_FILE:
+                    shutil.rmtree(p, ignore_errors=True) if p.is_dir() else p.unlink(missing_ok=True)
+            lock.release()
+            _remove_if_empty(store.root)
         raise
+    finally:
+        lock.release()
+
+
+def _create(root: Path) -> bool:
+    """Create the results directory; True when this call created it (two sweeps that passed
+    :func:`prepare_out` at once: only one creates it, and only the creator may remove it)."""
+    root.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        root.mkdir()
+    except FileExistsError:
+        return False
+    except OSError as exc:
+        raise errors.OutputError(f"--out {str(root)!r} cannot be created: {exc.strerror or exc}") from None
+    return True
+
+
+def _remove_if_empty(root: Path) -> None:
+    try:
+        root.rmdir()
+    except OSError:
+        pass
 
 
 def _sweep(study: Study, store: ResultStore, t_start: float, *, workers: int | None, scheduler: str | None,
            chunk_size: int | None, batch: bool, max_runs: int | None, progress: bool,
            command: str | None, compact: bool) -> SweepSummary:
-    with store.lock():
-        store.clean_tmp()
-        store.finish_compaction()
-        record = study.record()
-        previous = store.read_study() or {}
-        now = datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
-        record.update({"versions": execute.versions(), "command": previous.get("command") or command,
-                       "created": previous.get("created", now),
-                       "sessions": previous.get("sessions", []) + [{"started": now, "command": command,
-                                                                    "workers": workers, "scheduler": scheduler}]})
-        store.write_study(record)
-        dup = store.duplicates()
-        if dup:
-            raise errors.OutputError(f"--out {str(store.root)!r} holds run-id(s) twice: "
-                                     f"{', '.join(sorted(dup)[:5])}: not a dataset this sweep wrote; "
-                                     f"use another --out")
-        done = set(store.run_ids())    # prepare_out: each is a run of the study
-        already = len(done)
-        n_pending = study.n_runs - already
-        if max_runs is not None:
-            n_pending = min(n_pending, max_runs)
-        pending = itertools.islice((r for r in study.iter_runs(order="batch") if r.run_id not in done), n_pending)
-        summary = SweepSummary(study.name, store.root, study.n_runs, already, n_pending, 0,
-                               collections.Counter(), [], False, 0.0)
-        if n_pending:
-            _execute(study, store, pending, n_pending, summary, workers=workers, scheduler=scheduler,
-                     chunk_size=chunk_size, batch=batch, progress=progress)
-        del done
-        if compact and summary.remaining == 0 and not summary.failed and not summary.interrupted:
-            try:
-                summary.compacted = store.compact()
-            except OSError as exc:     # e.g. disk full: the parts stay as they are (every row once)
-                print(f"nh-mujoco: warning: the part files of {str(store.root)!r} were not merged: {exc}",
-                      file=sys.stderr)
-        summary.statuses = dict(summary.statuses)
-        summary.elapsed = time.perf_counter() - t_start
-        return summary
+    store.clean_tmp()
+    for part, dest, why in store.set_aside_unreadable():
+        print(f"nh-mujoco: warning: part file {str(part)!r} cannot be read ({why}): moved to {str(dest)!r}; "
+              f"its runs are run again", file=sys.stderr)
+    store.finish_compaction()
+    record = study.record()
+    previous = store.read_study() or {}
+    now = datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
+    record.update({"versions": execute.versions(), "command": previous.get("command") or command,
+                   "created": previous.get("created", now),
+                   "sessions": previous.get("sessions", []) + [{"started": now, "command": command,
+                                                                "workers": workers, "scheduler": scheduler}]})
+    store.write_study(record)
+    dup = store.duplicates()
+    if dup:
+        raise errors.OutputError(f"--out {str(store.root)!r} holds run-id(s) twice: "
+                                 f"{', '.join(sorted(dup)[:5])}: not a dataset this sweep wrote; "
+                                 f"use another --out")
+    done = set(store.run_ids())    # prepare_out: each is a run of the study
+    already = len(done)
+    n_pending = study.n_runs - already
+    if max_runs is not None:
+        n_pending = min(n_pending, max_runs)
+    pending = itertools.islice((r for r in study.iter_runs(order="batch") if r.run_id not in done), n_pending)
+    summary = SweepSummary(study.name, store.root, study.n_runs, already, n_pending, 0,
+                           collections.Counter(), [], False, 0.0)
+    if n_pending:
+        _execute(study, store, pending, n_pending, summary, workers=workers, scheduler=scheduler,
+                 chunk_size=chunk_size, batch=batch, progress=progress)
+    del done
+    if compact and summary.remaining == 0 and not summary.failed and not summary.interrupted:
+        try:
+            summary.compacted = store.compact()
+        except OSError as exc:     # e.g. disk full: the parts stay as they are (every row once)
+            print(f"nh-mujoco: warning: the part files of {str(store.root)!r} were not merged: {exc}",
+                  file=sys.stderr)
+    summary.statuses = dict(summary.statuses)
+    summary.elapsed = time.perf_counter() - t_start
+    return summary
 
 
 def _bar(study: Study, summary: SweepSummary, progress: bool) -> Progress:
