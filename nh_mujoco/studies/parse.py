@@ -169,7 +169,7 @@ class _Parser:
         for part in (self._grid, self._zips, self._sample, self._seeds):
             part(axes, factors)
         report = self._report()
-        self._check_heatmap(report)
+        self._check_heatmap(report, axes)
         return StudyFile(name, description, self.src, self.text, tuple(self.cases), tuple(axes), tuple(factors),
                          dict(self.owner), report)
 
@@ -230,12 +230,30 @@ class _Parser:
             raise errors.BadParameterError(f"{self.where('[report]', 'bins')} must be an integer >= 2, got {bins!r}")
         return ReportOptions(tuple(heat), float(thr), bins)
 
-    def _check_heatmap(self, report: ReportOptions) -> None:
-        derived = {"case", "ic_label", "q0_norm"}
+    def _check_heatmap(self, report: ReportOptions, axes: list[Axis]) -> None:
+        """The heatmap axes must be axes the report draws (``analysis.axis_columns``): a swept key with more
+        than one value (not the seeds, which are replicates pooled in every level; of a zip group its
+        first key), ``case`` when there are several, or an initial-condition axis; two different ones."""
+        if len(report.heatmap) == 2 and report.heatmap[0] == report.heatmap[1]:
+            raise errors.BadParameterError(f"{self.where('[report]', 'heatmap')} must be two different axes, got "
+                                           f"{list(report.heatmap)!r}")
+        drawn: list[str] = []
+        groups: set[int | None] = set()
+        for ax in axes:
+            if ax.kind == "seeds" or (ax.kind in ("grid", "zip") and len(set(ax.values)) < 2):
+                continue
+            if ax.kind == "zip":
+                if ax.group in groups:
+                    continue
+                groups.add(ax.group)
+            drawn.append(ax.key)
+        derived = ["ic_label", "q0_norm"] + (["case"] if len(self.cases) > 1 else [])
         for h in report.heatmap:
-            if not (h in self.owner or h in derived or h.startswith(("q0.", "q0_chained."))):
-                raise errors.unknown_name(f"heatmap axis in [report] of {self.src}", h,
-                                          sorted(set(self.owner) | derived) + ["q0.<state>", "q0_chained.<xi>"])
+            if not (h in drawn or h in derived or h.startswith(("q0.", "q0_chained."))):
+                raise errors.unknown_name(
+                    f"heatmap axis in [report] of {self.src} (a swept axis with more than one value, not the "
+                    f"seeds; of a zip group its first key)", h,
+                    sorted(drawn) + derived + ["q0.<state>", "q0_chained.<xi>"])
 
     # -- cases -----------------------------------------------------------------------------------------
     def _cases(self, base: dict[str, Any]) -> list[Case]:
