@@ -75,6 +75,8 @@ def _add_run_arguments(r: argparse.ArgumentParser, *, backend: bool) -> None:
     r.add_argument("--friction", help="ground friction mu (MuJoCo; default: the model's 1.0)")
     r.add_argument("--out", required=True, help="output directory (must not exist or be empty)")
     r.add_argument("--force", action="store_true", help="replace a non-empty --out")
+    r.add_argument("--allow-long", action="store_true",
+                   help="run more than 10^6 control periods (t_final / dt; refused otherwise: minutes to hours)")
     r.add_argument("--record-states", action="store_true",
                    help="record the full MuJoCo state (states.npz) for `nh-mujoco render` (implied by --video)")
 
@@ -140,6 +142,10 @@ def _run_config(a: argparse.Namespace, *, backend: str | None = None) -> RunConf
     if missing:
         raise errors.BadParameterError(f"the following arguments are required: {', '.join(missing)} "
                                        f"(or --config RECORD to replay a recorded run)")
+    twice = [f"{_RUN_FLAGS[n]} and --set {n}=" for n in ("t_final", "dt", "substeps", "tol", "mode", "friction")
+             if getattr(a, n, None) is not None and n in settings]
+    if twice:
+        raise errors.BadParameterError(f"{twice[0]} both set the same run key: give it once")
     for name in ("t_final", "dt", "tol"):
         if getattr(a, name) is not None:
             settings[name] = _number(getattr(a, name), _RUN_FLAGS[name])
@@ -150,7 +156,8 @@ def _run_config(a: argparse.Namespace, *, backend: str | None = None) -> RunConf
         settings["substeps"] = int(substeps)
     if getattr(a, "mode", None) is not None:
         settings["mode"] = a.mode
-    backend = backend or getattr(a, "backend", None) or "kinematic"
+    if backend is None:
+        backend = "kinematic" if getattr(a, "backend", None) is None else a.backend
     noise = {k: _number(v, f"--noise {k}") for k, v in _overrides(getattr(a, "noise", None), "--noise").items()}
     return api.RunConfig.build(
         a.vehicle, a.controller, q0=None if a.q0 is None else _floats(a.q0, "--q0"),
@@ -193,8 +200,9 @@ def _record_rate(a, opt) -> float | None:
     return DEFAULT_RATE if a.record_states else None
 
 
-def _render_saved(run_dir, video, opt, *, force: bool = False) -> int:
-    """Render the video of a saved directory; a failure keeps the saved results and says how to retry."""
+def _render_saved(run_dir, video, opt, *, force: bool = False, after_run: bool = True) -> int:
+    """Render the video of a saved directory; a failure keeps the saved results and, after a run, says
+    how to retry without running again (``nh-mujoco render`` itself only names the failure)."""
     from pathlib import Path
 
     from nh_mujoco.rendering import load_replay, render_video
@@ -202,8 +210,12 @@ def _render_saved(run_dir, video, opt, *, force: bool = False) -> int:
         info = render_video(load_replay(run_dir), video, opt, force=force)
     except errors.NhMujocoError as exc:
         msg = str(exc).replace("\n", " ")
-        print(f"nh-mujoco: error: the results are saved in {run_dir}/, but the video failed: {msg}; "
-              f"render it again with: nh-mujoco render {run_dir}", file=sys.stderr)
+        if after_run:
+            print(f"nh-mujoco: error: the results are saved in {run_dir}/, but the video failed: {msg}; "
+                  f"once that is fixed, render it without running again: nh-mujoco render {run_dir}",
+                  file=sys.stderr)
+        else:
+            print(f"nh-mujoco: error: the video of {run_dir}/ failed: {msg}", file=sys.stderr)
         return 2
     default_video = (Path(run_dir) / "video.mp4").resolve()
     if (Path(run_dir) / "comparison.json").is_file() and Path(video).resolve() == default_video:
@@ -212,6 +224,24 @@ def _render_saved(run_dir, video, opt, *, force: bool = False) -> int:
     print(f"wrote {info['path']}: {info['frames']} frames, {info['duration']:.2f} s at {info['fps']:g} fps "
           f"({info['seconds']:.1f} s to render)")
     return 0
+
+
+NOTE_PERIODS = 100_000
+"""A run of more control periods gets a note of its size on stderr before it starts."""
+
+
+def _check_length(config: RunConfig, allow_long: bool, stages: int = 1) -> None:
+    """Refuse a run beyond the limit (unless --allow-long); note the size of a long one before it starts
+    (the simulators print no progress within a run)."""
+    from nh_mujoco.runs.config import check_length, periods
+    check_length(config, allow_long)
+    n = periods(config.options)
+    if n > NOTE_PERIODS:
+        steps = ""
+        if config.physics is not None:
+            steps = f", {n * round(config.options.dt / config.physics.timestep):.3g} MuJoCo steps"
+        print(f"note: {stages} run(s) of {n:.3g} control periods{steps}: this takes a while (no progress is "
+              f"shown within a run)", file=sys.stderr, flush=True)
 
 
 def _cmd_run(a) -> int:
@@ -234,7 +264,8 @@ def _cmd_run(a) -> int:
                                        "whole state)")
     if mujoco_backend:
         config = config.with_recording(_record_rate(a, opt), with_reference=opt is not None)
-    run = api.simulate(config)
+    _check_length(config, a.allow_long)
+    run = api.simulate(config, allow_long=True)
     path = run.save(final, force=a.force)
     r = run.run(0)
     print(f"{config.controller} on {config.vehicle}: {r.status} ({r.stop_reason}); "
@@ -252,6 +283,7 @@ def _cmd_compare(a) -> int:
     opt = _video_options(a) if a.video else None
     if opt is not None:
         _preflight_video(config.vehicle, opt)
+    _check_length(config, a.allow_long, stages=5)
     cmp = compare(config.with_recording(_record_rate(a, opt)))
     path = cmp.save(final, force=a.force)
     m = cmp.metrics
@@ -276,7 +308,7 @@ def _cmd_render(a) -> int:
         if rate < opt.fps * opt.speed * (1 - 1e-6):
             print(f"note: the states were recorded at {rate:.4g} Hz, below fps x speed = {opt.fps * opt.speed:g} Hz: "
                   f"some frames repeat a state", file=sys.stderr)
-    return _render_saved(a.run_dir, out, opt, force=a.force)
+    return _render_saved(a.run_dir, out, opt, force=a.force, after_run=False)
 
 
 def _cmd_list(a) -> int:
@@ -322,8 +354,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         from nh_mujoco.studies import cli as studies_cli
-        return {"run": _cmd_run, "compare": _cmd_compare, "render": _cmd_render, "list": _cmd_list,
-                "sweep": studies_cli.cmd_sweep, "sweep-report": studies_cli.cmd_sweep_report}[args.command](args)
+        rc = {"run": _cmd_run, "compare": _cmd_compare, "render": _cmd_render, "list": _cmd_list,
+              "sweep": studies_cli.cmd_sweep, "sweep-report": studies_cli.cmd_sweep_report}[args.command](args)
+        sys.stdout.flush()      # a closed pipe (`| head`) raises here, not at exit
+        return rc
     except errors.NhMujocoError as exc:
         msg = str(exc).replace("\n", " ")
         print(f"nh-mujoco: error: {msg}", file=sys.stderr)
@@ -331,6 +365,23 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("nh-mujoco: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:     # the reader went away (`nh-mujoco list --json | head -c 100`): not an error
+        _silence_stdout()
+        return 1
+    except OSError as exc:      # the file system refused (disk full, permissions, ...): one line, no traceback
+        where = f" ({exc.filename})" if exc.filename else ""
+        print(f"nh-mujoco: error: {exc.strerror or exc}{where}", file=sys.stderr)
+        return 1
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null so that the interpreter's final flush does not raise again."""
+    import os
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
 
 
 if __name__ == "__main__":
