@@ -750,21 +750,20 @@ def test_resume_sets_aside_a_foreign_part(tmp_path, capsys, saved):
     assert len(store.ResultStore(out).run_ids()) == 2
 
 
-def test_racing_sweeps_keep_each_other_s_directory(tmp_path, capsys, saved, monkeypatch):
-    """(b) Two sweeps pass the output check before either creates the directory: the loser must not
-    remove the winner's directory, lock or study.json."""
+def test_racing_sweeps_keep_each_other_s_directory(tmp_path, saved, monkeypatch):
+    """(b) Two sweeps pass the output check before either creates the directory, and the other one
+    takes the lock first: the loser must not remove the winner's directory, lock or study.json."""
     out = tmp_path / "race"
     study = spec.load_study(saved / "edge.toml")
-    real = sweep.prepare_out
+    real = store.Lock.acquire
 
-    def winner_first(*args, **kwargs):
-        res = real(*args, **kwargs)        # the loser passed the check; now the winner creates out
-        out.mkdir()
+    def winner_first(lock):
+        # the winner (a live process on this host) took the lock and wrote its study.json just now
         (out / store.LOCK_FILE).write_text(json.dumps({"pid": os.getppid(), "host": os.uname().nodename}))
         (out / store.STUDY_FILE).write_text(json.dumps({"name": "edge", "winner": True}))
-        return res
+        return real(lock)
 
-    monkeypatch.setattr(sweep, "prepare_out", winner_first)
+    monkeypatch.setattr(store.Lock, "acquire", winner_first)
     with pytest.raises(errors.OutputError, match="being written by another sweep"):
         sweep.run_sweep(study, out, workers=0, progress=False)
     assert (out / store.LOCK_FILE).is_file() and json.loads((out / store.STUDY_FILE).read_text())["winner"]
