@@ -58,6 +58,12 @@ LONG_RUN_PERIODS = 1_000_000
 periods take several minutes (the hard cap of the simulators is 10^7)."""
 MAX_SETTLE_TIME = 10.0
 """Longest ``settle_time`` [s] (the vehicles come to rest on the ground within the default 0.2 s)."""
+MAX_SOLREF_SOFTNESS = 0.1
+"""Largest ``solref`` timeconst x dampratio [s]: MuJoCo's contact stiffness goes as 1 / (timeconst *
+dampratio)^2, so a softer contact lets the vehicle sink into the floor under its weight (the car's
+free joint, 0.150 m above the floor with the models' (0.005, 1), after 2 s of ``mj_step`` from rest:
+0.146 m at (0.1, 1), 0.060 m at (0.5, 1); at (1e9, 1e9) it falls through the floor) -- physics that is
+no longer physical, refused up front."""
 MAX_SEED = 2**63 - 1
 """Largest noise ``seed`` (Parquet rows store it as a 64-bit integer)."""
 
@@ -329,6 +335,12 @@ def _split(keys: Mapping[str, RunKey], settings: Mapping[str, Any], what: str,
             if np.ndim(items) != 1 or len(items) != count:
                 raise errors.BadParameterError(f"parameter {name!r} takes {count} numbers ({key.type}), got "
                                                f"{value!r}")
+            if name == "solref" and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in items) \
+                    and items[0] > 0 and items[1] > 0 and items[0] * items[1] > MAX_SOLREF_SOFTNESS:
+                raise errors.BadParameterError(
+                    f"parameter 'solref' ({items[0]:g}, {items[1]:g}) is softer than the bound timeconst x dampratio "
+                    f"<= {MAX_SOLREF_SOFTNESS:g} s: the vehicle would sink into the floor under its weight "
+                    f"(the models use 0.005, 1)")
         if key.part == "true_model":
             length = coerce_like(1.0, value, name=name, owner="physics")
             if not (np.isfinite(length) and length > 0):
