@@ -413,6 +413,9 @@ CONFIG_BAD = [
     ("config-sweep-unknown-id", lambda t, s: ["--config", s / "sweep", "--run-id", "deadbeef"],
      ["no run 'deadbeef'", "rows"]),
     ("config-set-bad", lambda t, s: ["--config", s / "kin", "--set", "gamma=-inf"], ["gamma", "inf"]),
+    ("config-sweep-truncated-part", lambda t, s: ["--config", _truncated(t, s), "--run-id", "x"],
+     ["part file", "cannot be read", "--resume"]),
+    ("config-too-long", lambda t, s: ["--config", t / LONG], [LONG[:20], "too long"]),
     ("config-set-unknown", lambda t, s: ["--config", s / "kin", "--set", "nope=1"], ["'nope'", "allowed:"]),
 ]
 
