@@ -157,6 +157,10 @@ class RunConfig:
                                            "trajectory is its whole state)")
         keys = run_keys(vehicle, controller, backend)
         merged = dict(settings or {})
+        for name in options:
+            if name in keys and keys[name].part != "options":
+                raise errors.UnknownNameError(f"{name!r} is not a simulation option but a run key ({keys[name].part}): "
+                                              f"give it as overrides={{{name!r}: ...}} (settings)")
         SimOptions.from_kwargs(**options)        # unknown option names: today's message
         by_part = {"gains": gains or {}, "model": model_params or {}, "noise": noise_std or {}, "options": options,
                    "physics": {} if friction is None else {"friction": friction}}
