@@ -207,6 +207,8 @@ PHYS_BAD = [
     ("latency-true", ["--set", "latency=true"], ["latency", "'true'"]),
     ("latency-huge", ["--set", "latency=1000000000000"], ["latency", "1000000000000", "at most"]),
     ("latency-beyond-horizon", ["--set", "latency=100"], ["latency", "100", "at most the run's 5"]),
+    ("latency-beyond-cap", ["--set", "latency=20000", "--t-final", "1000", "--dt", "0.01"],
+     ["latency (20000 control periods) must be at most 10000"]),
     ("seed-fraction", ["--set", "seed=1.5"], ["seed", "1.5"]),
     ("seed-negative", ["--set", "seed=-1"], ["seed", "-1", ">= 0"]),
     ("seed-huge", ["--set", f"seed={2**70}"], ["seed", str(2**70)]),

@@ -56,6 +56,9 @@ LONG_RUN_PERIODS = 1_000_000
 """A run of more control periods (``t_final / dt``) is refused unless the caller allows it
 (``allow_long=True``, ``--allow-long``): at the MuJoCo backend's few thousand periods per second, 10^6
 periods take several minutes (the hard cap of the simulators is 10^7)."""
+MAX_LATENCY = 10_000
+"""Largest ``latency`` [control periods] (and never more than the run's periods): the runner's delay
+line holds latency + 1 states per run (10^4 periods is 100 s at the default dt; the studies use <= 32)."""
 MAX_SETTLE_TIME = 10.0
 """Longest ``settle_time`` [s] (the vehicles come to rest on the ground within the default 0.2 s)."""
 MAX_SOLREF_SOFTNESS = 0.1
@@ -389,7 +392,10 @@ def _check_physics_bounds(phy: Any, opt: SimOptions) -> None:
         raise errors.BadParameterError(
             f"latency ({phy.latency} control periods) must be at most the run's {n} control periods "
             f"(t_final / dt = {opt.t_final:g} / {opt.dt:g}); a longer delay only ever shows the controller q0: "
-            f"allowed: integers 0..{n}")
+            f"allowed: integers 0..{min(n, MAX_LATENCY)}")
+    if phy.latency > MAX_LATENCY:
+        raise errors.BadParameterError(f"latency ({phy.latency} control periods) must be at most {MAX_LATENCY} "
+                                       f"(the delay line holds latency + 1 states per run)")
     if phy.settle_time > MAX_SETTLE_TIME:
         raise errors.BadParameterError(f"settle_time ({phy.settle_time:g} s) must be at most {MAX_SETTLE_TIME:g} s "
                                        f"(the vehicles are at rest within the default 0.2 s)")
