@@ -858,3 +858,58 @@ def test_a_long_run_is_noted_before_it_starts(tmp_path, capsys, monkeypatch):
     assert_refused(rc, err, ["5 control periods", "--allow-long"])
     rc, _, err = cli(capsys, ["run", *UNI, "--out", tmp_path / "p", "--allow-long"])
     assert rc == 0, err
+
+
+def _documented_commands() -> list[tuple[str, list[str]]]:
+    """Every ``nh-mujoco ...`` command of the bash blocks of README.md and studies/README.md, as argv
+    (continuation lines joined, trailing comments removed), with its file and line."""
+    import shlex
+    out = []
+    for doc in ("README.md", "studies/README.md"):
+        text = (REPO / doc).read_text()
+        for block in text.split("```bash\n")[1:]:
+            lines = block.split("```", 1)[0].replace("\\\n", " ").splitlines()
+            for line in lines:
+                if line.startswith("nh-mujoco "):
+                    out.append((f"{doc}: {line[:60]}", shlex.split(line, comments=True)[1:]))
+    return out
+
+
+def _tiny(argv: list[str], tmp: Path, saved: Path) -> list[str] | None:
+    """A documented command made cheap: paths under runs/ and reports/ moved into ``tmp``, horizons
+    0.05 s, a video replaced by recorded states, a sweep a --dry-run, a report of the tiny sweep."""
+    args = [str(tmp / a) if a.startswith(("runs/", "reports/")) else a for a in argv]
+    cmd = args[0]
+    if cmd in ("run", "compare"):
+        if "--t-final" in args:
+            args[args.index("--t-final") + 1] = "0.05"
+        elif "--config" not in args:
+            args += ["--t-final", "0.05"]
+        if "--video" in args:
+            i = args.index("--video")
+            args[i:i + 1 + (i + 1 < len(args) and args[i + 1].endswith(".mp4"))] = \
+                ["--record-states"] if cmd == "run" else []
+    elif cmd == "sweep":
+        if not (REPO / args[1]).is_file():
+            return None              # an example name (big.toml)
+        args = ["sweep", str(REPO / args[1]), *args[2:]] + ([] if "--dry-run" in args else ["--dry-run"])
+    elif cmd == "sweep-report":
+        args[1] = str(saved / "sweep")
+    return args
+
+
+def test_every_documented_command_runs(tmp_path, capsys, saved, monkeypatch):
+    """Each `nh-mujoco` command of the READMEs runs as written, made cheap by :func:`_tiny` (the README's
+    Replaying and Videos sequences run in order: a later command reads an earlier one's output)."""
+    monkeypatch.chdir(REPO)
+    ran, seen = 0, set()
+    for where, argv in _documented_commands():
+        args = _tiny(argv, tmp_path, saved)
+        if args is None or tuple(argv) in seen:     # studies/README.md repeats the README's sweep commands
+            continue
+        seen.add(tuple(argv))
+        rc, _, err = cli(capsys, args)
+        assert rc == 0, (where, args, err)
+        assert "Traceback" not in err, (where, err)
+        ran += 1
+    assert ran >= 12
