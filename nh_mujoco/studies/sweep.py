@@ -263,8 +263,10 @@ def run_sweep(study: Study, out: str | os.PathLike[str], *, workers: int | None 
     except BaseException:
         if created and not store.part_files():   # e.g. no scheduler at that address: leave nothing behind
             for p in store.root.iterdir():        # under our lock: nothing of another sweep's is here
-                if p.name != LOCK_FILE:
-                    shutil.rmtree(p, ignore_errors=True) if p.is_dir() else p.unlink(missing_ok=True)
+                if p.is_dir():
+                    shutil.rmtree(p, ignore_errors=True)
+                elif p.name != LOCK_FILE:
+                    p.unlink(missing_ok=True)
             lock.release()
             _remove_if_empty(store.root)
         raise
