@@ -542,6 +542,7 @@ def test_sweep_refuses_study(tmp_path, capsys, text, needles):
 
 SWEEP_FLAGS_BAD = [
     ("study-missing", lambda t, s: ["sweep", t / "nope.toml", "--out", t / "res"], ["nope.toml", "not found"]),
+    ("study-too-long", lambda t, s: ["sweep", t / f"{LONG}.toml", "--out", t / "res"], ["study file", LONG[:20]]),
     ("study-is-dir", lambda t, s: ["sweep", s, "--out", t / "res"], ["saved", "Is a directory"]),
     ("workers-negative", lambda t, s: ["sweep", s / "edge.toml", "--out", t / "res", "--workers", "-1"],
      ["--workers must be an integer >= 0", "'-1'"]),
