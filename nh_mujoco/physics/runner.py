@@ -56,6 +56,14 @@ SETTLE_TOL = 5e-3
 TIP_LIMIT_DEG = 60.0
 """A chassis tilted further than this from level has tipped over: the run stops as ``diverged``."""
 
+MAX_LATENCY = 10_000
+"""Largest ``latency`` [control periods] (and never more than the run's periods): the runner's delay
+line holds latency + 1 states per run (10^4 periods is 100 s at the default dt; the studies use <= 32)."""
+MAX_SETTLE_TIME = 10.0
+"""Longest ``settle_time`` [s] (the vehicles come to rest on the ground within the default 0.2 s)."""
+MAX_SEED = 2**63 - 1
+"""Largest noise ``seed`` (study rows store it as a 64-bit integer)."""
+
 
 @dataclasses.dataclass(frozen=True)
 class PhysicsOptions:
@@ -124,13 +132,20 @@ class PhysicsOptions:
                 raise errors.unknown_name("state for noise_std", name, state_names)
             if not (isinstance(std, (int, float)) and math.isfinite(std) and std >= 0):
                 raise errors.BadParameterError(f"noise_std[{name!r}] must be a finite number >= 0, got {std!r}")
-        if not isinstance(self.seed, int):
-            raise errors.BadParameterError(f"seed must be an integer, got {self.seed!r}")
-        if not (math.isfinite(self.settle_time) and self.settle_time >= 0):
-            raise errors.BadParameterError(f"settle_time must be a finite number >= 0, got {self.settle_time!r}")
+        if not (isinstance(self.latency, int) and self.latency <= MAX_LATENCY):
+            raise errors.BadParameterError(f"latency ({self.latency} control periods) must be at most {MAX_LATENCY} "
+                                           f"(the delay line holds latency + 1 states per run)")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed <= MAX_SEED:
+            raise errors.BadParameterError(f"seed must be an integer >= 0 and <= 2**63 - 1, got {self.seed!r}")
+        if not (isinstance(self.settle_time, (int, float)) and math.isfinite(self.settle_time)
+                and 0 <= self.settle_time <= MAX_SETTLE_TIME):
+            got = f"{self.settle_time:g}" if isinstance(self.settle_time, float) else repr(self.settle_time)
+            raise errors.BadParameterError(f"settle_time must be a finite number >= 0 and at most "
+                                           f"{MAX_SETTLE_TIME:g} s (the vehicles are at rest within the default "
+                                           f"0.2 s), got {got}")
         if self.engine not in ENGINES:
             raise errors.unknown_name("physics engine", self.engine, ENGINES)
-        if not (isinstance(self.threads, int) and self.threads >= 0):
+        if isinstance(self.threads, bool) or not (isinstance(self.threads, int) and self.threads >= 0):
             raise errors.BadParameterError(f"threads must be an integer >= 0, got {self.threads!r}")
 
 
@@ -175,6 +190,16 @@ def _model_key(physics: PhysicsOptions) -> str:
     fields are equal within a batch)."""
     return repr((physics.friction, sorted((k, v) for k, v in physics.model_overrides.items()),
                  sorted(physics.true_lengths.items())))
+
+
+def check_latency(latency: int, n_periods: int, opt: SimOptions) -> None:
+    """BadParameterError unless ``latency`` fits the run's ``n_periods`` control periods (a longer
+    delay would only ever show the controller q0)."""
+    if latency > n_periods:
+        raise errors.BadParameterError(
+            f"latency ({latency} control periods) must be at most the run's {n_periods} control periods "
+            f"(t_final / dt = {opt.t_final:g} / {opt.dt:g}); a longer delay only ever shows the controller q0: "
+            f"allowed: integers 0..{min(n_periods, MAX_LATENCY)}")
 
 
 def steps_per_period(dt: float, timestep: float) -> int:
@@ -396,10 +421,11 @@ def settle(engine: Engine, reader: VehicleState, servo: Servo, q0: np.ndarray,
     for i in np.flatnonzero(np.any(gap > SETTLE_TOL, axis=1)):
         if int(i) not in failed:
             c = int(np.argmax(gap[i]))
+            why = ("parts of the vehicle collide, e.g. a jackknifed trailer?" if reader.layout.hitch else
+                   "the vehicle did not come to rest at q0 under these contact and integrator settings")
             raise errors.BadParameterError(
                 f"q0 = {q0[i].tolist()} cannot be realised in MuJoCo: after settling on the ground "
-                f"{reader.kin.state_names[c]} = {q[i, c]:.6g} "
-                f"(parts of the vehicle collide, e.g. a jackknifed trailer?)")
+                f"{reader.kin.state_names[c]} = {q[i, c]:.6g} ({why})")
     return q, failed
 
 
@@ -449,6 +475,8 @@ def simulate_physics(ctrl: Controller, q0: Any, *, options: SimOptions | None = 
     per_run = check_rows(phy, rows, len(q0))
     for row in per_run if rows is not None else ():
         row.validate(kin.state_names)
+    for row in per_run[:1] if rows is None else per_run:
+        check_latency(row.latency, opt.n_samples, opt)
     check_not_singular(ctrl, q0)
     return PhysicsLoop(ctrl, q0, opt, phy, recorder, per_run).run()
 

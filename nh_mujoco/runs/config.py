@@ -57,20 +57,12 @@ LONG_RUN_PERIODS = 1_000_000
 """A run of more control periods (``t_final / dt``) is refused unless the caller allows it
 (``allow_long=True``, ``--allow-long``): at the MuJoCo backend's few thousand periods per second, 10^6
 periods take several minutes (the hard cap of the simulators is 10^7)."""
-MAX_LATENCY = 10_000
-"""Largest ``latency`` [control periods] (and never more than the run's periods): the runner's delay
-line holds latency + 1 states per run (10^4 periods is 100 s at the default dt; the studies use <= 32)."""
-MAX_SETTLE_TIME = 10.0
-"""Longest ``settle_time`` [s] (the vehicles come to rest on the ground within the default 0.2 s)."""
 MAX_SOLREF_SOFTNESS = 0.1
 """Largest ``solref`` timeconst x dampratio [s]: MuJoCo's contact stiffness goes as 1 / (timeconst *
 dampratio)^2, so a softer contact lets the vehicle sink into the floor under its weight (the car's
 free joint, 0.150 m above the floor with the models' (0.005, 1), after 2 s of ``mj_step`` from rest:
 0.146 m at (0.1, 1), 0.060 m at (0.5, 1); at (1e9, 1e9) it falls through the floor) -- physics that is
 no longer physical, refused up front."""
-MAX_SEED = 2**63 - 1
-"""Largest noise ``seed`` (Parquet rows store it as a 64-bit integer)."""
-
 
 def canonical_json(obj: Any) -> str:
     """Sorted keys, no whitespace, floats as shortest round-trip repr; NaN/inf refused."""
@@ -390,23 +382,10 @@ def _check_recording(record_states: Any) -> None:
 
 
 def _check_physics_bounds(phy: Any, opt: SimOptions) -> None:
-    """Bounds of the physics options that depend on the run (checks PhysicsOptions.validate does not
-    make): the latency within the horizon (its delay line holds latency + 1 states), the settle time,
-    the seed a non-negative 64-bit integer."""
-    n = periods(opt)
-    if phy.latency > n:
-        raise errors.BadParameterError(
-            f"latency ({phy.latency} control periods) must be at most the run's {n} control periods "
-            f"(t_final / dt = {opt.t_final:g} / {opt.dt:g}); a longer delay only ever shows the controller q0: "
-            f"allowed: integers 0..{min(n, MAX_LATENCY)}")
-    if phy.latency > MAX_LATENCY:
-        raise errors.BadParameterError(f"latency ({phy.latency} control periods) must be at most {MAX_LATENCY} "
-                                       f"(the delay line holds latency + 1 states per run)")
-    if phy.settle_time > MAX_SETTLE_TIME:
-        raise errors.BadParameterError(f"settle_time ({phy.settle_time:g} s) must be at most {MAX_SETTLE_TIME:g} s "
-                                       f"(the vehicles are at rest within the default 0.2 s)")
-    if not 0 <= phy.seed <= MAX_SEED:
-        raise errors.BadParameterError(f"seed must be an integer >= 0 and <= 2**63 - 1, got {phy.seed!r}")
+    """Bounds of the physics options that depend on the run (``PhysicsOptions.validate`` checks the
+    others): the latency within the horizon."""
+    from nh_mujoco.physics.runner import check_latency
+    check_latency(phy.latency, periods(opt), opt)
 
 
 def _sim_options(values: Mapping[str, Any]) -> SimOptions:
