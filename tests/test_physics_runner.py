@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 
 import mujoco
 import numpy as np
@@ -19,6 +20,7 @@ from nh_mujoco import errors
 from nh_mujoco.controllers import make_controller
 from nh_mujoco.controllers.base import Controller
 from nh_mujoco.ideal import SimOptions, simulate
+from nh_mujoco.kinematics import get_model
 from nh_mujoco.physics import load_model
 from nh_mujoco.physics.runner import PhysicsOptions, build_model, simulate_physics, steps_per_period
 from nh_mujoco.physics.state import VehicleState
@@ -577,3 +579,34 @@ def test_true_lengths_make_a_model_parameter_error():
         build_model("car", PhysicsOptions(true_lengths={"l": -1.0}), get_model("car").params())
     with pytest.raises(errors.UnknownNameError, match="length of the car model"):
         build_model("car", PhysicsOptions(true_lengths={"d": 1.0}), get_model("car").params())
+
+
+def test_non_physical_contact_stops_the_run_as_diverged():
+    """A contact so soft that the wheels sink more than PENETRATION_LIMIT (the run keys refuse such a
+    solref up front; the runner checks what it is given): diverged, the reason names the check."""
+    from nh_mujoco.physics.runner import PENETRATION_LIMIT
+    soft = PhysicsOptions(model_overrides={"solref": [0.5, 1.0]})
+    r = simulate_physics(car_law(), CAR_Q0[0], options=CAR_OPT, physics=soft).run(0)
+    assert r.status == "diverged"
+    assert re.fullmatch(r"non-physical contact: wheel_\w+ 1\d(\.\d+)? mm into the floor \(more than 10 mm\) "
+                        r"during \[.*\] s", r.stop_reason), r.stop_reason
+    assert PENETRATION_LIMIT == 0.01
+    # the models' own contact: 0.02-0.03 mm, far inside the bound, and no hull contact
+    ok = simulate_physics(car_law(), CAR_Q0[0], options=CAR_OPT).run(0)
+    assert ok.status != "diverged"
+
+
+def test_the_hull_and_the_penetration_are_read_from_the_contact_sensors():
+    from nh_mujoco.physics.state import VehicleState, WheelContacts
+    model = build_model("car", PhysicsOptions(), get_model("car").params())
+    data = mujoco.MjData(model)
+    data.qpos[:] = VehicleState(model).initial_qpos(np.zeros((1, 4)), model.qpos0)[0]
+    mujoco.mj_forward(model, data)
+    contacts = WheelContacts(model)
+    assert contacts.hull == ("chassis",)
+    assert not contacts.hull_contact(data.sensordata[None]).any()
+    assert np.all(np.abs(contacts.penetration(data.sensordata[None])) < 1e-6)   # placed touching, not pressed
+    data.qpos[2] -= 0.12                       # the chassis 12 cm lower: on the floor, the wheels 12 cm deep
+    mujoco.mj_forward(model, data)
+    assert contacts.hull_contact(data.sensordata[None]).all()
+    np.testing.assert_allclose(contacts.penetration(data.sensordata[None]), 0.12, atol=1e-9)

@@ -94,6 +94,8 @@ class Layout:
         hinge ``hitch_pitch`` follows it (a ball hitch's pitch freedom: determinate axle loads).
       sites: the named sites at kinematic reference points.
       stretch: geometric parameter name (as in the kinematic model) -> how it is realised.
+      hull: the collision geoms of the vehicle's bodies (not wheels, not the unicycle's caster): they
+        never touch the floor in a physical run (``nh_mujoco.physics.runner`` stops one that does).
     """
 
     drive: tuple[str, ...]
@@ -103,6 +105,7 @@ class Layout:
     hitch: str | None = None
     sites: tuple[str, ...] = ("ref",)
     stretch: Mapping[str, Stretch] = dataclasses.field(default_factory=dict)
+    hull: tuple[str, ...] = ("chassis",)
 
     @property
     def actuators(self) -> tuple[str, ...]:
@@ -131,9 +134,10 @@ LAYOUTS: dict[str, Layout] = {
     "unicycle": Layout(drive=("wheel_left", "wheel_right")),
     "car": Layout(**_CAR, passive=_FRONT_WHEELS, sites=("ref", "front_axle"), stretch={"l": _WHEELBASE}),
     "car_trailer": Layout(**_CAR, passive=_FRONT_WHEELS + _TRAILER_WHEELS + _HITCH, hitch="hitch",
-                          sites=_TRAILER_SITES, stretch={"l": _WHEELBASE, "d": _TRAILER}),
+                          sites=_TRAILER_SITES, stretch={"l": _WHEELBASE, "d": _TRAILER}, hull=("chassis", "trailer")),
     "firetruck": Layout(**_CAR, tiller=("tiller",), passive=_FRONT_WHEELS + _TRAILER_WHEELS + _HITCH,
-                        hitch="hitch", sites=_TRAILER_SITES, stretch={"l0": _WHEELBASE, "l1": _TRAILER}),
+                        hitch="hitch", sites=_TRAILER_SITES, stretch={"l0": _WHEELBASE, "l1": _TRAILER},
+                        hull=("chassis", "trailer")),
 }
 VEHICLES = tuple(LAYOUTS)
 

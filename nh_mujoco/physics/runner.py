@@ -11,9 +11,11 @@ Every control period ``dt`` (``SimOptions.dt``, an integer multiple ``k`` of the
    and counting every limit;
 3. MuJoCo advances ``k`` steps (``mj_step(m, d, nstep=k)`` for one run; ``mujoco.batch.Batch.step``
    (C threads, bit-identical to the loop) for a batch);
-4. MuJoCo's warning counters (all ``mjtWarning``) and the state are checked: MuJoCo silently resets a
-   diverged simulation, so a warning, a non-finite or huge value, or a tipped-over chassis stops the
-   run as ``diverged`` with the reason; the rows after a stop repeat the last valid state;
+4. MuJoCo's warning counters (all ``mjtWarning``), the state and the contacts are checked: MuJoCo
+   silently resets a diverged simulation, so a warning, a non-finite or huge value, a tipped-over
+   chassis or non-physical contact (the chassis or trailer body on the floor, a wheel sunk deeper than
+   :data:`PENETRATION_LIMIT`) stops the run as ``diverged`` with the reason; the rows after a stop
+   repeat the last valid state;
 5. the singular sets are checked on the true measured state exactly as in the ideal simulator.
 
 The result is the ideal simulator's :class:`~nh_mujoco.ideal.sim.BatchResult`, assembled by the same
@@ -55,6 +57,10 @@ SETTLE_TOL = 5e-3
 """Largest change of a state [m, rad] while the initial state settles (the servos hold it to ~2e-4)."""
 TIP_LIMIT_DEG = 60.0
 """A chassis tilted further than this from level has tipped over: the run stops as ``diverged``."""
+PENETRATION_LIMIT = 0.01
+"""A wheel deeper in the floor than this [m] is non-physical contact: the run stops as ``diverged``.
+Measured (docs/mujoco_modelling.md): 0.02-0.03 mm at the models' solref (0.005, 1) in every vehicle's
+10 s runs, 0.36 mm at (0.02, 1), 4.6 mm at (0.1, 1), the softest contact the run keys allow."""
 
 MAX_LATENCY = 10_000
 """Largest ``latency`` [control periods] (and never more than the run's periods): the runner's delay
@@ -636,38 +642,47 @@ class PhysicsLoop:
         q = self.q
         q_next = self.reader.read(qpos, previous=q)
         warn = engine.warnings()
-        if errs or not self._valid_period(warn, qpos, qvel, q_next):
-            self._stop_diverged(k, errs, warn, qpos, qvel, q_next)
+        sensors = engine.get("sensordata")
+        if errs or not self._valid_period(warn, qpos, qvel, q_next, sensors):
+            self._stop_diverged(k, errs, warn, qpos, qvel, q_next, sensors)
         still = ledger.active.copy()   # the runs whose step is valid: row k+1 is q_next
         ledger.mark_singular(self.sets, self.params, q, q_next, k + 1, t[k + 1])
         self.q = q = q_next if still.all() else np.where(still[:, None], q_next, q)
         self.Q[:, k + 1] = q
-        self.contact_rec[k] = engine.get("sensordata")[:, self.contacts.columns]
+        self.contact_rec[k] = sensors[:, self.contacts.columns]
         for name, val in self.servo.steering_command.items():
             self.steer_rec[k, self.steer_col[name]] = val
         self.still_rec[k] = still
         self.done = k + 1
         self.history = self.history[1:] + [q]
 
-    def _valid_period(self, warn: np.ndarray, qpos: np.ndarray, qvel: np.ndarray, q_next: np.ndarray) -> bool:
+    def _valid_period(self, warn: np.ndarray, qpos: np.ndarray, qvel: np.ndarray, q_next: np.ndarray,
+                      sensors: np.ndarray) -> bool:
         """True if no active run can have diverged in this period (a quick test over all runs, the
         runs that stopped before included): no new MuJoCo warning, every value finite and the
         kinematic state within ``blowup``, every chassis upright; False sends the period to the
         run-by-run test of :meth:`_stop_diverged`."""
         return bool((warn <= self.warn0).all() and np.isfinite(qpos.sum() + qvel.sum())
                     and np.abs(q_next).max() <= self.opt.blowup
-                    and self.reader.uprightness(qpos).min() >= self.upright_min)
+                    and self.reader.uprightness(qpos).min() >= self.upright_min
+                    and self.contacts.penetration(sensors).max() <= PENETRATION_LIMIT
+                    and not self.contacts.hull_contact(sensors).any())
 
     def _stop_diverged(self, k: int, errs: dict[int, str], warn: np.ndarray, qpos: np.ndarray, qvel: np.ndarray,
-                       q_next: np.ndarray) -> None:
+                       q_next: np.ndarray, sensors: np.ndarray) -> None:
         """Stop, as ``diverged`` at row ``k``, the active runs with a MuJoCo error or warning, a
-        non-finite or huge state or a tipped chassis in period ``k`` (the first of these names the reason)."""
+        non-finite or huge state, a tipped chassis or non-physical contact (a hull geom on the floor, a
+        wheel deeper in it than :data:`PENETRATION_LIMIT`) in period ``k`` (the first of these names the
+        reason)."""
         ledger, t, reader = self.ledger, self.t, self.reader
         new_warn = np.any(warn > self.warn0, axis=1)
         finite = np.all(np.isfinite(np.concatenate([qpos, qvel, q_next], axis=1)), axis=1)
         huge = ~np.all(np.abs(q_next) <= self.opt.blowup, axis=1)
         tipped = reader.uprightness(qpos) < self.upright_min
-        bad = new_warn | ~finite | huge | tipped
+        depth = self.contacts.penetration(sensors)
+        hull = self.contacts.hull_contact(sensors)
+        sunk = depth.max(axis=1) > PENETRATION_LIMIT
+        bad = new_warn | ~finite | huge | tipped | hull.any(axis=1) | sunk
         if errs:
             bad[list(errs)] = True
         bad &= ledger.active
@@ -680,8 +695,15 @@ class PhysicsLoop:
                 why = "non-finite physics state"
             elif huge[i]:
                 why = f"state beyond {self.opt.blowup:g}"
-            else:
+            elif tipped[i]:
                 why = f"the vehicle tipped over (chassis tilted more than {TIP_LIMIT_DEG:g} deg)"
+            elif hull[i].any():
+                geom = self.contacts.hull[int(np.argmax(hull[i]))]
+                why = f"non-physical contact: the {geom} touched the floor"
+            else:
+                w = int(np.argmax(depth[i]))
+                why = (f"non-physical contact: {self.contacts.wheels[w]} {1e3 * depth[i, w]:.3g} mm into the floor "
+                       f"(more than {1e3 * PENETRATION_LIMIT:g} mm)")
             # the period that diverged was stepped: its command is kept
             ledger.stop(i, k, "diverged", f"{why} during [{t[k]:.6g}, {t[k + 1]:.6g}] s", keep_command=True)
 

@@ -48,8 +48,11 @@ from nh_mujoco.physics.models import geometry, layout, vehicle_of
 from nh_mujoco.servo import ServoPlant, ackermann_angles, bicycle_angle
 
 _CONTACT_FIELDS = (mujoco.mjtConDataField.mjCONDATA_FOUND, mujoco.mjtConDataField.mjCONDATA_FORCE,
-                   mujoco.mjtConDataField.mjCONDATA_LINVEL)
-_CONTACT_DIM = 7  # found (1), force in the contact frame (3, normal first), linvel in the contact frame (3)
+                   mujoco.mjtConDataField.mjCONDATA_DIST, mujoco.mjtConDataField.mjCONDATA_LINVEL)
+# found (1), force in the contact frame (3, normal first), distance (1, < 0: penetration), linvel in the
+# contact frame (3, normal first)
+_CONTACT_DIM = 8
+_HULL_FIELDS = (mujoco.mjtConDataField.mjCONDATA_FOUND,)
 
 
 def wheelbase_key(vehicle: str) -> str | None:
@@ -263,20 +266,20 @@ def servo_plant(model: mujoco.MjModel) -> ServoPlant:
 
 
 def add_contact_sensors(spec: mujoco.MjSpec, vehicle: str) -> tuple[str, ...]:
-    """Add one contact sensor ``contact_<wheel>`` per wheel against geom ``floor`` (found, force, linvel;
-    the deepest contact); returns the wheel names in sensor order."""
-    wheels = layout(vehicle).wheels
-    dataspec = sum(1 << int(f) for f in _CONTACT_FIELDS)
-    for wheel in wheels:
+    """Add one contact sensor ``contact_<wheel>`` per wheel against geom ``floor`` (found, force,
+    distance, linvel; the deepest contact) and one ``contact_hull_<geom>`` per hull geom (found); returns
+    the wheel names in sensor order."""
+    lay = layout(vehicle)
+    for name, fields in [(w, _CONTACT_FIELDS) for w in lay.wheels] + [(h, _HULL_FIELDS) for h in lay.hull]:
         sensor = spec.add_sensor()
-        sensor.name = f"contact_{wheel}"
+        sensor.name = f"contact_{'hull_' if name in lay.hull else ''}{name}"
         sensor.type = mujoco.mjtSensor.mjSENS_CONTACT
         sensor.objtype = mujoco.mjtObj.mjOBJ_GEOM
-        sensor.objname = wheel
+        sensor.objname = name
         sensor.reftype = mujoco.mjtObj.mjOBJ_GEOM
         sensor.refname = "floor"
-        sensor.intprm = [dataspec, 1, 1]  # data fields, reduce = mindist, num = 1
-    return wheels
+        sensor.intprm = [sum(1 << int(f) for f in fields), 1, 1]  # data fields, reduce = mindist, num = 1
+    return lay.wheels
 
 
 def vehicle_weight(model: mujoco.MjModel) -> float:
@@ -301,8 +304,23 @@ class WheelContacts:
                     f"sensor contact_{wheel} must have {_CONTACT_DIM} values, got {int(s.dim[0])}")
             self._adr.append(int(s.adr[0]))
         # the sensordata columns read per wheel: found, normal force, the two tangential velocities
-        self.columns = np.array([a + c for a in self._adr for c in (0, 1, 5, 6)], dtype=np.intp)
+        self.columns = np.array([a + c for a in self._adr for c in (0, 1, 6, 7)], dtype=np.intp)
+        self.depth_columns = np.array([a + 4 for a in self._adr], dtype=np.intp)   # each wheel's distance
+        self.hull = layout(vehicle).hull
+        self.hull_columns = np.array([int(model.sensor(f"contact_hull_{h}").adr[0]) for h in self.hull],
+                                     dtype=np.intp)
         self.weight = vehicle_weight(model)
+
+    def penetration(self, sensordata: np.ndarray) -> np.ndarray:
+        """How deep each wheel is in the floor [m] (N, n_wheels): minus the contact distance, 0 for a
+        wheel off the ground (its sensor then reports 0)."""
+        depth: np.ndarray = -np.atleast_2d(sensordata)[:, self.depth_columns]
+        return depth
+
+    def hull_contact(self, sensordata: np.ndarray) -> np.ndarray:
+        """(N, n_hull) bool: a hull geom (chassis, trailer body) touches the floor."""
+        touching: np.ndarray = np.atleast_2d(sensordata)[:, self.hull_columns] > 0
+        return touching
 
     def read(self, sensordata: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(slip speed [m/s], normal force [N]) per wheel, each (N, n_wheels); 0 for a wheel off the ground."""
