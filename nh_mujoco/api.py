@@ -27,7 +27,7 @@ from nh_mujoco.runs.config import check_length
 __all__ = ["RUN_FORMAT", "Run", "RunConfig", "catalogue", "load_config", "simulate", "versions"]
 
 
-def simulate(vehicle: str | RunConfig, controller: str | None = None, q0: Any = None, *, q0_chained: Any = None,
+def simulate(vehicle: str | RunConfig, controller: str | type | None = None, q0: Any = None, *, q0_chained: Any = None,
              overrides: Mapping[str, Any] | None = None, gains: Mapping[str, Any] | None = None,
              model_params: Mapping[str, Any] | None = None, backend: str = "kinematic",
              friction: float | None = None, noise_std: Mapping[str, float] | None = None,

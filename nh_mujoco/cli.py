@@ -64,6 +64,8 @@ def _add_run_arguments(r: argparse.ArgumentParser, *, backend: bool) -> None:
     r.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="a run key: controller gain, model parameter, servo limit, MJCF or physics parameter "
                         "(repeatable; `nh-mujoco list` prints them)")
+    r.add_argument("--goal", help="goal pose x,y,heading [m, m, rad] the law parks at (default the origin; "
+                                  "the law sees the state in the goal's frame), e.g. --goal=2,-1,0.5")
     r.add_argument("--t-final", help="horizon [s] (default 20)")
     r.add_argument("--dt", help="control period [s] (default 0.01)")
     r.add_argument("--substeps", help="RK4 plant steps per control period (default 4)")
@@ -121,7 +123,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 _RUN_FLAGS = {"vehicle": "--vehicle", "controller": "--controller", "q0": "--q0", "q0_chained": "--q0-chained",
               "t_final": "--t-final", "dt": "--dt", "substeps": "--substeps", "tol": "--tol", "mode": "--mode",
-              "backend": "--backend", "noise": "--noise", "friction": "--friction"}
+              "backend": "--backend", "noise": "--noise", "friction": "--friction", "goal": "--goal"}
 
 
 def _run_config(a: argparse.Namespace, *, backend: str | None = None) -> RunConfig:
@@ -143,7 +145,7 @@ def _run_config(a: argparse.Namespace, *, backend: str | None = None) -> RunConf
     if missing:
         raise errors.BadParameterError(f"the following arguments are required: {', '.join(missing)} "
                                        f"(or --config RECORD to replay a recorded run)")
-    twice = [f"{_RUN_FLAGS[n]} and --set {n}=" for n in ("t_final", "dt", "substeps", "tol", "mode", "friction")
+    twice = [f"{_RUN_FLAGS[n]} and --set {n}=" for n in ("t_final", "dt", "substeps", "tol", "mode", "friction", "goal")
              if getattr(a, n, None) is not None and n in settings]
     if twice:
         raise errors.BadParameterError(f"{twice[0]} both set the same run key: give it once")
@@ -157,6 +159,8 @@ def _run_config(a: argparse.Namespace, *, backend: str | None = None) -> RunConf
         settings["substeps"] = int(substeps)
     if getattr(a, "mode", None) is not None:
         settings["mode"] = a.mode
+    if getattr(a, "goal", None) is not None:
+        settings["goal"] = _floats(a.goal, "--goal")
     if backend is None:
         backend = "kinematic" if getattr(a, "backend", None) is None else a.backend
     noise = {k: _number(v, f"--noise {k}") for k, v in _overrides(getattr(a, "noise", None), "--noise").items()}

@@ -466,8 +466,10 @@ def _comparison_config(ctx: StageContext) -> dict[str, Any]:
     ideal reference and the MuJoCo run (``nh-mujoco compare --config`` replays the latter)."""
     cfg = ctx.config
     keys = cfg.keys()
-    changed = {k: v for k, v in cfg.settings().items() if v != keys[k].default and keys[k].part != "options"}
+    changed = {k: v for k, v in cfg.settings().items()
+               if v != to_plain(keys[k].default) and keys[k].part != "options"}
     return {"vehicle": cfg.vehicle, "controller": cfg.controller, "controller_title": cfg.law.title,
+            "goal": None if cfg.goal is None else list(cfg.goal),
             "run_id": cfg.run_id(), "q0": ctx.q0_phys.tolist(),
             "q0_chained": None if cfg.q0_chained is None else cfg.q0_chained[0].tolist(),
             "t_final": cfg.options.t_final, "dt": cfg.options.dt, "options": to_plain(cfg.options),

@@ -40,7 +40,8 @@ def plot_overlay(c: Comparison, path: Path) -> None:
         ax_p.plot(m.get(s.q, "x"), m.get(s.q, "y"), label=s.label, **STYLE[key])
     q0 = c.stages["ideal"].q[0]
     ax_p.plot(m.get(q0, "x"), m.get(q0, "y"), "ko", ms=5, label="start")
-    ax_p.plot(0.0, 0.0, "k*", ms=10, label="goal")
+    goal = c.config.get("goal") or (0.0, 0.0, 0.0)
+    ax_p.plot(goal[0], goal[1], "k*", ms=10, label="goal")
     ax_p.set(xlabel=axis_label("x"), ylabel=axis_label("y"), title="reference-point paths: ideal stages vs physics")
     ax_p.set_aspect("equal", adjustable="datalim")
     ax_p.legend(fontsize=7)

@@ -68,6 +68,12 @@ class ServoAdapter(Controller):
     def run_info(self) -> dict[str, np.ndarray]:
         return self.law.run_info()
 
+    def goal_state(self) -> np.ndarray:
+        """The law's goal state (a goal pose's), with the lagged plant's extra states at rest (0)."""
+        goal = np.zeros(self.model.n)
+        goal[:self.n] = self.law.goal_state()
+        return goal
+
     def reset(self, q0: np.ndarray, dt: float, t0: float = 0.0) -> None:
         q0 = np.atleast_2d(np.asarray(q0, dtype=float))
         super().reset(q0, dt, t0)

@@ -82,6 +82,11 @@ class Controller:
         """Per-run values for the metrics, e.g. ``{"phase_switch_time": (N,)}``."""
         return {}
 
+    def goal_state(self) -> Array:
+        """The state the law stabilises, which verdicts measure the error to: the model's goal (the
+        origin), or a goal pose's state (``nh_mujoco.controllers.goal``)."""
+        return self.model.goal(self.model_params)
+
     # -- sampled-data use ---------------------------------------------------------------------
     def reset(self, q0: Array, dt: float, t0: float = 0.0) -> None:
         q0 = np.atleast_2d(np.asarray(q0, dtype=float))

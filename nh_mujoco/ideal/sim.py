@@ -342,7 +342,7 @@ def assemble_result(ctrl: Controller, opt: SimOptions, t: np.ndarray, Q: np.ndar
     ``extra_metrics``: per-run metrics {name: list of N values}.
     """
     model = ctrl.model
-    goal = model.goal(ctrl.model_params)
+    goal = ctrl.goal_state()
     info = ctrl.run_info()
     metrics: list[dict[str, Any]] = []
     for i in range(len(Q)):

@@ -10,6 +10,7 @@ interface; code outside a model's own definition reads columns through
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any, Callable, Mapping
 
 import numpy as np
@@ -158,6 +159,61 @@ class Model:
         u2 = np.atleast_2d(np.asarray(u, dtype=float))
         out = self.rhs(t, q2, u2, params)
         return out if np.ndim(q) == 2 else out[0]
+
+    @property
+    def heading_states(self) -> tuple[str, ...]:
+        """The angle states that are headings in the world frame (not the steering angles)."""
+        return tuple(a for a in self.angle_states if a not in self.steering_states)
+
+    def check_goal_pose(self, pose: Any) -> tuple[float, float, float]:
+        """``pose`` = (x, y, heading) as floats; BadParameterError unless this is a vehicle with a
+        position and a heading and the pose is three finite numbers."""
+        if not (self.vehicle and {"x", "y"} <= set(self.state_names) and self.heading_states):
+            raise errors.BadParameterError(f"a goal pose needs a vehicle with x, y and a heading; {self.name} has "
+                                           f"states {', '.join(self.state_names)}")
+        try:
+            values = tuple(float(v) for v in pose)
+        except (TypeError, ValueError):
+            raise errors.BadParameterError(f"goal must be x, y, heading (three numbers), got {pose!r}") from None
+        if len(values) != 3 or not all(math.isfinite(v) for v in values):
+            raise errors.BadParameterError(f"goal must be x, y, heading (three finite numbers [m, m, rad]), "
+                                           f"got {pose!r}")
+        return values[0], values[1], values[2]
+
+    def goal_state(self, pose: Any) -> Array:
+        """The state (n,) of the vehicle parked at goal pose ``pose`` = (x, y, heading): the position, every
+        heading state at the heading (a trailer aligned), the steering angles 0."""
+        x, y, heading = self.check_goal_pose(pose)
+        q = np.zeros(self.n)
+        q[self.index("x")], q[self.index("y")] = x, y
+        for name in self.heading_states:
+            q[self.index(name)] = heading
+        return q
+
+    def to_goal_frame(self, q: Array, pose: Any) -> Array:
+        """States ``q`` (N, n) seen from goal pose ``pose``: the position relative to the goal in the goal's
+        axes, every heading minus the goal heading; the steering angles (relative to the body) unchanged."""
+        x0, y0, heading = self.check_goal_pose(pose)
+        q = np.array(np.atleast_2d(q), dtype=float)
+        c, s = math.cos(heading), math.sin(heading)
+        ix, iy = self.index("x"), self.index("y")
+        dx, dy = q[:, ix] - x0, q[:, iy] - y0
+        q[:, ix], q[:, iy] = c * dx + s * dy, -s * dx + c * dy
+        for name in self.heading_states:
+            q[:, self.index(name)] -= heading
+        return q
+
+    def from_goal_frame(self, q: Array, pose: Any) -> Array:
+        """The inverse of :meth:`to_goal_frame`: world-frame states of goal-frame states ``q``."""
+        x0, y0, heading = self.check_goal_pose(pose)
+        q = np.array(np.atleast_2d(q), dtype=float)
+        c, s = math.cos(heading), math.sin(heading)
+        ix, iy = self.index("x"), self.index("y")
+        gx, gy = q[:, ix].copy(), q[:, iy].copy()
+        q[:, ix], q[:, iy] = x0 + c * gx - s * gy, y0 + s * gx + c * gy
+        for name in self.heading_states:
+            q[:, self.index(name)] += heading
+        return q
 
     def state_error(self, q: Array, goal: Array | None = None) -> Array:
         """``q - goal`` with angle states wrapped to ``[-pi, pi)``; shape of ``q``."""

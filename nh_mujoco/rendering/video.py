@@ -26,7 +26,7 @@ import os
 import tempfile
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Sequence
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import mujoco
 import numpy as np
@@ -228,7 +228,15 @@ def load_replay(run_dir: os.PathLike[str] | str) -> Replay:
     model = _model(vehicle, states, model_params)
     kin = get_model(vehicle)
     return Replay(vehicle, f"{cfg['controller']} on {vehicle}", model, ideal, physics, states, status, t_stop,
-                  kin.goal(kin.params(**model_params)))
+                  _goal(kin, cfg, model_params))
+
+
+def _goal(kin: Any, cfg: Mapping[str, Any], model_params: Mapping[str, Any]) -> np.ndarray:
+    """The state the recorded run parks at: its goal pose's (``goal`` in the config), else the model's goal."""
+    if cfg.get("goal") is not None:
+        goal: np.ndarray = kin.goal_state(cfg["goal"])
+        return goal
+    return np.asarray(kin.goal(kin.params(**model_params)), dtype=float)
 
 
 def _model(vehicle: str, states: RecordedStates | None, model_params: dict[str, Any]) -> mujoco.MjModel:
@@ -268,7 +276,7 @@ def replay_of(run: Run, *, ideal: Run | None = None, states: RecordedStates | No
         status, t_stop = {"ideal": r.status}, {"ideal": r.t_stop}
     model = _model(vehicle, states, cfg["model_params"])
     return Replay(vehicle, f"{cfg['controller']} on {vehicle}", model, ideal_path, physics, states, status, t_stop,
-                  kin.goal(kin.params(**cfg["model_params"])))
+                  _goal(kin, cfg, cfg["model_params"]))
 
 
 # --- rendering ----------------------------------------------------------------------------------

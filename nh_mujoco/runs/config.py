@@ -37,6 +37,7 @@ import numpy as np
 from nh_mujoco import errors
 from nh_mujoco.controllers import loading
 from nh_mujoco.controllers.base import Controller
+from nh_mujoco.controllers.goal import in_goal_frame
 from nh_mujoco.ideal import SimOptions
 from nh_mujoco.ideal.sim import check_q0
 from nh_mujoco.kinematics import get_model
@@ -117,6 +118,7 @@ class RunConfig:
     batch: bool
     physics: Any = None                 # PhysicsOptions for backend "mujoco"
     recording: Recording = Recording()
+    goal: tuple[float, float, float] | None = None   # the goal pose; None: the model's goal (the origin)
 
     # --- construction -------------------------------------------------------------------------
 
@@ -182,8 +184,12 @@ class RunConfig:
             steps_per_period(opt.dt, physics.timestep)
             _check_physics_bounds(physics, opt)
         law(gains=gains_obj, model_params=params)      # a law refuses its gains here (e.g. not Hurwitz)
+        goal = None
+        if "goal" in parts["goal"]:
+            goal = get_model(vehicle).check_goal_pose(_floats(parts["goal"]["goal"], "goal"))
+            goal = None if goal == (0.0, 0.0, 0.0) else goal
         return cls(vehicle, controller, backend, gains_obj, params, opt, q0_arr, xc, batch, physics,
-                   Recording(record_states, bool(with_reference)))
+                   Recording(record_states, bool(with_reference)), goal)
 
     @classmethod
     def from_record(cls, record: Mapping[str, Any], **recording: Any) -> RunConfig:
@@ -239,7 +245,8 @@ class RunConfig:
         """A fresh instance of the configured law (a law from outside the package checked on every call:
         :func:`nh_mujoco.controllers.loading.checked`)."""
         ctrl = self.law(gains=self.gains, model_params=self.model_params)
-        return ctrl if loading.is_shipped(self.controller) else loading.checked(ctrl)
+        ctrl = ctrl if loading.is_shipped(self.controller) else loading.checked(ctrl)
+        return ctrl if self.goal is None else in_goal_frame(ctrl, self.goal)
 
     def keys(self) -> dict[str, RunKey]:
         return run_keys(self.vehicle, self.controller, self.backend)
@@ -248,7 +255,8 @@ class RunConfig:
         """Every run key of this run with its resolved value (JSON types; MJCF parameters the run
         does not set are left out: they keep the model file's value)."""
         values: dict[str, Mapping[str, Any]] = {"gains": to_plain(self.gains), "model": to_plain(self.model_params),
-                                                "options": to_plain(self.options)}
+                                                "options": to_plain(self.options),
+                                                "goal": {"goal": list(self.goal or (0.0, 0.0, 0.0))}}
         phy = self.physics
         if phy is not None:
             values.update({"physics": {k: to_plain(getattr(phy, k)) for k in PHYSICS_SCALARS},
@@ -279,13 +287,15 @@ class RunConfig:
                 "q0": q0, "q0_chained": xc, "options": to_plain(self.options), "physics": physics,
                 "seed": None if self.physics is None else self.physics.seed,
                 "state_names": list(model.state_names), "input_names": list(model.input_names),
-                "recording": to_plain(self.recording)}
+                "recording": to_plain(self.recording), "goal": None if self.goal is None else list(self.goal)}
 
     def identity(self, i: int = 0) -> dict[str, Any]:
         """What the run-id of run ``i`` hashes: the resolved config without what never changes results."""
         rec = self.record(i)
         for key in ("controller_title", "state_names", "input_names", "seed", "recording"):
             rec.pop(key)
+        if rec["goal"] is None:      # the origin: the run-id of the run as before goal poses existed
+            rec.pop("goal")
         rec["controller"] = loading.parse(self.controller).identity()   # a file law by its content, not its path
         if rec["physics"] is not None:
             for key in EXECUTION_KEYS:
@@ -327,7 +337,7 @@ class RunConfig:
 def _split(keys: Mapping[str, RunKey], settings: Mapping[str, Any], what: str,
            vehicle: str) -> dict[str, dict[str, Any]]:
     parts: dict[str, dict[str, Any]] = {p: {} for p in ("options", "gains", "model", "physics", "noise", "servo",
-                                                           "mjcf", "true_model")}
+                                                           "mjcf", "true_model", "goal")}
     for name, value in settings.items():
         if name not in keys:
             raise errors.unknown_name(what, name, keys)
@@ -386,6 +396,17 @@ def _check_physics_bounds(phy: Any, opt: SimOptions) -> None:
     others): the latency within the horizon."""
     from nh_mujoco.physics.runner import check_latency
     check_latency(phy.latency, periods(opt), opt)
+
+
+def _floats(value: Any, name: str) -> Any:
+    """A list of numbers given as ``"a,b,c"`` (``--set``) as a list; anything else as it is."""
+    if isinstance(value, str):
+        try:
+            return [float(v) for v in value.split(",")]
+        except ValueError:
+            raise errors.BadParameterError(f"parameter {name!r} must be numbers separated by commas, "
+                                           f"got {value!r}") from None
+    return value
 
 
 def _sim_options(values: Mapping[str, Any]) -> SimOptions:
@@ -483,7 +504,8 @@ def physics_options(vehicle: str, parts: Mapping[str, Mapping[str, Any]], params
 def _record_settings(record: Mapping[str, Any], keys: Mapping[str, RunKey], backend: str) -> dict[str, Any]:
     """Run keys of a recorded config (run.json formats 1 and 2)."""
     values: dict[str, Mapping[str, Any]] = {"gains": record.get("gains", {}), "model": record.get("model_params", {}),
-                                            "options": record.get("options", {})}
+                                            "options": record.get("options", {}),
+                                            "goal": {} if record.get("goal") is None else {"goal": record["goal"]}}
     phy = record.get("physics")
     if backend == "mujoco" and phy:
         values.update({"physics": {k: phy[k] for k in PHYSICS_SCALARS if k in phy and phy[k] is not None},

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from nh_mujoco import errors
+from nh_mujoco.controllers import loading
 
 
 def to_jsonable(obj: Any) -> Any:
@@ -155,7 +156,8 @@ def write_run(out, run, i: int = 0, *, force: bool = False) -> Path:
         record = run.record(i)
         record["files"] = files
         (tmp / "run.json").write_text(json.dumps(to_jsonable(record), indent=2, allow_nan=False) + "\n")
-        plotting.plot_run(r, tmp / "plot.png", title=f"{run.config.controller} on {run.config.vehicle}")
+        plotting.plot_run(r, tmp / "plot.png", goal=run.config.goal,
+                          title=f"{loading.display(run.config.controller)} on {run.config.vehicle}")
         return commit_out(final, tmp)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)

@@ -15,6 +15,7 @@ noise      ``PhysicsOptions.noise_std``                      mujoco    noise.<st
 servo      :class:`~nh_mujoco.servo.ServoLimits` (servo)     mujoco    speed, acceleration, steer_rate, ...
 mjcf       ``load_spec`` parameters (physics)                mujoco    wheel_kv, solref, ...
 true_model ``PhysicsOptions.true_lengths`` (physics)         mujoco    true_l, true_d, ...
+goal       the goal pose (controllers.goal)                  any       goal (vehicles)
 ========== ================================================ ========= =============================
 
 The one-line doc and the unit of a key come from the owning dataclass's docstring (its
@@ -36,7 +37,7 @@ from nh_mujoco.controllers import loading
 from nh_mujoco.ideal import SimOptions
 from nh_mujoco.kinematics import get_model
 
-PARTS = ("options", "gains", "model", "physics", "noise", "servo", "mjcf", "true_model")
+PARTS = ("options", "gains", "model", "physics", "noise", "servo", "mjcf", "true_model", "goal")
 MUJOCO_PARTS = ("physics", "noise", "servo", "mjcf", "true_model")
 TRUE_PREFIX = "true_"
 """``true_l=1.1``: the MJCF vehicle's true length l where it differs from the law's (``l``)."""
@@ -180,6 +181,11 @@ def _physics_keys(vehicle: str) -> dict[str, RunKey]:
     return out
 
 
+GOAL_KEY = RunKey("goal", "goal", "list of floats", (0.0, 0.0, 0.0), "m, m, rad",
+                  "the goal pose x, y, heading the law parks at (the law sees the state in its frame)", "goal")
+"""Where a vehicle's run parks (``nh_mujoco.controllers.goal``); the origin by default."""
+
+
 @functools.cache
 def run_keys(vehicle: str, controller: str, backend: str = "mujoco") -> dict[str, RunKey]:
     """Every run key of ``controller`` on ``vehicle`` (``backend="kinematic"``: without the MuJoCo parts).
@@ -190,6 +196,8 @@ def run_keys(vehicle: str, controller: str, backend: str = "mujoco") -> dict[str
     cls = loading.law_class(controller, vehicle)
     groups = [_dataclass_keys(SimOptions, "options"), _dataclass_keys(cls.Gains, "gains"),
               _dataclass_keys(model.params_cls, "model")]
+    if model.vehicle:
+        groups.append({"goal": GOAL_KEY})
     if backend == "mujoco":
         from nh_mujoco.physics import LAYOUTS
         if vehicle in LAYOUTS:

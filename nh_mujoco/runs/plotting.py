@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -23,8 +24,9 @@ def axis_label(name: str) -> str:
     return f"{name} [{unit}]" if unit else name
 
 
-def plot_run(r: RunResult, path: Path, *, title: str = "") -> None:
-    """States and inputs against time, and the x-y path (vehicles) or x1-x2 portrait (plants)."""
+def plot_run(r: RunResult, path: Path, *, title: str = "", goal: Sequence[float] | None = None) -> None:
+    """States and inputs against time, and the x-y path (vehicles) or x1-x2 portrait (plants);
+    ``goal``: the goal pose (x, y, heading) of the run, None for the origin."""
     m = r.model
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.5), constrained_layout=True)
     ax_q, ax_u, ax_p = axes
@@ -39,7 +41,7 @@ def plot_run(r: RunResult, path: Path, *, title: str = "") -> None:
     a, b = (m.index("x"), m.index("y")) if m.vehicle else (0, 1)
     ax_p.plot(r.q[:, a], r.q[:, b], lw=1.5)
     ax_p.plot(r.q[0, a], r.q[0, b], "o", label="start")
-    ax_p.plot(0.0, 0.0, "k*", ms=10, label="goal")
+    ax_p.plot(*(goal[:2] if goal is not None else (0.0, 0.0)), "k*", ms=10, label="goal")
     ax_p.set(xlabel=axis_label(m.state_names[a]), ylabel=axis_label(m.state_names[b]),
              title="x-y path" if m.vehicle else "phase portrait")
     if m.vehicle:
