@@ -109,3 +109,27 @@ def test_the_video_and_the_plots_mark_the_goal(tmp_path):
     path = run.save(tmp_path / "run")
     replay = load_replay(path)
     np.testing.assert_array_equal(replay.goal, get_model("unicycle").goal_state(GOAL))
+
+
+def test_a_study_sweeps_goal_poses(tmp_path):
+    from nh_mujoco.studies import spec, sweep
+    study = spec.parse_study("""
+[study]
+name = "goals"
+[base]
+vehicle = "unicycle"
+controller = "aicardi"
+goal_tolerance = 0.001
+heading_tolerance = 0.001
+t_final = 20.0
+[initial]
+points = [[1.0, 0.5, 0.2]]
+[grid]
+goal = [[0.0, 0.0, 0.0], [2.0, -1.0, 0.5]]
+""")
+    assert study.n_runs == 2
+    res = sweep.run_sweep(study, tmp_path / "res", workers=0, progress=False)
+    assert res.written == 2 and not res.failed
+    import pandas as pd
+    rows = pd.read_parquet(tmp_path / "res" / "parts")
+    assert sorted(rows["status"]) == ["converged", "converged"]

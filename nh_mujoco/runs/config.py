@@ -241,12 +241,13 @@ class RunConfig:
     def law(self) -> type[Controller]:
         return loading.law_class(self.controller, self.vehicle)
 
-    def make_controller(self) -> Controller:
-        """A fresh instance of the configured law (a law from outside the package checked on every call:
-        :func:`nh_mujoco.controllers.loading.checked`)."""
-        ctrl = self.law(gains=self.gains, model_params=self.model_params)
+    def make_controller(self, gains: Any = None, *, to_goal: bool = True) -> Controller:
+        """A fresh instance of the configured law (``gains``: other gains of it, e.g. a row's in a
+        grouped batch); a law from outside the package checked on every call
+        (:func:`nh_mujoco.controllers.loading.checked`); run to the goal pose unless ``to_goal`` is False."""
+        ctrl = self.law(gains=self.gains if gains is None else gains, model_params=self.model_params)
         ctrl = ctrl if loading.is_shipped(self.controller) else loading.checked(ctrl)
-        return ctrl if self.goal is None else in_goal_frame(ctrl, self.goal)
+        return ctrl if self.goal is None or not to_goal else in_goal_frame(ctrl, self.goal)
 
     def keys(self) -> dict[str, RunKey]:
         return run_keys(self.vehicle, self.controller, self.backend)

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from nh_mujoco.controllers.base import Controller
+from nh_mujoco.controllers.goal import in_goal_frame
 from nh_mujoco.controllers.grouped import grouped
 from nh_mujoco.ideal import BatchResult, RunResult
 from nh_mujoco.ideal import simulate as simulate_ideal
@@ -190,8 +191,10 @@ def _controller(configs: list[RunConfig]) -> Controller:
         start += c.n_runs
     if len(rows_of) == 1:
         return configs[0].make_controller()
-    law, params = configs[0].law, configs[0].model_params
-    return grouped([law(gains=g, model_params=params) for g in rows_of], list(rows_of.values()))
+    first = configs[0]
+    members = [first.make_controller(gains=g, to_goal=False) for g in rows_of]
+    ctrl = grouped(members, list(rows_of.values()))
+    return ctrl if first.goal is None else in_goal_frame(ctrl, first.goal)
 
 
 def _rows_of(result: BatchResult, start: int, stop: int) -> BatchResult:

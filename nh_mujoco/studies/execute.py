@@ -48,7 +48,6 @@ column that is not deterministic.
 from __future__ import annotations
 
 import collections
-import dataclasses
 import json
 import math
 import time
@@ -241,8 +240,7 @@ def base_row(p: Mapping[str, Any]) -> dict[str, Any]:
     if cfg["q0_chained"] is not None:
         for i, v in enumerate(cfg["q0_chained"]):
             row[f"q0_chained.x{i + 1}"] = float(v)
-    mp = dataclasses.asdict(run_config(cfg).model_params)
-    goal = model.goal(model.params(**mp))
+    goal = run_config(cfg).make_controller().goal_state()   # the origin, or the run's goal pose
     row["q0_norm"] = float(np.linalg.norm(model.state_error(q0[None], goal)[0]))
     row["config_json"] = canonical_json(cfg)
     row["versions_json"] = versions_json()
