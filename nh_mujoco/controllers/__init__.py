@@ -4,7 +4,15 @@ Controllers know nothing of MuJoCo: state in, command out (see ``base``).
 Importing this package registers every law in ``REGISTRY``.
 """
 
-from nh_mujoco.controllers import aicardi, aismc, baselines_chained, ch3, ch4, sstsmc  # noqa: F401  (registration)
+from nh_mujoco.controllers import (  # noqa: F401  (registration)
+    aicardi,
+    aismc,
+    baselines_chained,
+    baselines_stop,
+    ch3,
+    ch4,
+    sstsmc,
+)
 from nh_mujoco.controllers.base import REGISTRY, Controller, controller_class, make_controller
 
 __all__ = ["REGISTRY", "Controller", "controller_class", "make_controller"]

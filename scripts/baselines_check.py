@@ -1,0 +1,179 @@
+"""Does each vehicle's baseline reach `converged` in MuJoCo at the package defaults? (issue 11)
+
+For each vehicle's baseline law (default gains, default servo limits, friction 1) this runs, in MuJoCo
+at physics timesteps 0.002 and 0.001 over a 60 s horizon (control period 0.01 s):
+
+* every thesis initial state of the vehicle (``nh_mujoco.thesis.catalogue.ICS``), and
+* ``--samples`` (default 20) initial states drawn with a seeded generator (``--seed``, default 0)
+  uniformly in the box: x, y in [-1.5, 1.5] m, every heading / hitch / steering angle in
+  [-0.5, 0.5] rad (the goal, the chart centre, is the origin).
+
+An initial state the law or MuJoCo refuses (in a singular set of the law's maps, or not realisable by
+the MJCF vehicle: steering beyond a servo's ctrlrange, parts colliding) is listed as ``refused`` with
+the reason, and counted; it is never dropped silently.
+
+Verdict over the final window (last 20 % of the horizon): ``converged`` when the position error
+hypot(x, y) <= 0.01 m AND every angle error (wrapped; headings, hitch angles and steering angles)
+<= 0.01 rad at every sample of the window; otherwise the runner's status if it stopped (``diverged``,
+``singular``) or ``not_converged``.  Settling time: the first time from which both errors stay within
+0.01 to the end.  The converged fraction per vehicle counts the sampled ICs (refused ones count as
+not converged).
+
+    python scripts/baselines_check.py              # the full check (a few minutes on one core)
+    python scripts/baselines_check.py --quick      # 10 s horizon, 3 samples, timestep 0.002 only
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import time
+from typing import Any
+
+import numpy as np
+
+from nh_mujoco import errors
+from nh_mujoco.controllers import make_controller
+from nh_mujoco.ideal.sim import SimOptions
+from nh_mujoco.kinematics import get_model
+from nh_mujoco.physics.runner import PhysicsOptions, simulate_physics
+from nh_mujoco.thesis.catalogue import ICS
+
+BASELINES: dict[str, str] = {
+    "unicycle": "aicardi_stop",
+    "car": "homogeneous_tv_stop",
+}
+"""Vehicle -> its baseline law (registry name)."""
+TOL = 0.01
+BOX_POS = 1.5
+BOX_ANGLE = 0.5
+
+
+def angle_names(vehicle: str) -> tuple[str, ...]:
+    m = get_model(vehicle)
+    return tuple(m.angle_states) + tuple(m.steering_states)
+
+
+def sample_box(vehicle: str, n: int, seed: int) -> np.ndarray:
+    """``n`` states (n, dim) uniform in the documented box around the goal (positions +-1.5, angles +-0.5)."""
+    m = get_model(vehicle)
+    rng = np.random.default_rng([seed, m.n])
+    q = np.zeros((n, m.n))
+    for name in m.state_names:
+        half = BOX_POS if name in ("x", "y") else BOX_ANGLE
+        q[:, m.index(name)] = rng.uniform(-half, half, n)
+    return q
+
+
+@dataclasses.dataclass
+class Case:
+    label: str
+    q0: np.ndarray
+    refused: str = ""
+    verdict: str = ""
+    pos_err: float = float("nan")
+    ang_err: float = float("nan")
+    settling: float = float("nan")
+
+
+def screen(law: str, vehicle: str, cases: list[Case], timestep: float) -> None:
+    """Mark the cases the law or MuJoCo refuses (one control period each, in MuJoCo)."""
+    opt = SimOptions(t_final=0.01, dt=0.01)
+    for c in cases:
+        try:
+            simulate_physics(make_controller(law, vehicle), c.q0, options=opt,
+                             physics=PhysicsOptions(timestep=timestep, threads=1))
+        except errors.NhMujocoError as exc:
+            c.refused = str(exc)
+
+
+def judge(vehicle: str, t: np.ndarray, q: np.ndarray, status: str, t_final: float) -> tuple[str, float, float, float]:
+    """(verdict, max position error, max angle error over the final window, settling time) of one run."""
+    m = get_model(vehicle)
+    e = m.state_error(q)
+    pos = np.hypot(m.get(e, "x"), m.get(e, "y"))
+    ang = np.zeros(len(q))
+    for name in angle_names(vehicle):
+        ang = np.maximum(ang, np.abs(m.get(e, name)))
+    w = t >= (1.0 - 0.2) * t_final - 1e-9
+    pmax, amax = float(pos[w].max()), float(ang[w].max())
+    bad = (pos > TOL) | (ang > TOL)
+    settling = float("nan")
+    if not bad[-1]:
+        idx = np.flatnonzero(bad)
+        settling = float(t[idx[-1] + 1]) if len(idx) else 0.0
+    if status in ("diverged", "singular"):
+        verdict = status
+    else:
+        verdict = "converged" if (pmax <= TOL and amax <= TOL) else "not_converged"
+    return verdict, pmax, amax, settling
+
+
+def run_vehicle(vehicle: str, timestep: float, t_final: float, samples: int, seed: int,
+                thesis: bool = True) -> list[Case]:
+    law = BASELINES[vehicle]
+    cases = [Case(ic.label, ic.physical()) for ic in ICS if ic.vehicle == vehicle] if thesis else []
+    cases += [Case(f"box #{i}", q) for i, q in enumerate(sample_box(vehicle, samples, seed))]
+    screen(law, vehicle, cases, timestep)
+    live = [c for c in cases if not c.refused]
+    if live:
+        res = simulate_physics(make_controller(law, vehicle), np.array([c.q0 for c in live]),
+                               options=SimOptions(t_final=t_final, dt=0.01),
+                               physics=PhysicsOptions(timestep=timestep, threads=1))
+        for i, c in enumerate(live):
+            c.verdict, c.pos_err, c.ang_err, c.settling = judge(vehicle, res.t, res.q[i], str(res.status[i]), t_final)
+    return cases
+
+
+def fmt(x: float) -> str:
+    return "—" if not np.isfinite(x) else f"{x:.3g}"
+
+
+def main(argv: Any = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="10 s horizon, 3 samples, timestep 0.002 only")
+    ap.add_argument("--samples", type=int, default=20)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--horizon", type=float, default=60.0)
+    ap.add_argument("--vehicles", nargs="*", default=list(BASELINES))
+    ap.add_argument("--timesteps", nargs="*", type=float, default=[0.002, 0.001])
+    a = ap.parse_args(argv)
+    if a.quick:
+        a.samples, a.horizon, a.timesteps = 3, 10.0, [0.002]
+    print(f"Horizon {a.horizon:g} s, dt 0.01 s, friction 1, default servo limits; final window: last 20 %; "
+          f"converged: position error <= {TOL} m and every angle error <= {TOL} rad there. "
+          f"Box: x, y in +-{BOX_POS} m, angles in +-{BOX_ANGLE} rad, seed {a.seed}.\n")
+    print("| vehicle | law | timestep | IC | q0 | verdict | final-window max pos. error [m] | "
+          "final-window max angle error [rad] | settling [s] |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    summary = []
+    for vehicle in a.vehicles:
+        for ts in a.timesteps:
+            t0 = time.time()
+            cases = run_vehicle(vehicle, ts, a.horizon, a.samples, a.seed)
+            for c in cases:
+                q0 = "[" + ", ".join(f"{v:.3g}" for v in c.q0) + "]"
+                if c.refused:
+                    print(f"| {vehicle} | {BASELINES[vehicle]} | {ts:g} | {c.label} | {q0} | refused: {c.refused} "
+                          "| — | — | — |")
+                else:
+                    print(f"| {vehicle} | {BASELINES[vehicle]} | {ts:g} | {c.label} | {q0} | {c.verdict} | "
+                          f"{fmt(c.pos_err)} | {fmt(c.ang_err)} | {fmt(c.settling)} |")
+            box = [c for c in cases if c.label.startswith("box")]
+            thesis = [c for c in cases if not c.label.startswith("box")]
+            n_ok = sum(c.verdict == "converged" for c in box)
+            summary.append((vehicle, ts, n_ok, len(box), sum(bool(c.refused) for c in box),
+                            sum(c.verdict == "converged" for c in thesis),
+                            sum(not c.refused for c in thesis), len(thesis), time.time() - t0))
+    print("\n| vehicle | law | timestep | box ICs converged | box ICs refused | realisable thesis ICs converged "
+          "| wall [s] |")
+    print("|---|---|---|---|---|---|---|")
+    for vehicle, ts, n_ok, n_box, n_ref, th_ok, th_live, th_all, wall in summary:
+        print(f"| {vehicle} | {BASELINES[vehicle]} | {ts:g} | {n_ok}/{n_box} ({n_ok / max(n_box, 1):.0%}) | {n_ref} "
+              f"| {th_ok}/{th_live} (of {th_all}) | {wall:.0f} |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,147 @@
+"""The baselines that converge in MuJoCo (issue 11; docs/baselines.md, scripts/baselines_check.py).
+
+Pinned: each new law converges on the ideal model from the thesis ICs and from box ICs; the car's law
+never asks more than the servo's default speed and steering-rate limits; the hold logic; and, in
+MuJoCo, a couple of ICs per vehicle reach the 0.01 m / 0.01 rad criterion (short horizons; the full
+60 s check at both timesteps is the slow test at the end).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from nh_mujoco import errors
+from nh_mujoco.controllers import make_controller
+from nh_mujoco.controllers.baselines_stop import hold_mask, scale_to_limits
+from nh_mujoco.ideal.sim import SimOptions, simulate
+from nh_mujoco.physics.runner import PhysicsOptions, simulate_physics
+from nh_mujoco.thesis.catalogue import ICS
+
+SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "baselines_check.py"
+_spec = importlib.util.spec_from_file_location("baselines_check", SCRIPT)
+bc = importlib.util.module_from_spec(_spec)
+sys.modules[_spec.name] = bc
+_spec.loader.exec_module(bc)
+
+
+def thesis_ics(vehicle: str, law: str) -> np.ndarray:
+    """The thesis ICs of ``vehicle`` outside the law's singular sets."""
+    ctrl = make_controller(law, vehicle)
+    out = []
+    for ic in ICS:
+        if ic.vehicle == vehicle:
+            q = ic.physical()[None, :]
+            if not any(ss.inside(q, ctrl.model_params)[0] for ss in (*ctrl.singular_sets(),
+                                                                       *ctrl.model.singular_sets.values())):
+                out.append(q[0])
+    return np.array(out)
+
+
+@pytest.mark.parametrize("vehicle", list(bc.BASELINES))
+def test_ideal_sampled_convergence(vehicle):
+    """Ideal model, dt = 0.01, 40 s: thesis ICs and 10 box ICs converge by the script's criterion."""
+    law = bc.BASELINES[vehicle]
+    q0 = np.vstack([thesis_ics(vehicle, law), bc.sample_box(vehicle, 10, 1)])
+    res = simulate(make_controller(law, vehicle), q0, options=SimOptions(t_final=40.0, dt=0.01))
+    verdicts = [bc.judge(vehicle, res.t, res.q[i], str(res.status[i]), 40.0) for i in range(len(q0))]
+    assert all(v[0] == "converged" for v in verdicts), verdicts
+    assert max(v[1] for v in verdicts) < 4e-3 and max(v[2] for v in verdicts) < 4e-3
+
+
+def test_unicycle_turns_in_place_then_holds():
+    """Inside 1e-3 m with the heading 0.3 rad off, aicardi_stop turns in place (v = 0) and then holds u = 0."""
+    ctrl = make_controller("aicardi_stop", "unicycle")
+    res = simulate(ctrl, [5e-4, 0.0, 0.3], options=SimOptions(t_final=5.0, dt=0.01))
+    assert np.all(res.u[0, :, 0] == 0.0)
+    assert res.u[0, 0, 1] == pytest.approx(-0.9)               # omega = -k_turn theta
+    assert abs(res.q[0, -1, 2]) <= 1e-3 and np.all(res.u[0, -10:] == 0.0)
+    assert np.hypot(*res.q[0, -1, :2]) == pytest.approx(5e-4)
+    assert ctrl.run_info()["goal_reached_time"][0] == pytest.approx(1.88, abs=0.01)   # ln(0.3 / 1e-3) / 3 = 1.90
+
+
+def test_car_input_bound_on_the_ideal_model():
+    """homogeneous_tv_stop never asks |v| > 2 m/s or |phi_rate| > 3 rad/s (the servo defaults), whereas
+    homogeneous_tv asks 6.5 m/s from Fig. 6.9; and it still converges from there."""
+    q0 = np.vstack([thesis_ics("car", "homogeneous_tv_stop"), bc.sample_box("car", 10, 2)])
+    opt = SimOptions(t_final=40.0, dt=0.01)
+    res = simulate(make_controller("homogeneous_tv_stop", "car"), q0, options=opt)
+    assert np.abs(res.u[..., 0]).max() <= 2.0 + 1e-12 and np.abs(res.u[..., 1]).max() <= 3.0 + 1e-12
+    assert np.abs(res.u[..., 0]).max() > 1.9                   # the bound is active
+    ref = simulate(make_controller("homogeneous_tv", "car"), q0[:2], options=opt)
+    assert np.abs(ref.u[..., 0]).max() > 6.0
+    assert all(bc.judge("car", res.t, res.q[i], str(res.status[i]), 40.0)[0] == "converged" for i in range(len(q0)))
+
+
+def test_scale_keeps_direction():
+    u = np.array([[4.0, 1.5], [1.0, -6.0], [0.5, 0.5], [0.0, 0.0]])
+    s = scale_to_limits(u, (2.0, 3.0))
+    np.testing.assert_allclose(s, [[2.0, 0.75], [0.5, -3.0], [0.5, 0.5], [0.0, 0.0]])
+
+
+def test_hold_hysteresis():
+    pos = np.array([2e-3, 4e-3, 7e-3, 2e-3, 2e-3])
+    ang = np.array([2e-3, 2e-3, 2e-3, 5e-3, 7e-3])
+    np.testing.assert_array_equal(hold_mask(pos, ang, np.zeros(5), 3e-3, 3e-3, 2.0), [1, 0, 0, 0, 0])
+    np.testing.assert_array_equal(hold_mask(pos, ang, np.ones(5), 3e-3, 3e-3, 2.0), [1, 1, 0, 1, 0])
+
+
+def test_gain_validation():
+    with pytest.raises(errors.BadParameterError, match="aicardi_stop"):
+        make_controller("aicardi_stop", "unicycle", {"goal_tolerance": 0.0, "heading_tolerance": 0.0})
+    with pytest.raises(errors.BadParameterError, match="release_factor"):
+        make_controller("homogeneous_tv_stop", "car", {"release_factor": 1.0})
+    with pytest.raises(errors.BadParameterError, match="angle_tolerance"):
+        make_controller("homogeneous_tv_stop", "car", {"angle_tolerance": 0.0})
+    with pytest.raises(errors.BadParameterError, match="speed_limit"):
+        make_controller("homogeneous_tv_stop", "car", {"speed_limit": -1.0})
+
+
+def test_published_laws_unchanged():
+    """The hold lives under new names: aicardi and homogeneous_tv keep their defaults and behaviour."""
+    assert make_controller("aicardi", "unicycle").gains.goal_tolerance == 0.0
+    q0 = [0.3, 0.5, 0.19739556, 0.36065113]
+    a = simulate(make_controller("homogeneous_tv", "car"), q0, options=SimOptions(t_final=5.0, dt=0.01))
+    b = simulate(make_controller("homogeneous_tv_stop", "car", {"speed_limit": 0.0, "rate_limit": 0.0}), q0,
+                 options=SimOptions(t_final=5.0, dt=0.01))
+    np.testing.assert_array_equal(a.q, b.q)          # bound off, far from the goal: the same law
+
+
+MUJOCO_CASES = {
+    # vehicle: (ICs, horizon [s]); the hold is entered by 16-20 s (car), 7-14 s (unicycle)
+    "unicycle": (np.array([[-1.0, 1.0, 2.0], [1.22, -0.125, 0.32]]), 25.0),
+    "car": (np.array([[0.3, 0.5, 0.19739556, 0.36065113], [1.15, 1.1, -0.481, -0.241]]), 30.0),
+}
+
+
+@pytest.mark.parametrize("vehicle", list(MUJOCO_CASES))
+def test_mujoco_converges(vehicle):
+    q0, horizon = MUJOCO_CASES[vehicle]
+    res = simulate_physics(make_controller(bc.BASELINES[vehicle], vehicle), q0,
+                           options=SimOptions(t_final=horizon, dt=0.01), physics=PhysicsOptions(threads=1))
+    for i in range(len(q0)):
+        verdict, pos, ang, settling = bc.judge(vehicle, res.t, res.q[i], str(res.status[i]), horizon)
+        assert verdict == "converged", (i, pos, ang)
+        assert pos < 4e-3 and ang < 4e-3
+
+
+def test_script_quick_mode(capsys):
+    assert bc.main(["--quick", "--vehicles", "unicycle"]) == 0
+    out = capsys.readouterr().out
+    assert "| unicycle | aicardi_stop | 0.002 | box #2 |" in out
+
+
+@pytest.mark.slow
+def test_full_check_at_both_timesteps():
+    """The issue's criterion: every realisable thesis IC and >= 90 % of 20 box ICs, timesteps 0.002 and 0.001."""
+    for vehicle in bc.BASELINES:
+        for ts in (0.002, 0.001):
+            cases = bc.run_vehicle(vehicle, ts, 60.0, 20, 0)
+            box = [c for c in cases if c.label.startswith("box")]
+            thesis = [c for c in cases if not c.label.startswith("box") and not c.refused]
+            assert all(c.verdict == "converged" for c in thesis), (vehicle, ts)
+            assert sum(c.verdict == "converged" for c in box) >= 18, (vehicle, ts)
