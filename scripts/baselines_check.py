@@ -43,6 +43,8 @@ from nh_mujoco.thesis.catalogue import ICS
 BASELINES: dict[str, str] = {
     "unicycle": "aicardi_stop",
     "car": "homogeneous_tv_stop",
+    "car_trailer": "homogeneous_tv_stop",
+    "firetruck": "homogeneous_tv_stop",
 }
 """Vehicle -> its baseline law (registry name)."""
 TOL = 0.01

@@ -17,7 +17,7 @@ import pytest
 
 from nh_mujoco import errors
 from nh_mujoco.controllers import make_controller
-from nh_mujoco.controllers.baselines_stop import hold_mask, scale_to_limits
+from nh_mujoco.controllers.baselines_stop import scale_to_limits
 from nh_mujoco.ideal.sim import SimOptions, simulate
 from nh_mujoco.physics.runner import PhysicsOptions, simulate_physics
 from nh_mujoco.thesis.catalogue import ICS
@@ -29,12 +29,17 @@ sys.modules[_spec.name] = bc
 _spec.loader.exec_module(bc)
 
 
+NOT_REALISABLE = {"Fig. 6.14, chained": "needs the tiller at -1.283 rad, beyond its servo's ctrlrange 1.25; "
+                                        "the ideal run enters the singular set 'tiller' at 0.27 s"}
+CONVERGING = ("unicycle", "car", "car_trailer", "firetruck")
+
+
 def thesis_ics(vehicle: str, law: str) -> np.ndarray:
-    """The thesis ICs of ``vehicle`` outside the law's singular sets."""
+    """The thesis ICs of ``vehicle`` outside the law's singular sets and realisable in MuJoCo."""
     ctrl = make_controller(law, vehicle)
     out = []
     for ic in ICS:
-        if ic.vehicle == vehicle:
+        if ic.vehicle == vehicle and ic.label not in NOT_REALISABLE:
             q = ic.physical()[None, :]
             if not any(ss.inside(q, ctrl.model_params)[0] for ss in (*ctrl.singular_sets(),
                                                                        *ctrl.model.singular_sets.values())):
@@ -64,17 +69,23 @@ def test_unicycle_turns_in_place_then_holds():
     assert ctrl.run_info()["goal_reached_time"][0] == pytest.approx(1.88, abs=0.01)   # ln(0.3 / 1e-3) / 3 = 1.90
 
 
-def test_car_input_bound_on_the_ideal_model():
-    """homogeneous_tv_stop never asks |v| > 2 m/s or |phi_rate| > 3 rad/s (the servo defaults), whereas
-    homogeneous_tv asks 6.5 m/s from Fig. 6.9; and it still converges from there."""
-    q0 = np.vstack([thesis_ics("car", "homogeneous_tv_stop"), bc.sample_box("car", 10, 2)])
-    opt = SimOptions(t_final=40.0, dt=0.01)
-    res = simulate(make_controller("homogeneous_tv_stop", "car"), q0, options=opt)
-    assert np.abs(res.u[..., 0]).max() <= 2.0 + 1e-12 and np.abs(res.u[..., 1]).max() <= 3.0 + 1e-12
+@pytest.mark.parametrize("vehicle", ["car", "car_trailer", "firetruck"])
+def test_input_bound_on_the_ideal_model(vehicle):
+    """homogeneous_tv_stop never asks |v| > 2 m/s or a steering / tiller rate > 3 rad/s (the servo defaults)."""
+    q0 = np.vstack([thesis_ics(vehicle, "homogeneous_tv_stop"), bc.sample_box(vehicle, 6, 2)])
+    res = simulate(make_controller("homogeneous_tv_stop", vehicle), q0, options=SimOptions(t_final=10.0, dt=0.01))
+    assert np.abs(res.u[..., 0]).max() <= 2.0 + 1e-12 and np.abs(res.u[..., 1:]).max() <= 3.0 + 1e-12
     assert np.abs(res.u[..., 0]).max() > 1.9                   # the bound is active
-    ref = simulate(make_controller("homogeneous_tv", "car"), q0[:2], options=opt)
-    assert np.abs(ref.u[..., 0]).max() > 6.0
-    assert all(bc.judge("car", res.t, res.q[i], str(res.status[i]), 40.0)[0] == "converged" for i in range(len(q0)))
+
+
+def test_car_bound_where_homogeneous_tv_asks_too_much():
+    """From Fig. 6.9 homogeneous_tv asks 6.5 m/s; the bounded law stays at 2 m/s and still converges."""
+    q0 = thesis_ics("car", "homogeneous_tv")[1]
+    opt = SimOptions(t_final=40.0, dt=0.01)
+    ref = simulate(make_controller("homogeneous_tv", "car"), q0, options=opt)
+    res = simulate(make_controller("homogeneous_tv_stop", "car"), q0, options=opt)
+    assert np.abs(ref.u[..., 0]).max() > 6.0 and np.abs(res.u[..., 0]).max() <= 2.0 + 1e-12
+    assert bc.judge("car", res.t, res.q[0], str(res.status[0]), 40.0)[0] == "converged"
 
 
 def test_scale_keeps_direction():
@@ -83,11 +94,17 @@ def test_scale_keeps_direction():
     np.testing.assert_allclose(s, [[2.0, 0.75], [0.5, -3.0], [0.5, 0.5], [0.0, 0.0]])
 
 
-def test_hold_hysteresis():
-    pos = np.array([2e-3, 4e-3, 7e-3, 2e-3, 2e-3])
-    ang = np.array([2e-3, 2e-3, 2e-3, 5e-3, 7e-3])
-    np.testing.assert_array_equal(hold_mask(pos, ang, np.zeros(5), 3e-3, 3e-3, 2.0), [1, 0, 0, 0, 0])
-    np.testing.assert_array_equal(hold_mask(pos, ang, np.ones(5), 3e-3, 3e-3, 2.0), [1, 1, 0, 1, 0])
+def test_hold_hysteresis_and_steering_centring():
+    """Enter inside 3e-3 (position and every angle); leave beyond 6e-3 in position or heading, not in steering;
+    while holding v = 0 and phi_rate = -k_center phi."""
+    ctrl = make_controller("homogeneous_tv_stop", "car")
+    q = np.array([[2e-3, 0, 2e-3, 2e-3], [4e-3, 0, 2e-3, 2e-3], [7e-3, 0, 2e-3, 2e-3],
+                  [2e-3, 0, 5e-3, 2e-3], [2e-3, 0, 7e-3, 2e-3], [2e-3, 0, 2e-3, 0.02]])
+    np.testing.assert_array_equal(ctrl.holding(q, np.zeros((6, 1))), [1, 0, 0, 0, 0, 0])
+    np.testing.assert_array_equal(ctrl.holding(q, np.ones((6, 1))), [1, 1, 0, 1, 0, 1])
+    np.testing.assert_allclose(ctrl.hold_command(q[[0, 5]]), [[0.0, -0.02], [0.0, -0.2]])
+    fire = make_controller("homogeneous_tv_stop", "firetruck")
+    np.testing.assert_allclose(fire.hold_command(np.array([[0, 0, 0, 0.1, 0, -0.5]])), [[0.0, -1.0, 3.0]])
 
 
 def test_gain_validation():
@@ -97,6 +114,10 @@ def test_gain_validation():
         make_controller("homogeneous_tv_stop", "car", {"release_factor": 1.0})
     with pytest.raises(errors.BadParameterError, match="angle_tolerance"):
         make_controller("homogeneous_tv_stop", "car", {"angle_tolerance": 0.0})
+    with pytest.raises(errors.BadParameterError, match="k_center"):
+        make_controller("homogeneous_tv_stop", "firetruck", {"k_center": 0.0})
+    with pytest.raises(errors.BadParameterError, match="path_b"):
+        make_controller("homogeneous_tv_stop", "firetruck", {"path_b": (1.0, -1.0)})
     with pytest.raises(errors.BadParameterError, match="speed_limit"):
         make_controller("homogeneous_tv_stop", "car", {"speed_limit": -1.0})
 
@@ -112,9 +133,12 @@ def test_published_laws_unchanged():
 
 
 MUJOCO_CASES = {
-    # vehicle: (ICs, horizon [s]); the hold is entered by 16-20 s (car), 7-14 s (unicycle)
+    # vehicle: (ICs, horizon [s]); the hold is entered by 16-20 s (car, firetruck), 7-14 s (unicycle)
     "unicycle": (np.array([[-1.0, 1.0, 2.0], [1.22, -0.125, 0.32]]), 25.0),
     "car": (np.array([[0.3, 0.5, 0.19739556, 0.36065113], [1.15, 1.1, -0.481, -0.241]]), 30.0),
+    "car_trailer": (bc.sample_box("car_trailer", 20, 0)[[3, 10]], 30.0),     # box #3, #10: hold by 20 s
+    "firetruck": (np.array([[0.8, 0.3, 0.6107259643892086, 0.26828257429813457, 0.4, -0.281110271870952],
+                            [-0.26, -0.19, 0.41, -0.42, -0.45, -0.25]]), 30.0),
 }
 
 
@@ -138,7 +162,7 @@ def test_script_quick_mode(capsys):
 @pytest.mark.slow
 def test_full_check_at_both_timesteps():
     """The issue's criterion: every realisable thesis IC and >= 90 % of 20 box ICs, timesteps 0.002 and 0.001."""
-    for vehicle in bc.BASELINES:
+    for vehicle in CONVERGING:
         for ts in (0.002, 0.001):
             cases = bc.run_vehicle(vehicle, ts, 60.0, 20, 0)
             box = [c for c in cases if c.label.startswith("box")]

@@ -36,8 +36,8 @@ import numpy as np
 from nh_mujoco import errors
 from nh_mujoco.controllers.aicardi import Aicardi, AicardiGains, polar_coordinates
 from nh_mujoco.controllers.base import register
-from nh_mujoco.controllers.baselines_chained import CarHomogeneousTvGains, HomogeneousTvController
-from nh_mujoco.controllers.chained_base import register_vehicles
+from nh_mujoco.controllers.baselines_chained import divide_by_power, homogeneous_norm
+from nh_mujoco.controllers.chained_base import ChainedGains, ChainedLaw, register_vehicles, require_hurwitz
 from nh_mujoco.kinematics.base import Array, BoolArray, Model, require_positive, wrap_angle
 
 DEFAULT_SPEED_LIMIT = 2.0
@@ -51,22 +51,14 @@ def hold_angles(model: Model) -> tuple[str, ...]:
     return tuple(model.angle_states) + tuple(model.steering_states)
 
 
-def goal_errors(model: Model, q: Array) -> tuple[Array, Array]:
-    """``(position error hypot(x, y), largest |wrapped angle|)`` (N,) of states ``q`` (N, n), goal 0."""
+def goal_errors(model: Model, q: Array, steering: bool = True) -> tuple[Array, Array]:
+    """``(position error hypot(x, y), largest |wrapped angle|)`` (N,) of states ``q`` (N, n), goal 0
+    (the angles: headings and hitch angles, and with ``steering`` the steering angles)."""
     pos = np.hypot(model.get(q, "x"), model.get(q, "y"))
     ang = np.zeros(len(q))
-    for name in hold_angles(model):
+    for name in hold_angles(model) if steering else model.angle_states:
         ang = np.maximum(ang, np.abs(wrap_angle(model.get(q, name))))
     return pos, ang
-
-
-def hold_mask(pos: Array, ang: Array, holding: Array, goal_tolerance: float, angle_tolerance: float,
-              release_factor: float) -> BoolArray:
-    """Hysteresis: enter when both errors are inside their tolerance, leave when one exceeds its band."""
-    inside = (pos <= goal_tolerance) & (ang <= angle_tolerance)
-    released = (pos > release_factor * goal_tolerance) | (ang > release_factor * angle_tolerance)
-    out: BoolArray = np.where(holding > 0.5, ~released, inside)
-    return out
 
 
 def validate_hold(owner: str, goal_tolerance: float, angle_tolerance: float, release_factor: float) -> None:
@@ -173,75 +165,167 @@ class AicardiStop(Aicardi):
         return mode[:, None]
 
 
-# --- car: homogeneous_tv, input-bounded, with the goal hold ------------------------------------------
+# --- chained vehicles: homogeneous_tv on every chain, input-bounded, with the goal hold ----------------
 
 @dataclasses.dataclass(frozen=True)
-class CarHomogeneousTvStopGains(CarHomogeneousTvGains):
-    """``homogeneous_tv``'s car gains (k1 = 1, k_h = 5, omega = 1, path (6, 12, 8)) plus the hold and the bound.
+class HomogeneousTvStopGains(ChainedGains):
+    """Gains of ``homogeneous_tv_stop`` (chosen here; docs/baselines.md).
 
-    ``goal_tolerance`` [m] = 3e-3 and ``angle_tolerance`` [rad] = 3e-3 (> 0): the hold is entered inside
-    both; ``release_factor`` (> 1) = 2: it is left beyond 6e-3, still inside the 0.01 of ``converged``.
-    ``speed_limit`` [m/s] = 2 and ``rate_limit`` [rad/s] = 3 (the servo's defaults): the command is
-    scaled (direction kept) so that |v| and |phi_rate| stay within them; 0 turns the bound off.
-    Values chosen here (docs/baselines.md).
+    The law's: ``k1``, ``k_h``, ``omega`` as :class:`~nh_mujoco.controllers.baselines_chained.HomogeneousTvGains`
+    (defaults 1, 5, 1: the car's ``homogeneous_tv``); ``path`` (chain 1) and ``path_b`` (the firetruck's
+    chain 2): ``(k_2, ..., k_{L+1})`` with ``lambda^L + k_2 lambda^(L-1) + ... + k_{L+1}`` Hurwitz, the
+    defaults ``(lambda + 2)^L``.  The hold: ``goal_tolerance`` [m] = 3e-3 and ``angle_tolerance`` [rad]
+    = 3e-3 (> 0), entered inside both; ``release_factor`` (> 1) = 2: left beyond 6e-3, still inside
+    the 0.01 of ``converged``.  The bound: ``speed_limit`` [m/s] = 2 and ``rate_limit`` [rad/s] = 3
+    (the servo's defaults for speed, steering and tiller rate): the command is scaled (direction
+    kept) so that |v| and every |steering rate| stay within them; 0 turns the bound off.  ``k_center``
+    [1/s] = 10 (> 0): while holding, ``v = 0`` and each steering angle is brought back to 0 at
+    ``rate = -k_center angle`` (within ``rate_limit``): the servo integrates the last commanded rate into
+    its steering set-point, so the wheels may stop up to ``dt * rate`` beyond the angle at which the
+    hold began; the steering angles therefore do not release the hold.
     """
 
-    owner: ClassVar[str] = "controller homogeneous_tv_stop on car"
+    k1: float = 1.0
+    k_h: float = 5.0
+    omega: float = 1.0
+    path: tuple[float, ...] = (6.0, 12.0, 8.0)
     goal_tolerance: float = 3e-3
     angle_tolerance: float = 3e-3
     release_factor: float = 2.0
     speed_limit: float = DEFAULT_SPEED_LIMIT
     rate_limit: float = DEFAULT_RATE_LIMIT
+    k_center: float = 10.0
 
     def validate(self) -> None:
-        super().validate()
+        require_positive(self.owner, k1=self.k1, k_h=self.k_h, omega=self.omega, k_center=self.k_center)
+        self.check_lengths("path")
+        for nm, path in zip(self.chain_fields("path"), self.per_chain("path"), strict=False):
+            require_hurwitz(self.owner, nm, (1.0,) + tuple(path))
         validate_hold(self.owner, self.goal_tolerance, self.angle_tolerance, self.release_factor)
         for name in ("speed_limit", "rate_limit"):
             if not getattr(self, name) >= 0:
                 raise errors.BadParameterError(
                     f"parameter {name!r} of {self.owner} must be >= 0 (0: no bound), got {getattr(self, name)!r}")
 
-    @property
-    def limits(self) -> tuple[float, ...]:
-        """Per physical input, its bound (inf where off)."""
-        return tuple(lim if lim > 0 else np.inf for lim in (self.speed_limit, self.rate_limit))
+    def limits(self, m: int) -> tuple[float, ...]:
+        """Bound of each of the ``m`` physical inputs (speed first, then the rates; inf where off)."""
+        lims = (self.speed_limit,) + (self.rate_limit,) * (m - 1)
+        return tuple(lim if lim > 0 else np.inf for lim in lims)
 
 
-class HomogeneousTvStopController(HomogeneousTvController):
-    """``homogeneous_tv`` with the input bound and the goal hold (module docstring).
+@dataclasses.dataclass(frozen=True)
+class CarHomogeneousTvStopGains(HomogeneousTvStopGains):
+    """Car (chain x2, x3, x4): the car's ``homogeneous_tv`` gains, path (lambda + 2)^3 = (6, 12, 8)."""
 
-    Internal state ``holding`` (0/1); ``run_info()["goal_reached_time"]``: first time the hold was
-    entered (NaN if never).  Discontinuous (the hold): ``smooth = False``.
+    owner: ClassVar[str] = "controller homogeneous_tv_stop on car"
+    chain_lengths: ClassVar[tuple[int, ...]] = (3,)
+
+
+@dataclasses.dataclass(frozen=True)
+class CarTrailerHomogeneousTvStopGains(HomogeneousTvStopGains):
+    """Car with trailer (chain x2..x5): path (lambda + 4)^4 = (16, 96, 256, 256).
+
+    Chosen on the ideal model (dt = 0.01, the testbed ICs and 20 box ICs, 60 s): with (lambda + 2)^4 only
+    2 of 22 runs reach the hold by 60 s (the rest practical, 0.02-0.04); (lambda + 3)^4: all 22, hold at
+    22.7-22.8 s; (lambda + 4)^4: all 22, hold at 13-16 s (docs/baselines.md)."""
+
+    owner: ClassVar[str] = "controller homogeneous_tv_stop on car_trailer"
+    chain_lengths: ClassVar[tuple[int, ...]] = (4,)
+    path: tuple[float, ...] = (12.0, 54.0, 108.0, 81.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class FiretruckHomogeneousTvStopGains(HomogeneousTvStopGains):
+    """Firetruck (chains x2, x3, x4 and x5, x6): paths (lambda + 2)^3 = (6, 12, 8) and (lambda + 2)^2 = (4, 4)."""
+
+    owner: ClassVar[str] = "controller homogeneous_tv_stop on firetruck"
+    chain_lengths: ClassVar[tuple[int, ...]] = (3, 2)
+    path_b: tuple[float, ...] = (4.0, 4.0)
+
+
+class HomogeneousTvStopController(ChainedLaw):
+    """``homogeneous_tv`` on every chain, with the input bound and the goal hold (module docstring).
+
+    With ``rho`` the homogeneous norm of the whole chained state (weight 1 for x1, 1, 2, ..., L along
+    each chain) and ``rho~`` that of the chains alone::
+
+        v1 = -k1 x1 + k_h rho~ sin(omega t)
+        v_c = -sum_{j=0}^{L_c-1} k_{c,j} w_j x_{h_c+j} / rho^(j+1),   w_j = |v1| (j even), v1 (j odd)
+
+    for every chain c (head h_c, length L_c): on one chain of length 3 this is ``homogeneous_tv``
+    exactly (tests/test_baselines.py); the sign pattern ``w_j`` makes each chain, in the travelled
+    distance and in the coordinates ``sign(v1)^j x_{h+j}``, the companion system of its ``path``
+    polynomial for either sign of ``v1`` (docs/baselines.md).  Then the bound and the hold.
+    Internal state ``holding`` (0/1); ``run_info()["goal_reached_time"]``: first hold (NaN if none).
+    Discontinuous (the hold): ``smooth = False``.
     """
 
     name = "homogeneous_tv_stop"
     smooth = False
+    Gains = HomogeneousTvStopGains
     xi_names = ("holding",)
-    gains: Any
+    gains: HomogeneousTvStopGains
 
     def __init__(self, gains: Any = None, model_params: Any = None) -> None:
         super().__init__(gains, model_params)
         self._t_goal = np.zeros(0)
+        self._hold = np.zeros(0, dtype=bool)
 
     def initial_state(self, q0: Array) -> Array:
         self._t_goal = np.full(len(q0), np.nan)
         return np.zeros((len(q0), 1))
 
+    def chained_inputs(self, t: float, x: Array, xi: Array) -> Array:
+        g = self.gains
+        chains = self.chain_columns(x)
+        cols = [c for chain in chains for c in chain]
+        weights = [j + 1 for chain in chains for j in range(len(chain))]
+        excite = homogeneous_norm(cols, weights)
+        rho = homogeneous_norm([x[:, 0]] + cols, [1] + weights)
+        rho = np.where(rho > 0, rho, 1.0)          # rho = 0 only at x = 0, where every numerator is 0
+        v1 = -g.k1 * x[:, 0] + g.k_h * excite * np.sin(g.omega * t)
+        a1 = np.abs(v1)
+        v = [v1]
+        for chain, path in zip(chains, g.per_chain("path"), strict=False):
+            vc = np.zeros(len(x))
+            for j, (kj, col) in enumerate(zip(path, chain, strict=False)):
+                vc = vc - kj * (a1 if j % 2 == 0 else v1) * divide_by_power(col, rho, j + 1)
+            v.append(vc)
+        return np.stack(v, axis=-1)
+
     def holding(self, q: Array, xi: Array) -> BoolArray:
+        """Mask (N,): hold at this sample.  Entered when the position and every angle (steering angles
+        included) are inside their tolerances; left when the position or a heading / hitch angle leaves
+        its band.  The steering angles do not release the hold: the hold centres them itself."""
         g = self.gains
         pos, ang = goal_errors(self.model, q)
-        return hold_mask(pos, ang, xi[:, 0], g.goal_tolerance, g.angle_tolerance, g.release_factor)
+        inside = (pos <= g.goal_tolerance) & (ang <= g.angle_tolerance)
+        _, heading = goal_errors(self.model, q, steering=False)
+        released = (pos > g.release_factor * g.goal_tolerance) | (heading > g.release_factor * g.angle_tolerance)
+        out: BoolArray = np.where(xi[:, 0] > 0.5, ~released, inside)
+        return out
+
+    def hold_command(self, q: Array) -> Array:
+        """The command while holding: ``v = 0``, each steering rate ``clip(-k_center angle, +-rate_limit)``."""
+        g = self.gains
+        u = np.zeros((len(q), self.model.m))
+        lim = g.limits(self.model.m)[1] if self.model.m > 1 else np.inf
+        for name in self.model.steering_states:
+            u[:, self.model.input_index(f"{name}_rate")] = np.clip(-g.k_center * self.model.get(q, name), -lim, lim)
+        return u
 
     def output(self, t: float, q: Array, xi: Array) -> Array:
         q = np.atleast_2d(q)
-        u = scale_to_limits(super().output(t, q, xi), self.gains.limits)
-        return np.where(self.holding(q, xi)[:, None], 0.0, u)
+        u = scale_to_limits(super().output(t, q, xi), self.gains.limits(self.model.m))
+        self._hold = self.holding(q, xi)
+        return np.where(self._hold[:, None], self.hold_command(q), u)
 
     def xi_rate(self, t: float, q: Array, xi: Array) -> Array:
         return np.zeros_like(xi)
 
     def update(self, t: float, q: Array, xi: Array, u: Array, dt: float) -> Array:
-        hold = self.holding(np.atleast_2d(q), xi)
+        """The hold decided by :meth:`output` for this sample (``step`` calls output, then update)."""
+        hold = self._hold
         self._t_goal = np.where(hold & np.isnan(self._t_goal), t, self._t_goal)
         return hold[:, None].astype(float)
 
@@ -249,7 +333,10 @@ class HomogeneousTvStopController(HomogeneousTvController):
         return {"goal_reached_time": self._t_goal.copy()}
 
 
+_TITLE = ("homogeneous_tv (designed in this project, not published) on every chain of the chained form, inputs "
+          "bounded to the servo limits, goal hold at 3e-3 (docs/baselines.md)")
 HOMOGENEOUS_TV_STOP = register_vehicles(HomogeneousTvStopController, {
-    "car": (CarHomogeneousTvStopGains, "homogeneous_tv (designed in this project, not published) with inputs "
-                                       "bounded to the servo limits and a goal hold at 3e-3 (docs/baselines.md)"),
+    "car": (CarHomogeneousTvStopGains, _TITLE),
+    "car_trailer": (CarTrailerHomogeneousTvStopGains, _TITLE),
+    "firetruck": (FiretruckHomogeneousTvStopGains, _TITLE),
 })
