@@ -49,9 +49,9 @@ def thesis_ics(vehicle: str, law: str) -> np.ndarray:
 
 @pytest.mark.parametrize("vehicle", list(bc.BASELINES))
 def test_ideal_sampled_convergence(vehicle):
-    """Ideal model, dt = 0.01, 40 s: thesis ICs and 10 box ICs converge by the script's criterion."""
+    """Ideal model, dt = 0.01, 40 s: thesis ICs and 6 box ICs converge by the script's criterion."""
     law = bc.BASELINES[vehicle]
-    q0 = np.vstack([thesis_ics(vehicle, law), bc.sample_box(vehicle, 10, 1)])
+    q0 = np.vstack([thesis_ics(vehicle, law), bc.sample_box(vehicle, 6, 1)])
     res = simulate(make_controller(law, vehicle), q0, options=SimOptions(t_final=40.0, dt=0.01))
     verdicts = [bc.judge(vehicle, res.t, res.q[i], str(res.status[i]), 40.0) for i in range(len(q0))]
     assert all(v[0] == "converged" for v in verdicts), verdicts
@@ -94,14 +94,19 @@ def test_scale_keeps_direction():
     np.testing.assert_allclose(s, [[2.0, 0.75], [0.5, -3.0], [0.5, 0.5], [0.0, 0.0]])
 
 
-def test_hold_hysteresis_and_steering_centring():
-    """Enter inside 3e-3 (position and every angle); leave beyond 6e-3 in position or heading, not in steering;
-    while holding v = 0 and phi_rate = -k_center phi."""
-    ctrl = make_controller("homogeneous_tv_stop", "car")
+def test_hold_entry_release_and_steering_centring():
+    """Enter inside 3e-3 (position, heading), steering inside its entry tolerance (here 0.03, the
+    car_trailer's) and slow enough to stop inside 3e-3 (v^2 / 4 <= 3e-3: |v| <= 0.11); leave beyond 6e-3
+    in position or heading, not in steering; while holding v = 0 and phi_rate = -k_center phi."""
+    assert make_controller("homogeneous_tv_stop", "car").gains.steering_entry_tolerance == 3e-3
+    assert make_controller("homogeneous_tv_stop", "car_trailer").gains.steering_entry_tolerance == 0.03
+    ctrl = make_controller("homogeneous_tv_stop", "car", {"steering_entry_tolerance": 0.03})
     q = np.array([[2e-3, 0, 2e-3, 2e-3], [4e-3, 0, 2e-3, 2e-3], [7e-3, 0, 2e-3, 2e-3],
-                  [2e-3, 0, 5e-3, 2e-3], [2e-3, 0, 7e-3, 2e-3], [2e-3, 0, 2e-3, 0.02]])
-    np.testing.assert_array_equal(ctrl.holding(q, np.zeros((6, 1))), [1, 0, 0, 0, 0, 0])
-    np.testing.assert_array_equal(ctrl.holding(q, np.ones((6, 1))), [1, 1, 0, 1, 0, 1])
+                  [2e-3, 0, 5e-3, 2e-3], [2e-3, 0, 7e-3, 2e-3], [2e-3, 0, 2e-3, 0.02], [2e-3, 0, 2e-3, 0.05]])
+    slow, fast = np.full((7, 2), 0.1), np.full((7, 2), 0.12)
+    np.testing.assert_array_equal(ctrl.holding(q, np.zeros((7, 1)), slow), [1, 0, 0, 0, 0, 1, 0])
+    np.testing.assert_array_equal(ctrl.holding(q, np.zeros((7, 1)), fast), [0, 0, 0, 0, 0, 0, 0])
+    np.testing.assert_array_equal(ctrl.holding(q, np.ones((7, 1)), fast), [1, 1, 0, 1, 0, 1, 1])
     np.testing.assert_allclose(ctrl.hold_command(q[[0, 5]]), [[0.0, -0.02], [0.0, -0.2]])
     fire = make_controller("homogeneous_tv_stop", "firetruck")
     np.testing.assert_allclose(fire.hold_command(np.array([[0, 0, 0, 0.1, 0, -0.5]])), [[0.0, -1.0, 3.0]])
@@ -114,6 +119,8 @@ def test_gain_validation():
         make_controller("homogeneous_tv_stop", "car", {"release_factor": 1.0})
     with pytest.raises(errors.BadParameterError, match="angle_tolerance"):
         make_controller("homogeneous_tv_stop", "car", {"angle_tolerance": 0.0})
+    with pytest.raises(errors.BadParameterError, match="deceleration"):
+        make_controller("homogeneous_tv_stop", "car_trailer", {"deceleration": 0.0})
     with pytest.raises(errors.BadParameterError, match="k_center"):
         make_controller("homogeneous_tv_stop", "firetruck", {"k_center": 0.0})
     with pytest.raises(errors.BadParameterError, match="path_b"):

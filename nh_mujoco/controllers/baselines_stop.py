@@ -2,10 +2,11 @@
 
 Each is an existing law of the package run unchanged far from the goal, plus a goal hold with
 hysteresis: from the first sample where the position error ``hypot(x, y) <= goal_tolerance`` and
-*every* angle (headings, hitch and steering angles, wrapped) is within ``angle_tolerance`` of the
-goal, the law returns ``u = 0`` (stand still, steering held); it resumes the underlying law only
-when the position error exceeds ``release_factor * goal_tolerance`` or an angle exceeds
-``release_factor * angle_tolerance``.  The published laws keep their names, behaviour and goldens
+the angles are within their tolerances of the goal, the law stands still (``aicardi_stop`` first
+turns in place; ``homogeneous_tv_stop`` centres the steering); it resumes the underlying law only
+when the position error or a heading / hitch angle leaves its band (``release_factor`` times its
+tolerance).  The classes' docstrings give the exact entry and release conditions.  The published
+laws keep their names, behaviour and goldens
 (``aicardi``, ``homogeneous_tv``); the derivation and the measurements are in docs/baselines.md.
 
 Why a hold (docs/baselines.md, "The physics floor"): in MuJoCo the soft contact lets a rolling
@@ -182,7 +183,15 @@ class HomogeneousTvStopGains(ChainedGains):
     [1/s] = 10 (> 0): while holding, ``v = 0`` and each steering angle is brought back to 0 at
     ``rate = -k_center angle`` (within ``rate_limit``): the servo integrates the last commanded rate into
     its steering set-point, so the wheels may stop up to ``dt * rate`` beyond the angle at which the
-    hold began; the steering angles therefore do not release the hold.
+    hold began; the steering angles therefore do not release the hold.  ``steering_entry_tolerance``
+    [rad] (> 0): the hold is entered with every steering angle inside it (it then centres them);
+    3e-3 (car, firetruck), 0.03 (car_trailer): with 3e-3 the car_trailer's hold, which must catch a
+    pass of x1 through 0 while the steering swings by +-0.06 rad, came late or never (18/20 box ICs at
+    timestep 0.002, 17/20 with seed 1; 20/20 with 0.03); on the car 0.03 lets the centring at
+    standstill move the car by up to 2.5e-3 m (final error 5.6e-3, close to the release at 6e-3).
+    ``deceleration`` [m/s^2] = 2 (> 0; the servo's default acceleration limit): entering also needs
+    ``v^2 / (2 deceleration) <= goal_tolerance`` (the vehicle brakes to rest inside the release band;
+    caught at 0.2 m/s it coasted 0.01 m and released the hold at once).
     """
 
     k1: float = 1.0
@@ -195,9 +204,12 @@ class HomogeneousTvStopGains(ChainedGains):
     speed_limit: float = DEFAULT_SPEED_LIMIT
     rate_limit: float = DEFAULT_RATE_LIMIT
     k_center: float = 10.0
+    steering_entry_tolerance: float = 3e-3
+    deceleration: float = 2.0
 
     def validate(self) -> None:
-        require_positive(self.owner, k1=self.k1, k_h=self.k_h, omega=self.omega, k_center=self.k_center)
+        require_positive(self.owner, k1=self.k1, k_h=self.k_h, omega=self.omega, k_center=self.k_center,
+                         steering_entry_tolerance=self.steering_entry_tolerance, deceleration=self.deceleration)
         self.check_lengths("path")
         for nm, path in zip(self.chain_fields("path"), self.per_chain("path"), strict=False):
             require_hurwitz(self.owner, nm, (1.0,) + tuple(path))
@@ -223,15 +235,18 @@ class CarHomogeneousTvStopGains(HomogeneousTvStopGains):
 
 @dataclasses.dataclass(frozen=True)
 class CarTrailerHomogeneousTvStopGains(HomogeneousTvStopGains):
-    """Car with trailer (chain x2..x5): path (lambda + 4)^4 = (16, 96, 256, 256).
+    """Car with trailer (chain x2..x5): path (lambda + 3)^4 = (12, 54, 108, 81), steering entry 0.03 rad.
 
-    Chosen on the ideal model (dt = 0.01, the testbed ICs and 20 box ICs, 60 s): with (lambda + 2)^4 only
-    2 of 22 runs reach the hold by 60 s (the rest practical, 0.02-0.04); (lambda + 3)^4: all 22, hold at
-    22.7-22.8 s; (lambda + 4)^4: all 22, hold at 13-16 s (docs/baselines.md)."""
+    The path was chosen on the ideal model (dt = 0.01, the testbed ICs and 20 box ICs, 60 s): with
+    (lambda + 2)^4 only 2 of 22 runs reach the hold by 60 s (the rest practical, 0.02-0.04);
+    (lambda + 3)^4: all 22, hold at 22.7-22.8 s; (lambda + 4)^4: all 22 at 13-16 s, but in MuJoCo it asks
+    reversals beyond the 2 m/s^2 acceleration limit (74 % of the periods limited) and never settles
+    (docs/baselines.md)."""
 
     owner: ClassVar[str] = "controller homogeneous_tv_stop on car_trailer"
     chain_lengths: ClassVar[tuple[int, ...]] = (4,)
     path: tuple[float, ...] = (12.0, 54.0, 108.0, 81.0)
+    steering_entry_tolerance: float = 0.03
 
 
 @dataclasses.dataclass(frozen=True)
@@ -293,14 +308,22 @@ class HomogeneousTvStopController(ChainedLaw):
             v.append(vc)
         return np.stack(v, axis=-1)
 
-    def holding(self, q: Array, xi: Array) -> BoolArray:
-        """Mask (N,): hold at this sample.  Entered when the position and every angle (steering angles
-        included) are inside their tolerances; left when the position or a heading / hitch angle leaves
-        its band.  The steering angles do not release the hold: the hold centres them itself."""
+    def holding(self, q: Array, xi: Array, u_law: Array) -> BoolArray:
+        """Mask (N,): hold at this sample.
+
+        Entered when the position and the headings / hitch angles are inside their tolerances, every
+        steering angle inside ``steering_entry_tolerance``, and the vehicle can stop within the
+        tolerance: ``v^2 / (2 deceleration) <= goal_tolerance`` with ``v`` the law's command (the speed
+        servo brakes at its acceleration limit, so a vehicle caught fast would coast out of the band).
+        Left when the position or a heading / hitch angle leaves its band.  The steering angles do not
+        release the hold: the hold centres them itself (:meth:`hold_command`)."""
         g = self.gains
-        pos, ang = goal_errors(self.model, q)
-        inside = (pos <= g.goal_tolerance) & (ang <= g.angle_tolerance)
-        _, heading = goal_errors(self.model, q, steering=False)
+        pos, heading = goal_errors(self.model, q, steering=False)
+        _, ang = goal_errors(self.model, q)
+        v = u_law[:, self.model.input_index("v")]
+        stops = v ** 2 <= 2.0 * g.deceleration * g.goal_tolerance
+        inside = ((pos <= g.goal_tolerance) & (heading <= g.angle_tolerance)
+                  & (ang <= g.steering_entry_tolerance) & stops)
         released = (pos > g.release_factor * g.goal_tolerance) | (heading > g.release_factor * g.angle_tolerance)
         out: BoolArray = np.where(xi[:, 0] > 0.5, ~released, inside)
         return out
@@ -317,7 +340,7 @@ class HomogeneousTvStopController(ChainedLaw):
     def output(self, t: float, q: Array, xi: Array) -> Array:
         q = np.atleast_2d(q)
         u = scale_to_limits(super().output(t, q, xi), self.gains.limits(self.model.m))
-        self._hold = self.holding(q, xi)
+        self._hold = self.holding(q, xi, u)
         return np.where(self._hold[:, None], self.hold_command(q), u)
 
     def xi_rate(self, t: float, q: Array, xi: Array) -> Array:
