@@ -16,15 +16,17 @@ homogeneous norm weighs ``y`` with the power 1/3 and ``tan(theta)`` with 1/2, so
 by +-0.035 m: the closed loop never gets below the 0.01 of ``converged``, while ``x`` passes
 through 0 every half period with ``y``, ``theta`` and ``phi`` inside 3e-3.  The hold catches that
 pass.  For ``aicardi`` the polar angle is singular at the goal (see
-:mod:`nh_mujoco.controllers.aicardi`); ``aicardi_stop`` is ``aicardi`` with its own goal tolerance
-switched on by default.
+:mod:`nh_mujoco.controllers.aicardi`); ``aicardi_stop`` stops at the goal tolerance of ``aicardi`` and,
+if the heading is not yet within its tolerance, first turns in place (the published law alone would
+let ``e`` fall into the singular region and spin).
 
 Input bound (``homogeneous_tv_stop``): with ``speed_limit > 0`` and ``rate_limit > 0`` the
-physical command ``(v, phi_rate)`` is scaled by ``s = min(1, speed_limit / |v|, rate_limit /
-|phi_rate|)`` (direction kept).  For a driftless system ``q' = G(q) u`` a positive scaling of
+physical command ``(v, steering rates)`` is scaled by ``s = min(1, speed_limit / |v|, rate_limit /
+|rate_j|)`` (direction kept).  For a driftless system ``q' = G(q) u`` a positive scaling of
 ``u`` is a change of the time scale along the same path, so the bound never turns the command
 into one the vehicle could not have followed; the defaults are the servo's default limits
-(2 m/s, 3 rad/s), so the law never asks more speed or steering rate than the servo allows.
+(2 m/s, 3 rad/s), so the law never asks more speed or steering / tiller rate than the servo allows
+(it does not bound the acceleration or the steering angle).
 """
 
 from __future__ import annotations
