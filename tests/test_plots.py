@@ -72,3 +72,107 @@ def test_robust_limits():
     assert clipped and -1.2 < lo < -0.9 and 0.9 < hi < 1.2
     assert plotting.robust_limits([2.0, 2.0])[:2] == pytest.approx((1.8, 2.2))
     assert plotting.robust_limits([np.nan]) == (-1.0, 1.0, False)
+
+
+# --- log axes: few labels, none overlapping ---------------------------------------------------------------
+
+
+def log_labels(fig, axis):
+    """The drawn major tick labels of a log ``axis`` (window extents) after ``fig`` is drawn; asserts that no
+    minor tick is labelled."""
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    lo, hi = sorted(axis.get_view_interval())
+    assert not any(t.get_text() for t in axis.get_minorticklabels()), "labelled minor ticks"
+    locs = axis.get_majorticklocs()
+    labels = [lab for loc, lab in zip(locs, axis.get_majorticklabels(), strict=False)
+              if lo * (1 - 1e-9) <= loc <= hi * (1 + 1e-9) and lab.get_visible() and lab.get_text()]
+    return [lab.get_window_extent(renderer) for lab in labels]
+
+
+def assert_readable(fig, axis, *, at_least=2, at_most=plotting.MAX_LOG_LABELS):
+    boxes = log_labels(fig, axis)
+    assert at_least <= len(boxes) <= at_most, len(boxes)
+    key = (lambda b: (b.x0, b.x1)) if axis.axis_name == "x" else (lambda b: (b.y0, b.y1))
+    spans = sorted(key(b) for b in boxes)
+    for (_, end), (start, _) in zip(spans, spans[1:], strict=False):
+        assert start >= end, f"tick labels overlap: {spans}"
+
+
+@pytest.mark.parametrize("lo, hi", [(1e-12, 1.0), (1e-6, 1e6), (0.25, 8.0), (0.3, 10.0), (0.3, 2.0), (0.02, 0.05),
+                                    (1.1, 1.3), (1e-3, 3.0), (7e-3, 30.0)])
+@pytest.mark.parametrize("which", ["x", "y"])
+def test_readable_log_axis_labels_do_not_overlap(lo, hi, which):
+    fig, ax = plt.subplots(figsize=(5, 3.5))
+    try:
+        ax.plot([lo, hi], [lo, hi])
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlim(lo, hi)
+        ax.set_ylim(lo, hi)
+        axis = ax.xaxis if which == "x" else ax.yaxis
+        plotting.readable_log_axis(axis)
+        assert_readable(fig, axis)
+    finally:
+        plt.close(fig)
+
+
+@pytest.fixture(scope="module")
+def servo_limits_analysis():
+    """The committed servo-limits report's rows, analysed against its study file (no runs)."""
+    import json
+    from pathlib import Path
+
+    import pandas as pd
+
+    from nh_mujoco.studies.report import analyse
+    from nh_mujoco.studies.spec import load_study
+    root = Path(__file__).resolve().parents[1]
+    report = root / "reports/studies/servo_limits_car"
+    study = load_study(root / "studies/servo_limits_car.toml", check=False).record()
+    summary = json.loads((report / "summary.json").read_text())
+    return analyse(pd.read_parquet(report / "results.parquet"), study, heatmap=summary["heatmap"])
+
+
+@pytest.mark.parametrize("axis", ["speed", "steer_rate", "q0_norm"])
+def test_the_vs_plots_of_the_servo_limits_report_have_readable_log_axes(servo_limits_analysis, axis):
+    from nh_mujoco.studies.report.rendering import figure_vs_axis
+    fig = figure_vs_axis(servo_limits_analysis, axis)
+    try:
+        logs = [a for ax in fig.axes if ax.get_visible() for a in (ax.xaxis, ax.yaxis) if a.get_scale() == "log"]
+        assert len(logs) >= 3
+        for a in logs:
+            assert_readable(fig, a)
+    finally:
+        plt.close(fig)
+
+
+def test_the_deviation_histograms_have_readable_log_axes(servo_limits_analysis):
+    from nh_mujoco.studies.report.rendering import figure_deviations
+    fig = figure_deviations(servo_limits_analysis)
+    try:
+        logs = [ax.xaxis for ax in fig.axes if ax.get_visible()]
+        assert len(logs) == 2 and all(a.get_scale() == "log" for a in logs)
+        for a in logs:
+            assert_readable(fig, a)
+    finally:
+        plt.close(fig)
+
+
+def test_the_overlay_log_axis_starts_near_the_data_not_at_1e_12():
+    from nh_mujoco.comparison import plots
+    from nh_mujoco.comparison.compare import compare, deviation_series
+    c = compare("unicycle", "aicardi", q0=[-1.0, 1.0, 2.0], t_final=2.0, dt=0.01)
+    _, dp, _ = deviation_series(c.stages["mujoco"], c.stages["ideal_fine"], c.metrics["heading_state"], c.model)
+    assert dp[0] == 0.0                             # t = 0: the deviation that dragged the axis to 1e-12
+    fig = plots.figure_overlay(c)
+    try:
+        ax = fig.axes[1]
+        lo, hi = ax.get_ylim()
+        drawn = np.concatenate([ln.get_ydata() for ln in ax.get_lines()]).astype(float)
+        drawn = drawn[np.isfinite(drawn)]
+        assert drawn.min() > 0 and lo <= drawn.min() and hi >= drawn.max()
+        assert lo >= drawn.min() / 2 and lo > 1e-8 * hi            # no decades of empty axis below the data
+        assert_readable(fig, ax.yaxis)
+    finally:
+        plt.close(fig)

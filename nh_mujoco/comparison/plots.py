@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from nh_mujoco.runs.plotting import axis_label, plt  # plt: matplotlib.pyplot on the Agg backend
+from nh_mujoco.runs.plotting import axis_label, log_floor, plt, readable_log_axis  # plt: pyplot on Agg
 
 if TYPE_CHECKING:
     from nh_mujoco.comparison.compare import Comparison
@@ -21,8 +21,10 @@ STYLE: dict[str, dict[str, Any]] = {
     "actuator_lag": dict(color="tab:purple", lw=1.2, ls="-."),
     "mujoco": dict(color="tab:red", lw=2.0),
 }
-FLOOR = 1e-12
-"""Deviations are drawn on a log axis; exact zeros (stages that are bit-identical) at this floor [m]."""
+LOG_DECADES = 8.0
+"""The log axis of the position deviation spans at most this many decades below its largest value; exact
+zeros (at t = 0, or stages that are bit-identical) are not drawn: a stage identical throughout says so in the
+legend."""
 
 
 def _title(c: Comparison) -> str:
@@ -31,6 +33,15 @@ def _title(c: Comparison) -> str:
 
 
 def plot_overlay(c: Comparison, path: Path) -> None:
+    """:func:`figure_overlay` written to ``path``."""
+    fig = figure_overlay(c)
+    try:
+        fig.savefig(path, dpi=100)
+    finally:
+        plt.close(fig)
+
+
+def figure_overlay(c: Comparison) -> Any:
     """x-y paths of all stages; position deviation of each stage from ``ideal_fine`` and of physics from
     the ideal reference; heading deviation from the ideal reference."""
     from nh_mujoco.comparison.compare import deviation_series
@@ -45,11 +56,20 @@ def plot_overlay(c: Comparison, path: Path) -> None:
     ax_p.set_aspect("equal", adjustable="datalim")
     ax_p.legend(fontsize=7)
     first = c.stages["ideal_fine"]
+    curves: list[tuple[np.ndarray, np.ndarray, str, dict[str, Any]]] = []
     for key in ("ideal", "servo_limits", "actuator_lag", "mujoco"):
         t, dp, _ = deviation_series(c.stages[key], first, heading, m)
-        ax_d.semilogy(t, np.maximum(dp, FLOOR), label=f"{c.stages[key].label} vs {first.label}", **STYLE[key])
+        curves.append((t, dp, f"{c.stages[key].label} vs {first.label}", STYLE[key]))
     t, dp, _ = deviation_series(c.stages["mujoco"], c.stages["ideal"], heading, m)
-    ax_d.semilogy(t, np.maximum(dp, FLOOR), color="k", lw=1.0, label="MuJoCo vs ideal reference")
+    curves.append((t, dp, "MuJoCo vs ideal reference", dict(color="k", lw=1.0)))
+    for t, dp, label, style in curves:
+        zero = not np.any(dp > 0)
+        ax_d.semilogy(t, np.where(dp > 0, dp, np.nan), label=label + (" (0 throughout: not drawn)" if zero else ""),
+                      **style)
+    floor = log_floor([dp for _, dp, _, _ in curves], decades=LOG_DECADES)
+    top = max((float(np.nanmax(dp)) for _, dp, _, _ in curves if np.any(dp > 0)), default=1.0)
+    ax_d.set_ylim(floor / 1.5, max(top, floor * 10) * 1.5)
+    readable_log_axis(ax_d.yaxis)
     ax_d.set(xlabel="t [s]", ylabel="position deviation [m] (log)", title="position deviation vs time")
     ax_d.legend(fontsize=7)
     for key in ("servo_limits", "actuator_lag", "mujoco"):
@@ -59,8 +79,7 @@ def plot_overlay(c: Comparison, path: Path) -> None:
              title="heading deviation from the ideal reference")
     ax_h.legend(fontsize=7)
     fig.suptitle(f"{_title(c)}: budget overlay (ideal_fine = {c.config['ideal_fine']})", fontsize=10)
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    return fig
 
 
 def plot_states(c: Comparison, path: Path) -> None:

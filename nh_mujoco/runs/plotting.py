@@ -66,22 +66,43 @@ def robust_limits(values: Any, *, pad: float = 0.05) -> tuple[float, float, bool
     return (*_padded(lo, hi, pad), False)
 
 
+def _visible(locator: ticker.Locator, lo: float, hi: float) -> np.ndarray:
+    v = np.asarray(locator.tick_values(lo, hi), dtype=float)
+    return v[(v >= lo * (1 - 1e-9)) & (v <= hi * (1 + 1e-9))]
+
+
 def readable_log_axis(axis: Axis, max_labels: int = MAX_LOG_LABELS) -> None:
-    """A log axis whose tick labels do not overlap: at most ``max_labels`` labelled major ticks (decades,
-    every other decade and so on over a wide range; 1-2-5 steps, labelled ``%g``, when the range spans less
-    than two decades) and unlabelled minor ticks. Call it after the data (and any limits) are set."""
+    """A log axis whose tick labels do not overlap: between 2 and ``max_labels`` labelled major ticks
+    (decades, every other decade and so on over a wide range; 1-2-5 or 1-9 steps labelled ``%g`` over less
+    than two decades; evenly spaced values over a narrower range) and unlabelled minor ticks. Call it after
+    the data and any limits are set (:func:`readable_log_axes` does it for every log axis of a figure)."""
     lo, hi = sorted(axis.get_view_interval())
     if not (lo > 0 and hi > lo):
         return
-    decades = np.log10(hi) - np.log10(lo)
-    if decades < 2:
-        axis.set_major_locator(ticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0), numticks=max_labels))
-        axis.set_major_formatter(ticker.FuncFormatter(lambda x, _pos: f"{x:g}"))
-    else:
-        axis.set_major_locator(ticker.LogLocator(base=10, numticks=max_labels))
-        axis.set_major_formatter(ticker.LogFormatterSciNotation())
+    plain = ticker.FuncFormatter(lambda x, _pos: f"{x:g}")
+    choice: tuple[ticker.Locator, ticker.Formatter] | None = None
+    for subs, fmt in (((1.0,), ticker.LogFormatterSciNotation()), ((1.0, 2.0, 5.0), plain),
+                      (tuple(float(k) for k in range(1, 10)), plain)):
+        loc = ticker.LogLocator(base=10, subs=subs, numticks=max_labels)
+        n = len(_visible(loc, lo, hi))
+        if 2 <= n <= max_labels:
+            choice = (loc, fmt)
+            break
+    if choice is None:                           # a range narrower than 1-9 steps resolve: plain values
+        values = _visible(ticker.MaxNLocator(nbins=min(4, max_labels)), lo, hi)
+        choice = (ticker.FixedLocator(values.tolist()), ticker.FuncFormatter(lambda x, _pos: f"{x:.3g}"))
+    axis.set_major_locator(choice[0])
+    axis.set_major_formatter(choice[1])
     axis.set_minor_locator(ticker.LogLocator(base=10, subs=[float(k) for k in range(2, 10)], numticks=12))
     axis.set_minor_formatter(ticker.NullFormatter())
+
+
+def readable_log_axes(fig: Figure, max_labels: int = MAX_LOG_LABELS) -> None:
+    """:func:`readable_log_axis` on every log-scaled x and y axis of ``fig`` (call it once it is complete)."""
+    for ax in fig.axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            if ax.get_visible() and axis.get_scale() == "log":
+                readable_log_axis(axis, max_labels)
 
 
 def log_floor(series: Any, *, decades: float = 8.0) -> float:

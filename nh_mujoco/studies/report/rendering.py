@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import re
+import textwrap
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -17,6 +18,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
+from nh_mujoco.runs.plotting import MAX_LOG_LABELS, readable_log_axes
 from nh_mujoco.studies import stats
 from nh_mujoco.studies.report.analysis import SUCCESS, VERDICTS, Analysis, Boundary, Levels, Rate, rates_of
 
@@ -81,15 +83,27 @@ def _tolerances(df: pd.DataFrame) -> tuple[float, float]:
 
 
 def plot_vs_axis(an: Analysis, axis: str, path: Path) -> None:
+    """:func:`figure_vs_axis` written to ``path``."""
+    _save(figure_vs_axis(an, axis), path)
+
+
+def _save(fig: Any, path: Path) -> None:
+    try:
+        fig.savefig(path, dpi=110)
+    finally:
+        plt.close(fig)
+
+
+def figure_vs_axis(an: Analysis, axis: str) -> Any:
     """Against ``axis``, per case: the success rate with its 95 % Wilson intervals and the logistic fit
     (numeric axes), and the final-window maximum error (what success is judged on), the final error and the
     max position deviation (median, IQR, range, runs)."""
     df, lv = an.df, an.levels[axis]
-    metrics = [("final_window_max_error", "final-window max ‖q − q*‖ (success is judged on it)"),
+    metrics = [("final_window_max_error", "final-window max ‖q − q*‖\n(success is judged on it)"),
                ("final_error_norm", "final ‖q − q*‖"),
                ("max_position_deviation", "max position deviation vs ideal [m]")]
     fig, axs = plt.subplots(2, 2, figsize=(12, 8.4))
-    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.08, top=0.93, wspace=0.22, hspace=0.3)
+    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.08, top=0.92, wspace=0.22, hspace=0.3)
     flat = axs.ravel()
     _success_panel(flat[0], an, axis)
     for ax, (metric, label) in zip(flat[1:], metrics, strict=False):
@@ -104,11 +118,15 @@ def plot_vs_axis(an: Analysis, axis: str, path: Path) -> None:
     shown = [ax for ax in flat[1:] if ax.get_visible()]
     if shown:
         shown[0].legend(fontsize=7, loc="best")
-    fig.suptitle(f"{an.study.get('name', '')}: against {axis} (top left: success rate, bars 95 % Wilson "
-                 f"intervals, line logistic fit with its 95 % band; others: o success, x failure; band 25-75 %, "
-                 f"line median, bar min-max)", fontsize=9)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    fig.suptitle("\n".join(textwrap.wrap(
+        f"{an.study.get('name', '')}: against {axis} (top left: success rate, bars 95 % Wilson intervals, line "
+        f"logistic fit with its 95 % band; others: o success, x failure; band 25-75 %, line median, bar min-max)",
+        width=150)), fontsize=9)
+    readable_log_axes(fig)
+    if (lv.log or lv.symlog is not None) and not lv.binned and len(lv.levels) <= MAX_LOG_LABELS:
+        for ax in flat:          # a few log-spaced levels: labelled at their values
+            ax.set_xticks([float(x.value) for x in lv.levels], [f"{float(x.value):g}" for x in lv.levels])
+    return fig
 
 
 def _success_panel(ax: Any, an: Analysis, axis: str) -> None:
@@ -206,6 +224,12 @@ def _vs_style(ax: Any, lv: Levels, axis: str, label: str) -> None:
 
 
 def plot_deviations(an: Analysis, path: Path) -> None:
+    """:func:`figure_deviations` written to ``path``."""
+    _save(figure_deviations(an), path)
+
+
+def figure_deviations(an: Analysis) -> Any:
+    """Histograms (log-spaced bins) of the max position and heading deviations, per case."""
     df = an.df[an.df["status"].isin(VERDICTS)]
     fig, axs = plt.subplots(1, 2, figsize=(12, 4.2))
     fig.subplots_adjust(left=0.07, right=0.98, bottom=0.13, top=0.9, wspace=0.2)
@@ -224,8 +248,8 @@ def plot_deviations(an: Analysis, path: Path) -> None:
         ax.set(xlabel=label, ylabel="runs")
         ax.legend(fontsize=7)
     fig.suptitle(f"{an.study.get('name', '')}: distribution of the deviation from the ideal sampled run", fontsize=10)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    readable_log_axes(fig)
+    return fig
 
 
 # --- Markdown ----------------------------------------------------------------------------------------------
