@@ -72,17 +72,22 @@ def _visible(locator: ticker.Locator, lo: float, hi: float) -> np.ndarray:
 
 
 def readable_log_axis(axis: Axis, max_labels: int = MAX_LOG_LABELS) -> None:
-    """A log axis whose tick labels do not overlap: between 2 and ``max_labels`` labelled major ticks
-    (decades, every other decade and so on over a wide range; 1-2-5 or 1-9 steps labelled ``%g`` over less
-    than two decades; evenly spaced values over a narrower range) and unlabelled minor ticks. Call it after
-    the data and any limits are set (:func:`readable_log_axes` does it for every log axis of a figure)."""
+    """A log axis whose tick labels do not overlap: between 2 and ``max_labels`` labelled major ticks (1-2-5
+    steps labelled ``%g`` over less than 2.5 decades; decades, every other decade and so on over a wider range;
+    1-9 steps or evenly spaced values over a range too narrow for those) and unlabelled minor ticks. Call it
+    after the data and any limits are set (:func:`readable_log_axes` does it for every log axis of a figure)."""
     lo, hi = sorted(axis.get_view_interval())
     if not (lo > 0 and hi > lo):
         return
     plain = ticker.FuncFormatter(lambda x, _pos: f"{x:g}")
     choice: tuple[ticker.Locator, ticker.Formatter] | None = None
-    for subs, fmt in (((1.0,), ticker.LogFormatterSciNotation()), ((1.0, 2.0, 5.0), plain),
-                      (tuple(float(k) for k in range(1, 10)), plain)):
+    decades = float(np.log10(hi / lo))
+    steps: list[tuple[tuple[float, ...], ticker.Formatter]] = [((1.0,), ticker.LogFormatterSciNotation()),
+                                                                ((1.0, 2.0, 5.0), plain),
+                                                                (tuple(float(k) for k in range(1, 10)), plain)]
+    if decades < 2.5:                            # 0.02, 0.05, 0.1, ... rather than two bare decades
+        steps = [steps[1], steps[0], steps[2]]
+    for subs, fmt in steps:
         loc = ticker.LogLocator(base=10, subs=subs, numticks=max_labels)
         n = len(_visible(loc, lo, hi))
         if 2 <= n <= max_labels:
