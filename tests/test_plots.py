@@ -41,6 +41,19 @@ def test_the_input_axis_of_a_blowing_up_run_keeps_the_applied_range(blowup, tmp_
     assert (tmp_path / "plot.png").stat().st_size > 10_000
 
 
+def test_commands_a_little_beyond_the_applied_range_are_shown_whole():
+    r = nh_mujoco.simulate("unicycle", "aicardi", q0=[-1, 1, 2], t_final=1.0, backend="mujoco").run(0)
+    applied = np.stack([r.extra[f"{n}_applied"] for n in r.model.input_names], axis=1)
+    assert r.u.min() < applied.min() - 1.0              # the servo limited omega (-7.85 commanded, ~-4 applied)
+    fig = plotting.figure_run(r)
+    try:
+        lo, hi = fig.axes[1].get_ylim()
+        assert lo <= r.u.min() and hi >= r.u.max()
+        assert hi - lo <= plotting.COMMAND_FACTOR * 1.1 * (applied.max() - applied.min())
+    finally:
+        plt.close(fig)
+
+
 def test_a_kinematic_run_draws_its_commanded_inputs_and_clips_a_blow_up():
     run = nh_mujoco.simulate("car", "astolfi", q0_chained=[1, -2, 3, -4], t_final=15)
     r = run.run(0)

@@ -28,6 +28,9 @@ UNITS = {"x": "m", "y": "m", "theta": "rad", "theta0": "rad", "theta1": "rad", "
 OUTLIER_FACTOR = 20.0
 """A linear axis keeps the central 98 % of its values (1st to 99th percentile, padded) when the full range is
 more than this many times wider; the values beyond are marked at the axis edge and named in the legend."""
+COMMAND_FACTOR = 3.0
+"""plot.png of a MuJoCo run: the input axis spans the commanded inputs too when that widens it at most this
+many times beyond the applied inputs' range (else the applied range, the commands beyond it marked)."""
 MAX_LOG_LABELS = 7
 """At most this many labelled major ticks on a log axis."""
 
@@ -137,11 +140,17 @@ def _fmt(x: float) -> str:
 def draw_inputs(ax: Axes, r: RunResult) -> tuple[float, float]:
     """The inputs against time on ``ax``: for a MuJoCo run the servo's applied inputs, each commanded one
     drawn thin where the servo's limits changed it (and marked at the axis edge where beyond it, with its
-    range in the legend); the y-limits keep the applied inputs' range. Returns the y-limits."""
+    range in the legend); the y-limits keep the applied inputs' range (widened to the commanded ones' when
+    that is at most :data:`COMMAND_FACTOR` times wider). Returns the y-limits."""
     series = input_series(r)
     physics = all(a is not None for _, _, a in series)
     shown = [a if a is not None else u for _, u, a in series]
     lo, hi, clipped = robust_limits(np.concatenate(shown))
+    if physics:                   # commands a little beyond the applied range are shown whole
+        both = np.concatenate(shown + [u for _, u, _ in series])
+        lo_b, hi_b, cut = robust_limits(both)
+        if not cut and np.isfinite(both).all() and hi_b - lo_b <= COMMAND_FACTOR * (hi - lo):
+            lo, hi = lo_b, hi_b
     t = r.t
     for name, u, a in series:
         if a is None:
