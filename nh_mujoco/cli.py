@@ -245,14 +245,30 @@ def _check_length(config: RunConfig, allow_long: bool, stages: int = 1) -> None:
         steps = ""
         if config.physics is not None:
             steps = f", {n * round(config.options.dt / config.physics.timestep):.3g} MuJoCo steps"
-        print(f"note: {stages} run(s) of {n:.3g} control periods{steps}: this takes a while (no progress is "
-              f"shown within a run)", file=sys.stderr, flush=True)
+        within = "progress lines follow" if stages == 1 else "no progress is shown within a stage"
+        print(f"note: {stages} run(s) of {n:.3g} control periods{steps}: this takes a while ({within})",
+              file=sys.stderr, flush=True)
+
+
+def _simulate_showing_progress(config: RunConfig) -> Any:
+    """The run of ``config`` (its length checked by :func:`_check_length`); one longer than
+    :data:`NOTE_PERIODS` control periods reports its progress on stderr (a bar on a terminal, a line
+    every few seconds in a log)."""
+    from nh_mujoco.progress import Progress
+    from nh_mujoco.runs import simulate
+    from nh_mujoco.runs.config import periods
+    n = periods(config.options)
+    if n <= NOTE_PERIODS:
+        return simulate(config)
+    with Progress(total=n, desc="run", unit="period") as progress:
+        run = simulate(config, progress=progress.update)
+        progress.update(n - progress.done)      # the last block, and the periods after a stop
+        return run
 
 
 def _cmd_run(a) -> int:
     from pathlib import Path
 
-    from nh_mujoco import api
     from nh_mujoco.rendering import check_video_path
     from nh_mujoco.runs import files
     config = _run_config(a)
@@ -270,7 +286,7 @@ def _cmd_run(a) -> int:
     if mujoco_backend:
         config = config.with_recording(_record_rate(a, opt), with_reference=opt is not None)
     _check_length(config, a.allow_long)
-    run = api.simulate(config, allow_long=True)
+    run = _simulate_showing_progress(config)
     path = run.save(final, force=a.force)
     r = run.run(0)
     print(f"{_law_name(config.controller)} on {config.vehicle}: {r.status} ({r.stop_reason}); "

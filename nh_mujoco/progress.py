@@ -12,7 +12,7 @@ from __future__ import annotations
 import sys
 import time
 from types import TracebackType
-from typing import IO, Any
+from typing import IO, Any, Callable
 
 LINE_EVERY = 5.0
 """Seconds between two progress lines when stderr is not a terminal."""
@@ -67,6 +67,13 @@ class Progress:
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
                  tb: TracebackType | None) -> None:
         self.close()
+
+
+PERIOD_BLOCK = 1000
+"""The simulators report progress every this many control periods (``progress(PERIOD_BLOCK)``)."""
+
+PeriodCallback = Callable[[int], None]
+"""``progress(n)``: ``n`` more control periods done (a :meth:`Progress.update`)."""
 
 
 class Ticker:

@@ -47,3 +47,24 @@ def test_ticker_lines_are_rate_limited():
     for i in range(100):
         tick(f"case {i}")
     assert out.getvalue().splitlines() == [out.getvalue().splitlines()[0]] and "case 0" in out.getvalue()
+
+
+def test_a_long_run_reports_its_progress_in_a_log(tmp_path, monkeypatch, capsys):
+    """`run` of more than NOTE_PERIODS control periods: a note up front, then progress lines on stderr
+    (not a terminal here), the last at 100 %; the simulators call progress every PERIOD_BLOCK periods."""
+    from nh_mujoco import cli, progress
+    monkeypatch.setattr(cli, "NOTE_PERIODS", 2000)
+    calls: list[int] = []
+    real = progress.Progress.update
+
+    def counted(self, n=1):
+        calls.append(n)
+        real(self, n)
+    monkeypatch.setattr(progress.Progress, "update", counted)
+    rc = cli.main(["run", "--vehicle", "unicycle", "--controller", "aicardi", "--q0=1,1,0.3", "--t-final", "35",
+                   "--out", str(tmp_path / "a")])
+    err = capsys.readouterr().err
+    assert rc == 0, err
+    assert err.startswith("note: 1 run(s) of 3.5e+03 control periods: this takes a while (progress lines follow)")
+    assert calls[:3] == [1000, 1000, 1000] and sum(calls) == 3500
+    assert "run: 3500/3500 periods (100 %)" in err

@@ -24,6 +24,7 @@ from nh_mujoco import errors
 from nh_mujoco.controllers.base import Controller
 from nh_mujoco.ideal.ledger import RunLedger
 from nh_mujoco.kinematics import Model, SingularSet
+from nh_mujoco.progress import PERIOD_BLOCK, PeriodCallback
 
 STATUSES = ("converged", "practical", "not_converged", "singular", "diverged")
 MAX_SAMPLES = 1e7   # control periods per run (memory: (N, K+1, n) floats)
@@ -184,10 +185,13 @@ def _rk4(model: Model, params: Any, t: float, q: np.ndarray, u: np.ndarray, h: f
     return q
 
 
-def simulate(ctrl: Controller, q0: Any, *, options: SimOptions | None = None, **kwargs: Any) -> BatchResult:
+def simulate(ctrl: Controller, q0: Any, *, options: SimOptions | None = None,
+             progress: PeriodCallback | None = None, **kwargs: Any) -> BatchResult:
     """Closed loop of ``ctrl`` on its ideal model from ``q0`` ((n,) or (N, n), physical order).
 
-    Keyword arguments are :class:`SimOptions` fields (``t_final``, ``dt``, ...).
+    Keyword arguments are :class:`SimOptions` fields (``t_final``, ``dt``, ...). ``progress``: called
+    with the number of control periods done every :data:`~nh_mujoco.progress.PERIOD_BLOCK` periods
+    (sampled mode; a :class:`~nh_mujoco.progress.Progress`'s ``update``).
     Raises typed errors (subclasses of ``ValueError``) for bad input, including a
     ``q0`` inside a singular set of the model or of a map the law uses.
     """
@@ -209,10 +213,11 @@ def simulate(ctrl: Controller, q0: Any, *, options: SimOptions | None = None, **
                 f"mode 'continuous' needs a smooth law; {ctrl.name!r} is discontinuous "
                 f"(use mode 'sampled')")
         return _simulate_continuous(ctrl, q0, options)
-    return _simulate_sampled(ctrl, q0, options)
+    return _simulate_sampled(ctrl, q0, options, progress)
 
 
-def _simulate_sampled(ctrl: Controller, q0: np.ndarray, opt: SimOptions) -> BatchResult:
+def _simulate_sampled(ctrl: Controller, q0: np.ndarray, opt: SimOptions,
+                      progress: PeriodCallback | None = None) -> BatchResult:
     model, params = ctrl.model, ctrl.model_params
     N, K = len(q0), opt.n_samples
     t = np.arange(K + 1) * opt.dt
@@ -226,6 +231,8 @@ def _simulate_sampled(ctrl: Controller, q0: np.ndarray, opt: SimOptions) -> Batc
     h = opt.dt / opt.substeps
     with np.errstate(all="ignore"):
         for k in range(K):
+            if progress is not None and k and k % PERIOD_BLOCK == 0:
+                progress(PERIOD_BLOCK)
             u = ctrl.step(t[k], q)
             U[:, k] = u
             q_next = _rk4(model, params, t[k], q, u, h, opt.substeps)

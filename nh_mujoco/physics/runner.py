@@ -46,6 +46,7 @@ from nh_mujoco.ideal.sim import BatchResult, SimOptions, assemble_result, check_
 from nh_mujoco.physics.models import LAYOUTS, load_spec, parameter_names
 from nh_mujoco.physics.record import StateRecorder
 from nh_mujoco.physics.state import VehicleState, WheelContacts, add_contact_sensors, servo_plant, vehicle_weight
+from nh_mujoco.progress import PERIOD_BLOCK, PeriodCallback
 from nh_mujoco.servo import Servo, ServoLimits, make_servo
 
 INTEGRATORS = {"euler": mujoco.mjtIntegrator.mjINT_EULER, "rk4": mujoco.mjtIntegrator.mjINT_RK4,
@@ -444,7 +445,8 @@ def _warning_names(counts: np.ndarray) -> str:
 
 def simulate_physics(ctrl: Controller, q0: Any, *, options: SimOptions | None = None,
                      physics: PhysicsOptions | None = None, recorder: StateRecorder | None = None,
-                     rows: Sequence[PhysicsOptions] | None = None) -> BatchResult:
+                     rows: Sequence[PhysicsOptions] | None = None,
+                     progress: PeriodCallback | None = None) -> BatchResult:
     """Closed loop of ``ctrl`` on the MuJoCo model of its vehicle from ``q0`` ((n,) or (N, n), physical order).
 
     ``rows``: one :class:`PhysicsOptions` per initial state, for a batch of runs on different MuJoCo
@@ -457,6 +459,8 @@ def simulate_physics(ctrl: Controller, q0: Any, *, options: SimOptions | None = 
 
     ``options``: horizon, ``dt`` (the control period), verdict tolerances (``SimOptions.substeps`` is
     not used: MuJoCo steps at ``physics.timestep``; ``mode`` must be ``sampled``).
+    ``progress``: called with the number of control periods done every
+    :data:`~nh_mujoco.progress.PERIOD_BLOCK` periods (e.g. a :class:`~nh_mujoco.progress.Progress`'s ``update``).
     ``recorder``: a :class:`~nh_mujoco.physics.record.StateRecorder` that receives the full MuJoCo
     state (qpos, qvel) of every run from t = 0 at its rate (for replay and video); the results do not
     depend on it.
@@ -484,7 +488,9 @@ def simulate_physics(ctrl: Controller, q0: Any, *, options: SimOptions | None = 
     for row in per_run[:1] if rows is None else per_run:
         check_latency(row.latency, opt.n_samples, opt)
     check_not_singular(ctrl, q0)
-    return PhysicsLoop(ctrl, q0, opt, phy, recorder, per_run).run()
+    loop = PhysicsLoop(ctrl, q0, opt, phy, recorder, per_run)
+    loop.progress = progress
+    return loop.run()
 
 
 class PhysicsLoop:
@@ -498,6 +504,7 @@ class PhysicsLoop:
                  recorder: StateRecorder | None, rows: Sequence[PhysicsOptions] | None = None):
         kin = self.kin = ctrl.model
         self.ctrl, self.opt, self.phy, self.recorder = ctrl, opt, phy, recorder
+        self.progress: PeriodCallback | None = None
         N, K, n, m = len(q0), opt.n_samples, kin.n, kin.m
         self.rows = rows = [phy] * N if rows is None else list(rows)
         self.nstep = steps_per_period(opt.dt, phy.timestep)
@@ -577,6 +584,8 @@ class PhysicsLoop:
         ledger, Q = self.ledger, self.Q
         with np.errstate(all="ignore"):
             for k in range(self.opt.n_samples):
+                if self.progress is not None and k and k % PERIOD_BLOCK == 0:
+                    self.progress(PERIOD_BLOCK)
                 self.command(k, self.measure(k))
                 if not ledger.any_active():
                     Q[:, k + 1:] = self.q[:, None]

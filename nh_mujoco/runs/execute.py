@@ -22,6 +22,7 @@ from nh_mujoco.controllers.goal import in_goal_frame
 from nh_mujoco.controllers.grouped import grouped
 from nh_mujoco.ideal import BatchResult, RunResult
 from nh_mujoco.ideal import simulate as simulate_ideal
+from nh_mujoco.progress import PeriodCallback
 from nh_mujoco.runs.config import Recording, RunConfig
 
 MAX_BATCH_ROWS = 64
@@ -85,12 +86,13 @@ class Run:
         return files.write_run(out, self, i, force=force)
 
 
-def simulate(config: RunConfig) -> Run:
+def simulate(config: RunConfig, *, progress: PeriodCallback | None = None) -> Run:
     """Run ``config``: the ideal model (backend ``kinematic``) or the MuJoCo vehicle through the servo
-    layer (backend ``mujoco``; with ``config.recording``: its full states and the ideal reference)."""
+    layer (backend ``mujoco``; with ``config.recording``: its full states and the ideal reference).
+    ``progress``: told the control periods done as the run goes (``nh_mujoco.progress.Progress.update``)."""
     ctrl = config.make_controller()
     if config.backend != "mujoco":
-        return Run(config, simulate_ideal(ctrl, config.q0, options=config.options))
+        return Run(config, simulate_ideal(ctrl, config.q0, options=config.options, progress=progress))
     from nh_mujoco.physics.record import StateRecorder
     from nh_mujoco.physics.runner import simulate_physics
     rec = config.recording
@@ -98,7 +100,8 @@ def simulate(config: RunConfig) -> Run:
     reference = None
     if rec.with_reference:   # first: it is cheap and checks q0 (singular sets) before MuJoCo runs
         reference = simulate(ideal_reference(config))
-    result = simulate_physics(ctrl, config.q0, options=config.options, physics=config.physics, recorder=recorder)
+    result = simulate_physics(ctrl, config.q0, options=config.options, physics=config.physics, recorder=recorder,
+                              progress=progress)
     return Run(config, result, recorder, reference)
 
 
