@@ -213,8 +213,8 @@ def test_a_law_that_is_not_vectorised_is_called_row_by_row(tmp_path):
         assert np.array_equal(batch.result.q[i], alone.result.q[0])
 
 
-def test_a_study_names_its_law_file_relative_to_itself_and_sweeps_it(tmp_path, capsys):
-    from nh_mujoco.studies import spec
+def polar_study(tmp_path: Path) -> Path:
+    """A 4-run study of the polar law, its file in laws/ beside the study file."""
     (tmp_path / "laws").mkdir()
     shutil.copy(LAW, tmp_path / "laws" / "polar.py")
     study = tmp_path / "polar.toml"
@@ -230,6 +230,12 @@ def test_a_study_names_its_law_file_relative_to_itself_and_sweeps_it(tmp_path, c
         [grid]
         k_rho = [0.8, 1.0]
     """))
+    return study
+
+
+def test_a_study_names_its_law_file_relative_to_itself_and_sweeps_it(tmp_path, capsys):
+    from nh_mujoco.studies import spec
+    study = polar_study(tmp_path)
     parsed = spec.load_study(study)
     assert parsed.n_runs == 4
     assert parsed.cases[0]["controller"].startswith(f"{tmp_path / 'laws' / 'polar.py'}:PolarPosture#sha256=")
@@ -244,21 +250,7 @@ def test_a_study_names_its_law_file_relative_to_itself_and_sweeps_it(tmp_path, c
 def test_a_dask_sweep_runs_the_law_file_by_its_content(tmp_path, capsys):
     """Two Dask workers run the study's law file from the source the sweep sends them: the rows equal
     the in-process sweep's, and the file on disk is not read by the workers (it is gone)."""
-    (tmp_path / "laws").mkdir()
-    shutil.copy(LAW, tmp_path / "laws" / "polar.py")
-    study = tmp_path / "polar.toml"
-    study.write_text(textwrap.dedent("""
-        [study]
-        name = "polar"
-        [base]
-        vehicle = "unicycle"
-        controller = "laws/polar.py:PolarPosture"
-        t_final = 1.0
-        [initial]
-        points = [[1.0, 0.5, 0.2], [-0.5, 0.5, 0.1]]
-        [grid]
-        k_rho = [0.8, 1.0]
-    """))
+    study = polar_study(tmp_path)
     from nh_mujoco.studies import spec, sweep
     rc, _, err = run_cli(capsys, "sweep", study, "--out", tmp_path / "here", "--workers", "0", "--no-progress")
     assert rc == 0, err
