@@ -153,8 +153,9 @@ def _run_batch(group: list[Mapping[str, Any]]) -> list[dict[str, Any]]:
 
 
 def _ideal_runs(group: list[Mapping[str, Any]]) -> list[RunResult | BaseException]:
-    """The ideal sampled reference of each run (cached; the missing ones of a group sharing gains,
-    model and options run as one vectorised batch, or one by one if that raises)."""
+    """The ideal sampled reference of each run (cached; the missing ones run as few vectorised batches
+    as :func:`~nh_mujoco.runs.simulate_many` makes of them -- rows with their own gains included --, or
+    one by one if that raises)."""
     keys = [ideal_key(p["config"]) for p in group]
     out: dict[str, RunResult | BaseException] = {}
     for k in keys:
@@ -165,22 +166,11 @@ def _ideal_runs(group: list[Mapping[str, Any]]) -> list[RunResult | BaseExceptio
     for k, p in zip(keys, group, strict=False):
         if k not in out:
             missing.setdefault(k, p)
-    by_setting: collections.OrderedDict[str, list[tuple[str, Mapping[str, Any]]]] = collections.OrderedDict()
-    for k, p in missing.items():
-        d = json.loads(k)
-        setting = canonical_json({kk: v for kk, v in d.items() if kk not in ("q0", "q0_chained")}
-                                      | {"form": "q0" if d["q0"] is not None else "q0_chained"})
-        by_setting.setdefault(setting, []).append((k, p))
-    for items in by_setting.values():
-        if len(items) > 1:
-            try:
-                res = _ideal_simulate([p for _, p in items])
-                for i, (k, _) in enumerate(items):
-                    out[k] = res.run(i)
-                continue
-            except Exception:
-                pass
-        for k, p in items:
+    try:   # one vectorised ideal batch per structure (rows on their own gains: grouped), as each alone
+        refs = simulate_many([ideal_reference(run_config(p["config"])) for p in missing.values()])
+        out.update({k: run.result.run(0) for k, run in zip(missing, refs, strict=True)})
+    except Exception:
+        for k, p in missing.items():
             try:
                 out[k] = _ideal_simulate([p]).run(0)
             except Exception as exc:
