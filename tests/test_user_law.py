@@ -263,3 +263,24 @@ def test_a_dask_sweep_runs_the_law_file_by_its_content(tmp_path, capsys):
     b = pd.read_parquet(tmp_path / "dask" / "parts").sort_values("run_id").reset_index(drop=True)
     for col in ("run_id", "status", "final_error_norm"):
         assert a[col].tolist() == b[col].tolist()
+
+
+def test_an_installed_package_registers_a_law_by_entry_point(tmp_path, capsys, monkeypatch):
+    """A law an installed package registers in the entry-point group nh_mujoco.controllers runs by its
+    name, and `list` shows it with its source (the entry points are faked: no package is installed)."""
+    from nh_mujoco.controllers import loading
+    pkg = tmp_path / "entrylaws"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    shutil.copy(LAW, pkg / "polar.py")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setattr(loading, "entry_points", lambda: {"polar_posture": "entrylaws.polar:PolarPosture"})
+    rc, out, err = run_cli(capsys, "run", "--vehicle", "unicycle", "--controller", "polar_posture", "--q0=1,0.5,0.2",
+                           "--t-final", "1", "--out", tmp_path / "a")
+    assert rc == 0, err
+    recorded = json.loads((tmp_path / "a" / "run.json").read_text())["config"]["controller"]
+    assert recorded.startswith("entrylaws.polar:PolarPosture#sha256=")      # pinned to its source
+    rc, out, _ = run_cli(capsys, "list")
+    assert rc == 0 and "polar_posture (installed: entrylaws.polar:PolarPosture): unicycle" in out
+    sys.modules.pop("entrylaws.polar", None)
+    sys.modules.pop("entrylaws", None)

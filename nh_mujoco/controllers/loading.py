@@ -106,6 +106,8 @@ def pin(spec: str | type, base_dir: str | Path | None = None) -> str:
         return _spec_of_class(spec)
     law = parse(spec)
     if law.kind == "registry":
+        if law.target not in REGISTRY and law.target in entry_points():   # an installed law: by its source
+            return pin(entry_points()[law.target])
         return law.text()
     if law.kind == "file":
         if law.sha256 and law.sha256 in _SOURCES and Path(law.target).is_absolute():
