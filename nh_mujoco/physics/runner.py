@@ -45,6 +45,7 @@ from nh_mujoco.ideal.ledger import RunLedger
 from nh_mujoco.ideal.sim import BatchResult, SimOptions, assemble_result, check_not_singular, check_q0, singular_sets_of
 from nh_mujoco.physics.models import LAYOUTS, load_spec, parameter_names
 from nh_mujoco.physics.record import StateRecorder
+from nh_mujoco.physics.robots import Robot, robot_spec, wrap_servo
 from nh_mujoco.physics.state import VehicleState, WheelContacts, add_contact_sensors, servo_plant, vehicle_weight
 from nh_mujoco.progress import PERIOD_BLOCK, PeriodCallback
 from nh_mujoco.servo import Servo, ServoLimits, make_servo
@@ -101,6 +102,8 @@ class PhysicsOptions:
       engine: ``auto`` (one MjData for N = 1, ``mujoco.batch.Batch`` for N > 1), ``batch`` or ``loop``
         (one MjData per run, stepped by ``mj_step(m, d, nstep=k)``).
       threads: threads of ``mujoco.batch.Batch`` (0: all CPUs; results do not depend on it).
+      robot: a user's robot (:class:`~nh_mujoco.physics.robots.Robot`, from ``load_robot``) instead of
+        the shipped model of the vehicle; None: the shipped model.
     """
 
     timestep: float = 0.002
@@ -115,6 +118,7 @@ class PhysicsOptions:
     settle_time: float = 0.2
     engine: str = "auto"
     threads: int = 0
+    robot: Any = None
 
     def validate(self, state_names: tuple[str, ...] = ()) -> None:
         if not (isinstance(self.timestep, (int, float)) and math.isfinite(self.timestep)):
@@ -154,6 +158,9 @@ class PhysicsOptions:
             raise errors.unknown_name("physics engine", self.engine, ENGINES)
         if isinstance(self.threads, bool) or not (isinstance(self.threads, int) and self.threads >= 0):
             raise errors.BadParameterError(f"threads must be an integer >= 0, got {self.threads!r}")
+        if self.robot is not None and not isinstance(self.robot, Robot):
+            raise errors.BadParameterError(f"robot must be a Robot (nh_mujoco.physics.robots.load_robot), "
+                                           f"got {self.robot!r}")
 
 
 ROW_FIELDS = ("friction", "model_overrides", "true_lengths", "noise_std", "seed", "servo", "latency")
@@ -239,7 +246,10 @@ def _build(vehicle: str, physics: PhysicsOptions, model_params: Any = None) -> t
         if not (isinstance(val, (int, float)) and not isinstance(val, bool) and math.isfinite(val) and val > 0):
             raise errors.BadParameterError(f"true length {key} must be a finite number > 0 [m], got {val!r}")
     lengths.update({k: float(v) for k, v in physics.true_lengths.items()})
-    spec = load_spec(vehicle, friction=physics.friction, **lengths, **physics.model_overrides)
+    if physics.robot is not None:
+        spec = _robot_spec(vehicle, physics)
+    else:
+        spec = load_spec(vehicle, friction=physics.friction, **lengths, **physics.model_overrides)
     spec.option.timestep = physics.timestep
     spec.option.integrator = INTEGRATORS[physics.integrator]
     add_contact_sensors(spec, vehicle)
@@ -251,6 +261,19 @@ def _build(vehicle: str, physics: PhysicsOptions, model_params: Any = None) -> t
             f"(solref {floor_tc:g}); MuJoCo would silently soften the contact to 2 * timestep: "
             f"lower the timestep or raise solref")
     return model, spec
+
+
+def _robot_spec(vehicle: str, physics: PhysicsOptions) -> mujoco.MjSpec:
+    """The spec of ``physics.robot`` (a binding of ``vehicle``); MJCF parameters are the shipped models'."""
+    robot = physics.robot
+    if robot.vehicle != vehicle:
+        raise errors.BadParameterError(f"robot binding {robot.binding} binds vehicle {robot.vehicle!r}, "
+                                       f"not {vehicle!r}")
+    if physics.model_overrides or physics.true_lengths:
+        given = ", ".join([*physics.model_overrides, *physics.true_lengths])
+        raise errors.BadParameterError(f"MJCF parameters ({given}) are settings of the shipped models; a robot "
+                                       f"binding ({robot.binding}) takes its model as it is")
+    return robot_spec(robot, friction=physics.friction)
 
 
 # --- engines: N simulations of one model -----------------------------------------------------------
@@ -531,6 +554,7 @@ class PhysicsLoop:
         self.servo = servo = make_servo(plants[id(model)], phy.servo if len(set(limits)) == 1 else limits)
         if len(distinct) > 1 and len(set(plants.values())) > 1:
             servo.use_plants([plants[id(mj)] for mj in models])
+        self.servo = servo = wrap_servo(servo, model)   # PI loops on a robot's torque wheels (physics.robots)
         self.engine = engine = make_engine(model, N, phy, models if len(distinct) > 1 else None)
         servo.reset(q0, opt.dt)
         q, unsettled = settle(engine, self.reader, servo, q0, int(round(phy.settle_time / phy.timestep)))

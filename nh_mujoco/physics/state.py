@@ -45,6 +45,7 @@ from nh_mujoco import errors
 from nh_mujoco.kinematics import get_model
 from nh_mujoco.kinematics.base import wrap_angle
 from nh_mujoco.physics.models import geometry, layout, vehicle_of
+from nh_mujoco.physics.robots import torque_wheel_speed_limit
 from nh_mujoco.servo import ServoPlant, ackermann_angles, bicycle_angle
 
 _CONTACT_FIELDS = (mujoco.mjtConDataField.mjCONDATA_FOUND, mujoco.mjtConDataField.mjCONDATA_FORCE,
@@ -246,9 +247,15 @@ def servo_plant(model: mujoco.MjModel) -> ServoPlant:
     mujoco.mj_fullM(model, data, full)
     share = mujoco.mj_getTotalmass(model) / len(lay.drive) * geo["wheel_radius"] ** 2
     lag, limit = [], []
+    low, high = list(model.actuator_ctrlrange[:, 0]), list(model.actuator_ctrlrange[:, 1])
+    torque_speed = torque_wheel_speed_limit(model)   # a robot with torque wheels (physics.robots), else None
     for i, name in enumerate(names):
         gain, bias = model.actuator_gainprm[i, 0], model.actuator_biasprm[i]
-        if bias[1] == 0:  # velocity servo: force = kv (ctrl - qdot); J_eff / kv
+        if torque_speed is not None and name in lay.drive:   # PI loops (servo.torque) track the speed command
+            lag.append(0.0)
+            limit.append(0.0)
+            low[i], high[i] = -torque_speed, torque_speed
+        elif bias[1] == 0:  # velocity servo: force = kv (ctrl - qdot); J_eff / kv
             dof = int(model.joint(name).dofadr[0])
             lag.append(float((full[dof, dof] + share) / gain))
             limit.append(float(np.max(np.abs(model.actuator_forcerange[i])) / gain) if model.actuator_forcelimited[i]
@@ -257,8 +264,7 @@ def servo_plant(model: mujoco.MjModel) -> ServoPlant:
             lag.append(float(-bias[2] / gain))
     key = wheelbase_key(vehicle)
     return ServoPlant(vehicle=vehicle, actuators=names,
-                      ctrl_low=tuple(float(v) for v in model.actuator_ctrlrange[:, 0]),
-                      ctrl_high=tuple(float(v) for v in model.actuator_ctrlrange[:, 1]),
+                      ctrl_low=tuple(float(v) for v in low), ctrl_high=tuple(float(v) for v in high),
                       lag=tuple(lag), drive=lay.drive, steer=lay.steer, tiller=lay.tiller,
                       wheel_radius=geo["wheel_radius"], track=geo["track"],
                       wheelbase=geo[key] if key else 0.0, front_track=geo.get("front_track", 0.0),

@@ -1,0 +1,143 @@
+"""Bring your own robot (docs/robots.md): a TOML binding of a user's MJCF robot to the unicycle model.
+
+The shipped example ``examples/robots/diffbot`` (torque actuators, other sizes and masses than
+models/unicycle) is stabilised by ``aicardi_stop`` in MuJoCo as the shipped unicycle is; the same
+robot with velocity servos too; a broken binding is refused with one line naming the role and the name.
+"""
+
+from __future__ import annotations
+
+import re
+import warnings
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from nh_mujoco import errors
+from nh_mujoco.controllers import make_controller
+from nh_mujoco.ideal.sim import SimOptions
+from nh_mujoco.physics.robots import RobotGeometryWarning, load_robot, robot_spec, torque_plant
+from nh_mujoco.physics.runner import PhysicsOptions, simulate_physics
+from nh_mujoco.physics.state import servo_plant
+
+ROOT = Path(__file__).resolve().parents[1]
+DIFFBOT = ROOT / "examples" / "robots" / "diffbot"
+BINDING = DIFFBOT / "diffbot.toml"
+Q0 = np.array([[-1.0, 0.5, 0.3], [0.8, -0.6, 2.0], [-0.5, -1.0, -1.0]])
+TOML = """vehicle = "unicycle"
+mjcf = "robot.xml"
+[roles]
+chassis = "base"
+left_wheel = "left_hinge"
+right_wheel = "right_hinge"
+caster = "ball"
+[geometry]
+wheel_radius = 0.06
+track = 0.38
+"""
+
+
+def _converge(robot=None):
+    ctrl = make_controller("aicardi_stop", "unicycle")
+    return simulate_physics(ctrl, Q0, options=SimOptions(t_final=20, dt=0.01), physics=PhysicsOptions(robot=robot))
+
+
+def _bind(tmp_path: Path, xml: str | None = None, toml: str = TOML) -> Path:
+    (tmp_path / "robot.xml").write_text((DIFFBOT / "diffbot.xml").read_text() if xml is None else xml)
+    (tmp_path / "robot.toml").write_text(toml)
+    return tmp_path / "robot.toml"
+
+
+def _edit(old: str, new: str) -> str:
+    text = (DIFFBOT / "diffbot.xml").read_text()
+    assert old in text
+    return text.replace(old, new)
+
+
+def test_diffbot_binding_is_measured_and_recorded():
+    robot = load_robot(BINDING)
+    rec = robot.record()
+    assert rec["mjcf"] == "diffbot.xml" and rec["actuation"] == "torque"
+    assert rec["measured"] == pytest.approx({"track": 0.38, "wheel_radius": 0.06})
+    assert re.fullmatch(r"[0-9a-f]{64}", rec["model_sha256"])
+    assert load_robot(robot.pinned()) == robot              # the pinned form loads the same robot
+    model = robot_spec(robot).compile()
+    assert mujoco.mj_getTotalmass(model) == pytest.approx(6.0)
+    plant = servo_plant(model)
+    assert plant.actuators == ("wheel_left", "wheel_right") and plant.lag == (0.0, 0.0)
+    assert plant.ctrl_high == (30.0, 30.0)                   # the wheel-speed range of torque wheels
+    pi = torque_plant(model, plant.drive, plant.wheel_radius)
+    assert pi is not None
+    # default gains from the inertia: kp = 2 J / tau, ki = J / tau^2, tau = 0.05 s
+    j = pi.inertia[0]
+    assert 0.012 < j < 0.014                                   # 0.002 armature + 0.3 kg tyre + 6 kg * r^2 / 2
+    assert pi.kp[0] == pytest.approx(2 * j / 0.05) and pi.ki[0] == pytest.approx(j / 0.05 ** 2)
+    assert pi.torque_high == (0.8, 0.8)
+
+
+def test_aicardi_stop_converges_on_diffbot_as_on_the_unicycle():
+    shipped, own = _converge(), _converge(load_robot(BINDING))
+    assert list(shipped.status) == ["converged"] * 3
+    assert list(own.status) == ["converged"] * 3
+    for a, b in zip(shipped.metrics, own.metrics, strict=True):
+        assert b["final_error_norm"] < 2e-3                  # inside the goal tolerance's release band
+        assert abs(b["goal_reached_time"] - a["goal_reached_time"]) < 0.5
+        assert b["saturation_count"]["wheel_torque"] < 20     # the PI loops rarely reach the motors' 0.8 N m
+
+
+def test_velocity_servo_robot_converges(tmp_path):
+    servo = 'kv="2" forcerange="-0.8 0.8" ctrlrange="-30 30"/>'
+    xml = _edit('<motor name="left_motor" joint="left_hinge" gear="1" ctrlrange="-0.8 0.8"/>',
+                f'<velocity name="left_motor" joint="left_hinge" {servo}')
+    xml = xml.replace('<motor name="right_motor" joint="right_hinge" gear="1" ctrlrange="-0.8 0.8"/>',
+                      f'<velocity name="right_motor" joint="right_hinge" {servo}')
+    robot = load_robot(_bind(tmp_path, xml))
+    assert robot.actuation == "velocity"
+    res = _converge(robot)
+    assert list(res.status) == ["converged"] * 3
+
+
+def test_geometry_disagreement_warns(tmp_path):
+    with pytest.warns(RobotGeometryWarning, match=r"track = 0.4 m differs from the model's 0.38 m by 5.26 %"):
+        load_robot(_bind(tmp_path, toml=TOML.replace("track = 0.38", "track = 0.4")))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        load_robot(_bind(tmp_path, toml=TOML.replace("track = 0.38", "track = 0.385")))   # within 2 %
+
+
+@pytest.mark.parametrize("xml_edit, toml_edit, message", [
+    (None, ('chassis = "base"', 'chassis = "bse"'), r"role chassis: no body 'bse' in robot.xml"),
+    (None, ('left_wheel = "left_hinge"', 'left_wheel = "left_hing"'), r"role left_wheel: no joint 'left_hing'"),
+    (('<joint name="right_hinge" class="tyre"/>', '<joint name="right_hinge" class="tyre" type="slide"/>'), None,
+     r"role right_wheel: joint 'right_hinge' is a slide joint, not a hinge"),
+    (None, ('mjcf = "robot.xml"', 'mjcf = "nowhere.xml"'), r"mjcf file .*nowhere.xml not found"),
+    (('pos="0.16 0 -0.04" mass="0.2"', 'pos="0.16 0 -0.03" mass="0.2"'), None,
+     r"does not rest on the floor: role caster: geom 'ball' is 10 mm above the floor"),
+    (None, ('caster = "ball"\n', ''), r"collision geom 'ball' reaches the floor .* a support geom is role caster"),
+    (('<geom name="ball"', '<geom name="ball" contype="0" conaffinity="0"'), ('caster = "ball"\n', ''),
+     r"does not rest on the floor: two wheels and no role caster"),
+    (None, ('caster = "ball"', 'caster = "blal"'), r"role caster: no geom 'blal'"),
+    (('<body name="left_wheel_link" pos="0 0.19 0">', '<body name="left_wheel_link" pos="0 0.19 0" euler="0 0 1">'),
+     None, r"role left_wheel: joint 'left_hinge' must spin about the chassis y axis"),
+])
+def test_broken_bindings_are_refused_naming_role_and_name(tmp_path, xml_edit, toml_edit, message):
+    xml = None if xml_edit is None else _edit(*xml_edit)
+    toml = TOML if toml_edit is None else TOML.replace(*toml_edit)
+    with pytest.raises(errors.BadParameterError, match=message) as info:
+        load_robot(_bind(tmp_path, xml, toml))
+    assert "\n" not in str(info.value)
+
+
+def test_missing_binding_file(tmp_path):
+    with pytest.raises(errors.BadParameterError, match=r"robot binding .*nope.toml: file not found"):
+        load_robot(tmp_path / "nope.toml")
+
+
+def test_robot_binds_its_vehicle_only():
+    robot = load_robot(BINDING)
+    ctrl = make_controller("sstsmc", "car")
+    with pytest.raises(errors.BadParameterError, match="binds vehicle 'unicycle', not 'car'"):
+        simulate_physics(ctrl, [0.3, 0.2, 0.1, 0.0], options=SimOptions(t_final=0.1, dt=0.01),
+                         physics=PhysicsOptions(robot=robot))
