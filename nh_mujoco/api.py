@@ -27,17 +27,20 @@ from nh_mujoco.runs.config import check_length
 __all__ = ["RUN_FORMAT", "Run", "RunConfig", "catalogue", "load_config", "simulate", "versions"]
 
 
-def simulate(vehicle: str | RunConfig, controller: str | type | None = None, q0: Any = None, *, q0_chained: Any = None,
-             overrides: Mapping[str, Any] | None = None, gains: Mapping[str, Any] | None = None,
-             model_params: Mapping[str, Any] | None = None, backend: str = "kinematic",
+def simulate(vehicle: str | RunConfig | None, controller: str | type | None = None, q0: Any = None, *,
+             q0_chained: Any = None, overrides: Mapping[str, Any] | None = None, gains: Mapping[str, Any] | None = None,
+             model_params: Mapping[str, Any] | None = None, backend: str | None = None,
              friction: float | None = None, noise_std: Mapping[str, float] | None = None,
              record_states: float | None = None, with_reference: bool = False, allow_long: bool = False,
-             **options: Any) -> Run:
+             robot: Any = None, **options: Any) -> Run:
     """Run ``controller`` on ``vehicle`` from ``q0`` (physical order) or ``q0_chained``; or run a
     :class:`~nh_mujoco.runs.RunConfig` given as the only argument.
 
-    ``backend``: ``"kinematic"`` (the ideal model) or ``"mujoco"`` (the MJCF vehicle through the
-    servo layer; ``friction`` sets the ground mu, ``noise_std`` seeded sensor noise per state).
+    ``backend``: ``"kinematic"`` (the ideal model, the default without a robot) or ``"mujoco"`` (the MJCF
+    vehicle through the servo layer; ``friction`` sets the ground mu, ``noise_std`` seeded sensor noise per
+    state).  ``robot``: a robot binding (TOML path or a loaded ``nh_mujoco.physics.robots.Robot``;
+    docs/robots.md) to run on instead of the shipped model; ``vehicle`` may then be None (it is the
+    binding's) and the backend defaults to ``"mujoco"``.
     ``overrides`` are run keys ``name=value`` (as ``--set``; ``nh-mujoco list`` prints them): controller
     gains, model parameters and, for MuJoCo, servo limits, MJCF parameters and physics options;
     ``gains`` / ``model_params`` give the first two explicitly.  Remaining keyword arguments are
@@ -58,10 +61,12 @@ def simulate(vehicle: str | RunConfig, controller: str | type | None = None, q0:
         return simulate_config(vehicle)
     if controller is None:
         raise errors.BadParameterError("simulate needs a vehicle and a controller (or a RunConfig)")
+    if backend is None:
+        backend = "kinematic" if robot is None else "mujoco"
     config = RunConfig.build(vehicle, controller, q0=q0, q0_chained=q0_chained, backend=backend,
                              settings=overrides, gains=gains, model_params=model_params, friction=friction,
                              noise_std=noise_std, record_states=record_states, with_reference=with_reference,
-                             **options)
+                             robot=robot, **options)
     check_length(config, allow_long)
     return simulate_config(config)
 

@@ -55,7 +55,9 @@ def _add_run_arguments(r: argparse.ArgumentParser, *, backend: bool) -> None:
                    help="replay a recorded run: RUN/run.json, OUT/comparison.json, or a sweep's results directory "
                         "with --run-id; --set NAME=VALUE changes it")
     r.add_argument("--run-id", help="with --config RESULTS_DIR: the sweep row to replay")
-    r.add_argument("--vehicle", help="vehicle or plant (see `nh-mujoco list`)")
+    r.add_argument("--vehicle", help="vehicle or plant (see `nh-mujoco list`; with --robot: the binding's)")
+    r.add_argument("--robot", metavar="ROBOT.toml",
+                   help="your own MJCF robot, bound to a vehicle by a TOML file (MuJoCo; docs/robots.md)")
     r.add_argument("--controller", help="control law: a name (see `nh-mujoco list`), PATH.py:Class or "
                                         "package.module:Class (docs/writing_a_controller.md)")
     g = r.add_mutually_exclusive_group()
@@ -123,7 +125,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 _RUN_FLAGS = {"vehicle": "--vehicle", "controller": "--controller", "q0": "--q0", "q0_chained": "--q0-chained",
               "t_final": "--t-final", "dt": "--dt", "substeps": "--substeps", "tol": "--tol", "mode": "--mode",
-              "backend": "--backend", "noise": "--noise", "friction": "--friction", "goal": "--goal"}
+              "backend": "--backend", "noise": "--noise", "friction": "--friction", "goal": "--goal",
+              "robot": "--robot"}
 
 
 def _run_config(a: argparse.Namespace, *, backend: str | None = None) -> RunConfig:
@@ -139,7 +142,8 @@ def _run_config(a: argparse.Namespace, *, backend: str | None = None) -> RunConf
         return config.replace(**settings) if settings else config
     if a.run_id is not None:
         raise errors.BadParameterError("--run-id needs --config RESULTS_DIR (a sweep's results directory)")
-    missing = [flag for flag in ("--vehicle", "--controller") if getattr(a, flag[2:]) is None]
+    missing = [flag for flag in ("--vehicle", "--controller") if getattr(a, flag[2:]) is None
+               and not (flag == "--vehicle" and a.robot is not None)]
     if a.q0 is None and a.q0_chained is None:
         missing.append("one of --q0 / --q0-chained")
     if missing:
@@ -162,13 +166,14 @@ def _run_config(a: argparse.Namespace, *, backend: str | None = None) -> RunConf
     if getattr(a, "goal", None) is not None:
         settings["goal"] = _floats(a.goal, "--goal")
     if backend is None:
-        backend = "kinematic" if getattr(a, "backend", None) is None else a.backend
+        backend = a.backend if getattr(a, "backend", None) is not None else (
+            "kinematic" if a.robot is None else "mujoco")
     noise = {k: _number(v, f"--noise {k}") for k, v in _overrides(getattr(a, "noise", None), "--noise").items()}
     return api.RunConfig.build(
         a.vehicle, a.controller, q0=None if a.q0 is None else _floats(a.q0, "--q0"),
         q0_chained=None if a.q0_chained is None else _floats(a.q0_chained, "--q0-chained"), backend=backend,
         settings=settings, friction=None if a.friction is None else _number(a.friction, "--friction"),
-        noise_std=noise)
+        noise_std=noise, robot=a.robot)
 
 
 def _integer(text: str, flag: str) -> int:

@@ -141,3 +141,58 @@ def test_robot_binds_its_vehicle_only():
     with pytest.raises(errors.BadParameterError, match="binds vehicle 'unicycle', not 'car'"):
         simulate_physics(ctrl, [0.3, 0.2, 0.1, 0.0], options=SimOptions(t_final=0.1, dt=0.01),
                          physics=PhysicsOptions(robot=robot))
+
+
+# --- the binding through run / compare / the API -----------------------------------------------------
+
+
+def run_cli(capsys, *args):
+    from nh_mujoco import cli
+    rc = cli.main([str(a) for a in args])
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def test_cli_run_records_the_binding_and_replays_it(tmp_path, capsys):
+    import json
+    rc, out, err = run_cli(capsys, "run", "--robot", BINDING, "--controller", "aicardi_stop", "--q0=-1,0.5,0.3",
+                           "--t-final", "2", "--out", tmp_path / "own")
+    assert rc == 0, err
+    assert out.startswith("aicardi_stop on unicycle:")
+    rec = json.loads((tmp_path / "own" / "run.json").read_text())
+    robot = rec["config"]["robot"]
+    assert robot["binding"] == str(BINDING) and robot["mjcf"] == "diffbot.xml"
+    assert robot["model_sha256"] == load_robot(BINDING).model_sha256
+    rc, _, err = run_cli(capsys, "run", "--vehicle", "unicycle", "--controller", "aicardi_stop", "--q0=-1,0.5,0.3",
+                         "--t-final", "2", "--backend", "mujoco", "--out", tmp_path / "shipped")
+    assert rc == 0, err
+    shipped = json.loads((tmp_path / "shipped" / "run.json").read_text())
+    assert "robot" not in shipped["config"] and shipped["run_id"] != rec["run_id"]   # the run-id holds the robot
+    rc, _, err = run_cli(capsys, "run", "--config", tmp_path / "own" / "run.json", "--out", tmp_path / "again")
+    assert rc == 0, err
+    again = json.loads((tmp_path / "again" / "run.json").read_text())
+    assert again["run_id"] == rec["run_id"] and again["metrics"] == rec["metrics"]
+
+
+@pytest.mark.parametrize("args, message", [
+    (("--robot", BINDING, "--vehicle", "car"), r"vehicle 'car' disagrees with the robot binding .* binds 'unicycle'"),
+    (("--robot", "nowhere.toml"), r"robot binding .*nowhere.toml: file not found"),
+    (("--robot", BINDING, "--backend", "kinematic"), r"runs in MuJoCo: needs backend 'mujoco'"),
+])
+def test_cli_refuses_a_wrong_binding_with_exit_2(tmp_path, capsys, args, message):
+    rc, _, err = run_cli(capsys, "run", *args, "--controller", "aicardi_stop", "--q0=1,1,1", "--out", tmp_path / "x")
+    assert rc == 2 and re.search(message, err) and err.count("\n") == 1
+
+
+def test_api_simulate_with_a_robot(tmp_path):
+    import nh_mujoco
+    run = nh_mujoco.simulate(None, "aicardi_stop", [-1.0, 0.5, 0.3], robot=BINDING, t_final=2.0)
+    assert run.config.backend == "mujoco" and run.config.robot.mjcf.endswith("diffbot.xml")
+    assert run.record()["config"]["robot"]["actuation"] == "torque"
+
+
+def test_compare_runs_on_the_robot(tmp_path, capsys):
+    rc, out, err = run_cli(capsys, "compare", "--robot", BINDING, "--controller", "aicardi_stop", "--q0=0.8,-0.6,2",
+                           "--t-final", "2", "--out", tmp_path / "cmp")
+    assert rc == 0, err
+    assert "MuJoCo physics" in (tmp_path / "cmp" / "report.md").read_text()

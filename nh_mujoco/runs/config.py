@@ -123,17 +123,28 @@ class RunConfig:
     # --- construction -------------------------------------------------------------------------
 
     @classmethod
-    def build(cls, vehicle: str, controller: str | type, *, q0: Any = None, q0_chained: Any = None,
+    def build(cls, vehicle: str | None, controller: str | type, *, q0: Any = None, q0_chained: Any = None,
               backend: str = "kinematic", settings: Mapping[str, Any] | None = None,
               gains: Mapping[str, Any] | None = None, model_params: Mapping[str, Any] | None = None,
               friction: Any = None, noise_std: Mapping[str, Any] | None = None,
-              record_states: float | None = None, with_reference: bool = False, **options: Any) -> RunConfig:
+              record_states: float | None = None, with_reference: bool = False, robot: Any = None,
+              robot_base_dir: Any = None, **options: Any) -> RunConfig:
         """Validate and resolve a run.
 
         ``settings``: run keys (``nh-mujoco list`` prints them; values may be strings, as ``--set``
         gives them); ``gains`` / ``model_params`` / ``friction`` / ``noise_std`` give parts of them by
-        their part; further keyword arguments are :class:`~nh_mujoco.ideal.SimOptions` fields.  Bad
-        input raises a typed error (:mod:`nh_mujoco.errors`) naming the value and what is allowed."""
+        their part; further keyword arguments are :class:`~nh_mujoco.ideal.SimOptions` fields.
+        ``robot``: a robot binding (a TOML path, relative to ``robot_base_dir``, default the current
+        directory, or a loaded :class:`~nh_mujoco.physics.robots.Robot`; docs/robots.md) to run on
+        instead of the shipped model (backend ``mujoco``); ``vehicle`` may then be None, and must
+        otherwise be the binding's.  Bad input raises a typed error (:mod:`nh_mujoco.errors`) naming
+        the value and what is allowed."""
+        bound = None
+        if robot is not None:
+            bound = _robot(robot, robot_base_dir, vehicle, backend)
+            vehicle = bound.vehicle
+        elif vehicle is None:
+            raise errors.BadParameterError("a run needs a vehicle (or a robot binding, docs/robots.md)")
         get_model(vehicle)
         if not isinstance(controller, (str, type)):
             from nh_mujoco.controllers import REGISTRY
@@ -179,6 +190,8 @@ class RunConfig:
         opt = _sim_options(parts["options"])
         q0_arr, xc, batch = _initial_states(vehicle, params, q0, q0_chained)
         physics = physics_options(vehicle, parts, params) if mujoco else None
+        if physics is not None and bound is not None:
+            physics = dataclasses.replace(physics, robot=bound)
         if physics is not None:
             from nh_mujoco.physics.runner import steps_per_period
             steps_per_period(opt.dt, physics.timestep)
@@ -202,6 +215,8 @@ class RunConfig:
             rec = record.get("recording") or {}
             kw = {"record_states": rec.get("record_states"), "with_reference": rec.get("with_reference", False)}
             kw.update(recording)
+            if record.get("robot"):     # the binding, pinned to the model it ran (refused if it changed)
+                kw["robot"] = f"{record['robot']['binding']}#model_sha256={record['robot']['model_sha256']}"
             if record.get("q0_chained") is not None:
                 return cls.build(vehicle, controller, q0_chained=record["q0_chained"], backend=backend,
                                  settings=settings, **kw)
@@ -223,7 +238,9 @@ class RunConfig:
         return dataclasses.replace(self, recording=Recording(record_states, with_reference))
 
     def _rebuild(self, settings: Mapping[str, Any]) -> RunConfig:
-        rec = dataclasses.asdict(self.recording)
+        rec: dict[str, Any] = dataclasses.asdict(self.recording)
+        if self.robot is not None:
+            rec["robot"] = self.robot
         if self.q0_chained is not None:
             xc = self.q0_chained if self.batch else self.q0_chained[0]
             return RunConfig.build(self.vehicle, self.controller, q0_chained=xc, backend=self.backend,
@@ -232,6 +249,11 @@ class RunConfig:
                                backend=self.backend, settings=settings, **rec)
 
     # --- views ----------------------------------------------------------------------------------
+
+    @property
+    def robot(self) -> Any:
+        """The robot binding (:class:`~nh_mujoco.physics.robots.Robot`) the run drives, or None."""
+        return None if self.physics is None else self.physics.robot
 
     @property
     def n_runs(self) -> int:
@@ -283,7 +305,10 @@ class RunConfig:
             q0 = self.q0[i].tolist()
             xc = None if self.q0_chained is None else self.q0_chained[i].tolist()
         physics = None if self.physics is None else to_plain(self.physics)
-        return {"vehicle": self.vehicle, "controller": self.controller, "controller_title": self.law.title,
+        if physics is not None:
+            physics.pop("robot")         # recorded on its own, below (and absent for the shipped models)
+        extra = {} if self.robot is None else {"robot": self.robot.record()}
+        return {**extra, "vehicle": self.vehicle, "controller": self.controller, "controller_title": self.law.title,
                 "backend": self.backend, "gains": to_plain(self.gains), "model_params": to_plain(self.model_params),
                 "q0": q0, "q0_chained": xc, "options": to_plain(self.options), "physics": physics,
                 "seed": None if self.physics is None else self.physics.seed,
@@ -298,6 +323,8 @@ class RunConfig:
         if rec["goal"] is None:      # the origin: the run-id of the run as before goal poses existed
             rec.pop("goal")
         rec["controller"] = loading.parse(self.controller).identity()   # a file law by its content, not its path
+        if "robot" in rec:               # a robot by its compiled model, not its path
+            rec["robot"] = {"model_sha256": rec["robot"]["model_sha256"]}
         if rec["physics"] is not None:
             for key in EXECUTION_KEYS:
                 rec["physics"].pop(key)
@@ -333,6 +360,18 @@ class RunConfig:
 
 
 # --- helpers of build ---------------------------------------------------------------------------------
+
+
+def _robot(robot: Any, base_dir: Any, vehicle: str | None, backend: str) -> Any:
+    """The loaded binding of ``robot`` (a path or a Robot), checked against ``vehicle`` and ``backend``."""
+    from nh_mujoco.physics.robots import Robot, load_robot
+    bound = robot if isinstance(robot, Robot) else load_robot(robot, base_dir)
+    if vehicle is not None and vehicle != bound.vehicle:
+        raise errors.BadParameterError(f"vehicle {vehicle!r} disagrees with the robot binding {bound.binding}, "
+                                       f"which binds {bound.vehicle!r} (give no vehicle, or that one)")
+    if backend != "mujoco":
+        raise errors.BadParameterError(f"a robot binding ({bound.binding}) runs in MuJoCo: needs backend 'mujoco'")
+    return bound
 
 
 def _split(keys: Mapping[str, RunKey], settings: Mapping[str, Any], what: str,
