@@ -196,3 +196,37 @@ def test_compare_runs_on_the_robot(tmp_path, capsys):
                            "--t-final", "2", "--out", tmp_path / "cmp")
     assert rc == 0, err
     assert "MuJoCo physics" in (tmp_path / "cmp" / "report.md").read_text()
+
+
+# --- studies ---------------------------------------------------------------------------------------------
+
+
+def test_the_diffbot_study_sweeps_the_robot(tmp_path, capsys):
+    import json
+
+    import pandas as pd
+    rc, out, err = run_cli(capsys, "sweep", DIFFBOT / "study.toml", "--out", tmp_path / "res", "--workers", "0",
+                           "--no-progress")
+    assert rc == 0, err
+    rows = pd.read_parquet(tmp_path / "res" / "parts")
+    assert len(rows) == 6 and set(rows["status"]) == {"converged"}
+    config = json.loads(rows["config_json"][0])
+    assert config["vehicle"] == "unicycle" and config["robot"] == load_robot(BINDING).pinned()
+    assert "saturation_fraction.wheel_torque" in rows      # the torque wheels' PI limit is counted
+
+
+def test_a_study_names_its_robot_relative_to_itself(tmp_path):
+    from nh_mujoco.studies import spec
+    _bind(tmp_path)
+    study = tmp_path / "s.toml"
+    body = ('[study]\nname = "s"\n[base]\nrobot = "robot.toml"\ncontroller = "aicardi_stop"\n{extra}'
+            '[initial]\npoints = [[1.0, 0.5, 0.2]]\n')
+    study.write_text(body.format(extra=""))
+    parsed = spec.load_study(study)
+    assert parsed.cases[0]["robot"].startswith(f"{tmp_path / 'robot.toml'}#model_sha256=")
+    study.write_text(body.format(extra='vehicle = "car"\n'))
+    with pytest.raises(errors.BadParameterError, match=r"vehicle.*'car' disagrees with the robot binding"):
+        spec.load_study(study)
+    study.write_text(body.format(extra="").replace("robot.toml", "missing.toml"))
+    with pytest.raises(errors.BadParameterError, match=r"robot.*missing.toml: file not found"):
+        spec.load_study(study)

@@ -138,7 +138,8 @@ def expand(sf: StudyFile) -> Study:
     for two runs with the same config or an invalid run (:meth:`Study.check` iterates them all)."""
     n_ics = [initial_count(c.initial) for c in sf.cases]
     case_records = [{"name": c.name, "vehicle": c.vehicle, "controller": c.controller, "params": dict(c.params),
-                     "n_ics": n, "ic_coords": c.initial.coords, "ic_kind": c.initial.kind}
+                     "n_ics": n, "ic_coords": c.initial.coords, "ic_kind": c.initial.kind,
+                     **({} if c.robot is None else {"robot": c.robot})}
                     for c, n in zip(sf.cases, n_ics, strict=True)]
     axes = sf.axes
     if any(c.initial.kind in ("points", "grid", "sample") and n > 1 for c, n in zip(sf.cases, n_ics, strict=True)):
@@ -352,7 +353,8 @@ class _Expansion:
 
 
 def _config(c: Case, ic: tuple[float, ...], params: dict[str, Any]) -> dict[str, Any]:
-    return {"vehicle": c.vehicle, "controller": c.controller,
+    robot = {} if c.robot is None else {"robot": c.robot}   # only a case on a robot binding has the key
+    return {"vehicle": c.vehicle, "controller": c.controller, **robot,
             "q0": list(ic) if c.initial.coords == "physical" else None,
             "q0_chained": list(ic) if c.initial.coords == "chained" else None,
             "params": dict(sorted(params.items()))}

@@ -7,11 +7,11 @@ value normalisation, and the :class:`~nh_mujoco.runs.RunConfig` of one study run
     keys.run_config(config)                          # the RunConfig of a study run (backend mujoco)
 
 A study run's *config* is ``{"vehicle", "controller", "q0", "q0_chained", "params"}`` (``params``: the
-run keys the study sets, normalised); its RunConfig resolves every other key to the package default,
-and its run-id is that RunConfig's (:meth:`~nh_mujoco.runs.RunConfig.run_id`).  A study may set
-every run key of the vehicle and law except those of :data:`REFUSED`.  Building a RunConfig checks
-every value as ``--set`` does; :func:`check_run` also compiles the MJCF once per distinct model
-setting (cached).
+run keys the study sets, normalised; a case on a robot binding also has ``robot``, the pinned binding);
+its RunConfig resolves every other key to the package default, and its run-id is that RunConfig's
+(:meth:`~nh_mujoco.runs.RunConfig.run_id`).  A study may set every run key of the vehicle and law
+except those of :data:`REFUSED`.  Building a RunConfig checks every value as ``--set`` does;
+:func:`check_run` also compiles the MJCF once per distinct model setting (cached).
 """
 
 from __future__ import annotations
@@ -120,10 +120,12 @@ def _run_config(key: str) -> RunConfig:
 
 def _build(config: Mapping[str, Any], q0: Any, q0_chained: Any) -> RunConfig:
     settings = {**config["params"], "threads": BATCH_THREADS}
+    robot = config.get("robot")       # a pinned robot binding (docs/robots.md), or None: the shipped model
     if q0_chained is not None:
         return RunConfig.build(config["vehicle"], config["controller"], q0_chained=q0_chained, backend="mujoco",
-                               settings=settings)
-    return RunConfig.build(config["vehicle"], config["controller"], q0=q0, backend="mujoco", settings=settings)
+                               settings=settings, robot=robot)
+    return RunConfig.build(config["vehicle"], config["controller"], q0=q0, backend="mujoco", settings=settings,
+                           robot=robot)
 
 
 def check_run(config: Mapping[str, Any]) -> None:
@@ -132,6 +134,8 @@ def check_run(config: Mapping[str, Any]) -> None:
     cfg = run_config(config)
     check_length(cfg)       # a study has no --allow-long: a run of more periods is refused
     phy = cfg.physics
+    if phy.robot is not None:
+        return              # its model compiled (and was checked) when the binding was loaded
     _check_model(cfg.vehicle, canonical_json({"mjcf": dict(phy.model_overrides), "friction": phy.friction,
                                               "model": dataclasses.asdict(cfg.model_params),
                                               "timestep": phy.timestep, "integrator": phy.integrator,

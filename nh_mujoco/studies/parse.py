@@ -101,6 +101,7 @@ class Case:
     params: Mapping[str, Any]
     initial: InitialSet
     label: str
+    robot: str | None = None     # a robot binding, pinned (``/abs/robot.toml#model_sha256=...``), or None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -286,6 +287,7 @@ class _Parser:
 
     def _case(self, c: dict[str, Any], label: str, base: dict[str, Any], implicit: bool) -> Case:
         merged = {**base, **self._flat(c, label, keep=("name", "initial"))}
+        robot = self._robot(merged, label)
         for key in IDENTITY_KEYS:
             if not isinstance(merged.get(key), str):
                 raise errors.BadParameterError(
@@ -306,7 +308,27 @@ class _Parser:
         ic_given = {k: merged.pop(k) for k in IC_KEYS if k in merged}
         initial = self._case_initial(c, ic_given, vehicle, label)
         params = {k: normalize(ns, k, v, self.where(label)) for k, v in merged.items()}
-        return Case(name, vehicle, controller, ns, params, initial, label)
+        return Case(name, vehicle, controller, ns, params, initial, label, robot)
+
+    def _robot(self, merged: dict[str, Any], label: str) -> str | None:
+        """The case's robot binding (``robot = "..."``, relative to the study file), loaded, checked and
+        pinned; its vehicle is the case's (``vehicle``, if given, must agree). Pops ``robot``."""
+        if "robot" not in merged:
+            return None
+        given = merged.pop("robot")
+        if not isinstance(given, str):
+            raise errors.BadParameterError(f"{self.where(label, 'robot')} must be a binding file (docs/robots.md), "
+                                           f"got {given!r}")
+        from nh_mujoco.physics.robots import load_robot
+        try:
+            robot = load_robot(given, self.base_dir())
+        except errors.NhMujocoError as exc:
+            raise type(exc)(f"{self.where(label, 'robot')}: {exc}") from None
+        vehicle = merged.setdefault("vehicle", robot.vehicle)
+        if vehicle != robot.vehicle:
+            raise errors.BadParameterError(f"{self.where(label, 'vehicle')}: {vehicle!r} disagrees with the robot "
+                                           f"binding {robot.binding}, which binds {robot.vehicle!r}")
+        return robot.pinned()
 
     def _case_initial(self, c: dict[str, Any], ic_given: dict[str, Any], vehicle: str, label: str) -> InitialSet:
         initial = c.get("initial", None if ic_given else self.data.get("initial"))
