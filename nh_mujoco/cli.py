@@ -10,6 +10,7 @@ import argparse
 import json
 import math
 import sys
+import warnings
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -385,6 +386,23 @@ def _print_run_keys(per_vehicle: dict) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The command line; the package's own warnings (e.g. a robot binding's geometry) as one line on stderr."""
+    previous = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if category.__module__.startswith("nh_mujoco"):
+            print(f"nh-mujoco: warning: {message}", file=sys.stderr if file is None else file)
+        else:
+            previous(message, category, filename, lineno, file, line)
+
+    warnings.showwarning = show
+    try:
+        return _main(argv)
+    finally:
+        warnings.showwarning = previous
+
+
+def _main(argv: list[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

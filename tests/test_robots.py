@@ -230,3 +230,12 @@ def test_a_study_names_its_robot_relative_to_itself(tmp_path):
     study.write_text(body.format(extra="").replace("robot.toml", "missing.toml"))
     with pytest.raises(errors.BadParameterError, match=r"robot.*missing.toml: file not found"):
         spec.load_study(study)
+
+
+def test_cli_prints_a_geometry_disagreement_as_one_warning_line(tmp_path, capsys):
+    binding = _bind(tmp_path, toml=TOML.replace("track = 0.38", "track = 0.4"))
+    rc, _, err = run_cli(capsys, "run", "--robot", binding, "--controller", "aicardi_stop", "--q0=1,1,1",
+                         "--t-final", "0.1", "--out", tmp_path / "x")
+    assert rc == 0
+    assert err.startswith("nh-mujoco: warning: robot binding ") and "track = 0.4 m differs" in err
+    assert err.count("\n") == 1
