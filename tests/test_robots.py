@@ -239,3 +239,57 @@ def test_cli_prints_a_geometry_disagreement_as_one_warning_line(tmp_path, capsys
     assert rc == 0
     assert err.startswith("nh-mujoco: warning: robot binding ") and "track = 0.4 m differs" in err
     assert err.count("\n") == 1
+
+
+# --- the torque loop alone -----------------------------------------------------------------------------
+
+
+def _torque_servo(low=-0.1, high=0.1, j=0.01, tau=0.05, acceleration=100.0):
+    from nh_mujoco.servo import ServoLimits, ServoPlant, make_servo
+    from nh_mujoco.servo.torque import TorqueWheelPlant, TorqueWheels, default_gains
+    plant = ServoPlant(vehicle="unicycle", actuators=("wheel_left", "wheel_right"), ctrl_low=(-30.0, -30.0),
+                       ctrl_high=(30.0, 30.0), lag=(0.0, 0.0), drive=("wheel_left", "wheel_right"),
+                       wheel_radius=0.06, track=0.38, wheel_integral_limit=0.0)
+    kp, ki = default_gains(j, tau)
+    wheels = TorqueWheelPlant(columns=(0, 1), inertia=(j, j), gear=(2.0, 2.0), torque_low=(low, low),
+                              torque_high=(high, high), kp=(kp, kp), ki=(ki, ki))
+    servo = TorqueWheels(make_servo(plant, ServoLimits(acceleration=acceleration)), wheels)
+    servo.reset(np.zeros((1, 3)), 0.01)
+    return servo
+
+
+def test_the_pi_loop_tracks_a_wheel_speed_and_does_not_wind_up():
+    """A wheel J dw/dt = gear * ctrl: the servo's 2 m/s^2 ramp tracked unsaturated, within 1 % 6 tau after
+    it; held stalled at the torque limit for
+    1 s, its integral does not grow, so on release the torque drops at once (no windup overshoot)."""
+    j, dt = 0.01, 0.01
+    servo = _torque_servo(low=-1.0, high=1.0, j=j, acceleration=2.0)
+    w = np.zeros((1, 2))
+    for k in range(45):                                   # the 0.15 s ramp, then 6 tau; torque limit 1 N m
+        ctrl = servo.command(k * dt, np.zeros((1, 3)), np.array([[0.3, 0.0]]), wheel_speeds=w)
+        w = w + 2.0 * ctrl * dt / j
+    assert w == pytest.approx(np.full((1, 2), 0.3 / 0.06), rel=1e-2)
+    assert servo.counts["wheel_torque"][0] == 0
+    stalled = _torque_servo(low=-0.1, high=0.1, j=j)
+    for k in range(100):                                  # the wheel is blocked: the error stays at 5 rad/s
+        ctrl = stalled.command(k * dt, np.zeros((1, 3)), np.array([[0.3, 0.0]]), wheel_speeds=np.zeros((1, 2)))
+    assert ctrl == pytest.approx(np.full((1, 2), 0.1 / 2.0))    # at the limit, in ctrl units (gear 2)
+    assert stalled.counts["wheel_torque"][0] == 100
+    assert np.all(np.abs(stalled._integral) < 1e-12)           # conditional integration: no growth
+    ctrl = stalled.command(1.0, np.zeros((1, 3)), np.array([[0.3, 0.0]]), wheel_speeds=np.full((1, 2), 5.0))
+    assert np.abs(ctrl).max() < 1e-9                            # released at the commanded speed: no torque
+    assert list(stalled.all_limits)[-1] == "wheel_torque" and stalled.flags_array.shape[0] == len(stalled.all_limits)
+
+
+def test_recorded_states_carry_the_composed_robot(tmp_path, capsys):
+    """What ``render`` replays: states.npz holds the robot on the testbed's floor, its roles renamed."""
+    from nh_mujoco.physics.record import RecordedStates
+    rc, _, err = run_cli(capsys, "run", "--robot", BINDING, "--controller", "aicardi_stop", "--q0=-1,0.5,0.3",
+                         "--t-final", "0.5", "--record-states", "--out", tmp_path / "rs")
+    assert rc == 0, err
+    states = RecordedStates.load(tmp_path / "rs" / "states.npz")
+    model = mujoco.MjModel.from_xml_string(states.model_xml)
+    assert model.nq == states.qpos.shape[1] == 9
+    assert {model.actuator(i).name for i in range(model.nu)} == {"wheel_left", "wheel_right"}
+    assert model.geom("floor").type[0] == mujoco.mjtGeom.mjGEOM_PLANE
+    assert mujoco.mj_getTotalmass(model) == pytest.approx(6.0)
