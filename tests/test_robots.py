@@ -293,3 +293,28 @@ def test_recorded_states_carry_the_composed_robot(tmp_path, capsys):
     assert {model.actuator(i).name for i in range(model.nu)} == {"wheel_left", "wheel_right"}
     assert model.geom("floor").type[0] == mujoco.mjtGeom.mjGEOM_PLANE
     assert mujoco.mj_getTotalmass(model) == pytest.approx(6.0)
+
+
+def test_a_wheel_spinning_about_minus_y_is_turned_round(tmp_path):
+    """A right hinge declared about -y is the same robot (to the model's bytes): the testbed orients it
+    (positive = rolling forward); and the model hash does not depend on where the files are."""
+    xml = _edit('<joint name="right_hinge" class="tyre"/>', '<joint name="right_hinge" class="tyre" axis="0 -1 0"/>')
+    flipped = load_robot(_bind(tmp_path, xml))
+    assert flipped.model_sha256 == load_robot(BINDING).model_sha256
+
+
+def test_servo_settings_of_the_binding(tmp_path):
+    robot = load_robot(_bind(tmp_path, toml=TOML + "[servo]\nwheel_kp = 0.3\nmax_wheel_speed = 20.0\n"))
+    model = robot_spec(robot).compile()
+    plant = servo_plant(model)
+    pi = torque_plant(model, plant.drive, plant.wheel_radius)
+    assert pi is not None and pi.kp == (0.3, 0.3) and plant.ctrl_high == (20.0, 20.0)
+    assert robot.record()["servo"] == {"wheel_kp": 0.3, "max_wheel_speed": 20.0}
+    xml = _edit('<motor name="left_motor" joint="left_hinge" gear="1" ctrlrange="-0.8 0.8"/>',
+                '<velocity name="left_motor" joint="left_hinge" kv="2"/>').replace(
+        '<motor name="right_motor" joint="right_hinge" gear="1" ctrlrange="-0.8 0.8"/>',
+        '<velocity name="right_motor" joint="right_hinge" kv="2"/>')
+    with pytest.raises(errors.BadParameterError, match=r"\[servo\] wheel_kp is a setting of torque-driven wheels"):
+        load_robot(_bind(tmp_path, xml, TOML + "[servo]\nwheel_kp = 0.3\n"))
+    with pytest.raises(errors.BadParameterError, match=r"unknown key of \[servo\]|key of \[servo\]"):
+        load_robot(_bind(tmp_path, toml=TOML + "[servo]\nwheel_kd = 0.3\n"))

@@ -299,7 +299,7 @@ def _compose(robot: Robot) -> tuple[mujoco.MjSpec, str]:
                                                              [0.0, 1.0, 0.0]):
             raise fail(f"role {role}: tyre geom {geom.name!r} must be centred on the wheel body, axes aligned")
         if axis[1] < 0:                       # positive = rolling forward, as the testbed's wheels
-            joint.axis = -np.asarray(joint.axis, dtype=float)
+            joint.axis = 0.0 - np.asarray(joint.axis, dtype=float)   # 0 - x: no -0.0 (the same model bytes)
         acts = [a for a in spec.actuators if a.trntype == mujoco.mjtTrn.mjTRN_JOINT and a.target == jname]
         if len(acts) != 1:
             raise fail(f"role {role}: joint {jname!r} needs one actuator (velocity or motor), has {len(acts)}")
