@@ -318,3 +318,19 @@ def test_servo_settings_of_the_binding(tmp_path):
         load_robot(_bind(tmp_path, xml, TOML + "[servo]\nwheel_kp = 0.3\n"))
     with pytest.raises(errors.BadParameterError, match=r"unknown key of \[servo\]|key of \[servo\]"):
         load_robot(_bind(tmp_path, toml=TOML + "[servo]\nwheel_kd = 0.3\n"))
+
+
+def test_the_commands_of_docs_robots_md_print_what_it_says(tmp_path, capsys, monkeypatch):
+    """Each ``$ nh-mujoco ...`` line of docs/robots.md, run in a scratch directory, prints the line under
+    it (the sweep's wall time aside)."""
+    import shlex
+    doc = (ROOT / "docs" / "robots.md").read_text().splitlines()
+    pairs = [(line[2:], doc[i + 1]) for i, line in enumerate(doc) if line.startswith("$ nh-mujoco ")]
+    assert len(pairs) == 4
+    (tmp_path / "examples").symlink_to(ROOT / "examples")
+    monkeypatch.chdir(tmp_path)
+    wall = re.compile(r"; [0-9.]+ s;")
+    for command, expected in pairs:
+        rc, out, err = run_cli(capsys, *shlex.split(command)[1:])
+        assert rc == 0, err
+        assert wall.sub("; T s;", out.splitlines()[0]) == wall.sub("; T s;", expected), command
