@@ -334,3 +334,18 @@ def test_the_commands_of_docs_robots_md_print_what_it_says(tmp_path, capsys, mon
         rc, out, err = run_cli(capsys, *shlex.split(command)[1:])
         assert rc == 0, err
         assert wall.sub("; T s;", out.splitlines()[0]) == wall.sub("; T s;", expected), command
+
+
+@pytest.mark.slow
+def test_a_dask_sweep_of_the_robot_equals_the_in_process_one(tmp_path):
+    import pandas as pd
+
+    from nh_mujoco.studies import spec, sweep
+    study = spec.load_study(DIFFBOT / "study.toml")
+    here = sweep.run_sweep(study, tmp_path / "here", workers=0, progress=False)
+    dask = sweep.run_sweep(study, tmp_path / "dask", workers=2, chunk_size=1, progress=False)
+    assert here.written == dask.written == 6 and not dask.failed
+    a = pd.read_parquet(tmp_path / "here" / "parts").sort_values("run_id").reset_index(drop=True)
+    b = pd.read_parquet(tmp_path / "dask" / "parts").sort_values("run_id").reset_index(drop=True)
+    assert a["run_id"].tolist() == b["run_id"].tolist()
+    assert a["final_error_norm"].tolist() == b["final_error_norm"].tolist()
