@@ -144,7 +144,11 @@ class RunConfig:
             bound = _robot(robot, robot_base_dir, vehicle, backend)
             vehicle = bound.vehicle
         elif vehicle is None:
-            raise errors.BadParameterError("a run needs a vehicle (or a robot binding, docs/robots.md)")
+            try:
+                get_model(vehicle)   # type: ignore[arg-type]   # refused, naming the vehicles
+            except errors.UnknownNameError as exc:
+                raise errors.UnknownNameError(f"{exc} (or a robot binding, docs/robots.md)") from None
+        assert vehicle is not None, "get_model(None) raises"
         get_model(vehicle)
         if not isinstance(controller, (str, type)):
             from nh_mujoco.controllers import REGISTRY
