@@ -309,12 +309,13 @@ def _compose(robot: Robot) -> tuple[mujoco.MjSpec, str]:
     if not left_y > right_y:
         raise fail(f"role left_wheel: joint {robot.role('left_wheel')!r} is on the right of "
                    f"{robot.role('right_wheel')!r} (the chassis y axis points left)")
+    for role, (*_, act, _) in wheels.items():
+        if _actuation(act) == "":
+            raise fail(f"role {role}: actuator {act.name or act.target!r} must be a velocity servo or a motor "
+                       f"(torque); position actuators are not supported yet")
     kinds = {_actuation(a) for *_, a, _ in wheels.values()}
-    bad = [a.name or a.target for *_, a, _ in wheels.values() if _actuation(a) == ""]
-    if bad or len(kinds) != 1:
-        raise fail(f"role left_wheel/right_wheel: actuator {bad[0] if bad else ''!r} must be a velocity servo or a "
-                   f"motor (torque), both wheels the same kind" if bad else
-                   "roles left_wheel/right_wheel: both wheel actuators must be of one kind (velocity or motor)")
+    if len(kinds) != 1:
+        raise fail("roles left_wheel, right_wheel: both wheel actuators must be of one kind (velocity or motor)")
     actuation = kinds.pop()
     bound = {a.target for *_, a, _ in wheels.values()}
     for act in spec.actuators:
