@@ -10,6 +10,7 @@ import argparse
 import json
 import math
 import sys
+import warnings
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -55,7 +56,9 @@ def _add_run_arguments(r: argparse.ArgumentParser, *, backend: bool) -> None:
                    help="replay a recorded run: RUN/run.json, OUT/comparison.json, or a sweep's results directory "
                         "with --run-id; --set NAME=VALUE changes it")
     r.add_argument("--run-id", help="with --config RESULTS_DIR: the sweep row to replay")
-    r.add_argument("--vehicle", help="vehicle or plant (see `nh-mujoco list`)")
+    r.add_argument("--vehicle", help="vehicle or plant (see `nh-mujoco list`; with --robot: the binding's)")
+    r.add_argument("--robot", metavar="ROBOT.toml",
+                   help="your own MJCF robot, bound to a vehicle by a TOML file (MuJoCo; docs/robots.md)")
     r.add_argument("--controller", help="control law: a name (see `nh-mujoco list`), PATH.py:Class or "
                                         "package.module:Class (docs/writing_a_controller.md)")
     g = r.add_mutually_exclusive_group()
@@ -123,7 +126,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 _RUN_FLAGS = {"vehicle": "--vehicle", "controller": "--controller", "q0": "--q0", "q0_chained": "--q0-chained",
               "t_final": "--t-final", "dt": "--dt", "substeps": "--substeps", "tol": "--tol", "mode": "--mode",
-              "backend": "--backend", "noise": "--noise", "friction": "--friction", "goal": "--goal"}
+              "backend": "--backend", "noise": "--noise", "friction": "--friction", "goal": "--goal",
+              "robot": "--robot"}
 
 
 def _run_config(a: argparse.Namespace, *, backend: str | None = None) -> RunConfig:
@@ -139,7 +143,8 @@ def _run_config(a: argparse.Namespace, *, backend: str | None = None) -> RunConf
         return config.replace(**settings) if settings else config
     if a.run_id is not None:
         raise errors.BadParameterError("--run-id needs --config RESULTS_DIR (a sweep's results directory)")
-    missing = [flag for flag in ("--vehicle", "--controller") if getattr(a, flag[2:]) is None]
+    missing = [flag for flag in ("--vehicle", "--controller") if getattr(a, flag[2:]) is None
+               and not (flag == "--vehicle" and a.robot is not None)]
     if a.q0 is None and a.q0_chained is None:
         missing.append("one of --q0 / --q0-chained")
     if missing:
@@ -162,13 +167,14 @@ def _run_config(a: argparse.Namespace, *, backend: str | None = None) -> RunConf
     if getattr(a, "goal", None) is not None:
         settings["goal"] = _floats(a.goal, "--goal")
     if backend is None:
-        backend = "kinematic" if getattr(a, "backend", None) is None else a.backend
+        backend = a.backend if getattr(a, "backend", None) is not None else (
+            "kinematic" if a.robot is None else "mujoco")
     noise = {k: _number(v, f"--noise {k}") for k, v in _overrides(getattr(a, "noise", None), "--noise").items()}
     return api.RunConfig.build(
         a.vehicle, a.controller, q0=None if a.q0 is None else _floats(a.q0, "--q0"),
         q0_chained=None if a.q0_chained is None else _floats(a.q0_chained, "--q0-chained"), backend=backend,
         settings=settings, friction=None if a.friction is None else _number(a.friction, "--friction"),
-        noise_std=noise)
+        noise_std=noise, robot=a.robot)
 
 
 def _integer(text: str, flag: str) -> int:
@@ -349,6 +355,7 @@ def _cmd_list(a) -> int:
         params = ", ".join(f"{k}={val}" for k, val in v["parameters"].items()) or "-"
         print(f"  {name:12s} states ({', '.join(v['states'])}) inputs ({', '.join(v['inputs'])}) "
               f"params {params}{'  [chained form]' if v['chained_form'] else ''}")
+    print("  your own robot: --robot ROBOT.toml binds an MJCF robot to the unicycle (docs/robots.md)")
     print("controllers:")
     for name, per in cat["controllers"].items():
         print(f"  {name}: {', '.join(per)}")
@@ -380,6 +387,23 @@ def _print_run_keys(per_vehicle: dict) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The command line; the package's own warnings (e.g. a robot binding's geometry) as one line on stderr."""
+    previous = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if category.__module__.startswith("nh_mujoco"):
+            print(f"nh-mujoco: warning: {message}", file=sys.stderr if file is None else file)
+        else:
+            previous(message, category, filename, lineno, file, line)
+
+    warnings.showwarning = show
+    try:
+        return _main(argv)
+    finally:
+        warnings.showwarning = previous
+
+
+def _main(argv: list[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
