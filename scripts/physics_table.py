@@ -41,6 +41,9 @@ from nh_mujoco.ideal import SimOptions, simulate
 from nh_mujoco.physics.runner import PhysicsOptions, simulate_physics
 from nh_mujoco.servo import ServoLimits
 from nh_mujoco.thesis import ICS, ThesisIC, cases
+from nh_mujoco.thesis.converging import BASELINE_LAW, NOT_APPLICABLE, TIMESTEPS, baseline_ics, converged_change, judge
+from nh_mujoco.thesis.converging import HORIZON as CONVERGING_HORIZON
+from nh_mujoco.thesis.converging import TOL as CONVERGING_TOL
 
 VEHICLES = ("unicycle", "car", "car_trailer", "firetruck")
 GOAL_TOLERANCE = {"goal_tolerance": 1e-3, "heading_tolerance": 1e-3}
@@ -85,11 +88,23 @@ class Case:
     kind: str = "default"            # default | remedy | servo
     setting: str = ""                # what differs from the defaults
     servo: ServoLimits = dataclasses.field(default_factory=ServoLimits)
+    t_final: float | None = None     # the row's horizon [s]; None: the table's (--t-final)
+    converging: bool = False         # a baseline of the first section (also run at every TIMESTEPS)
+
+    def horizon(self, default: float) -> float:
+        return default if self.t_final is None else self.t_final
 
 
 def default_cases() -> list[Case]:
     return [Case(ic.vehicle, law, ic, lambda law=law, v=ic.vehicle: make_controller(law, v))
             for law, ic in cases() if ic.vehicle in VEHICLES]
+
+
+def baseline_cases() -> list[Case]:
+    """Each vehicle's baseline that converges in MuJoCo at the defaults (nh_mujoco.thesis.converging), from
+    its realisable thesis ICs, over its 60 s horizon: default rows of the main table and the first section."""
+    return [Case(v, law, ic, lambda law=law, v=v: make_controller(law, v), t_final=CONVERGING_HORIZON, converging=True)
+            for v, law in BASELINE_LAW.items() for ic in baseline_ics(v)]
 
 
 def extra_cases() -> list[Case]:
@@ -128,7 +143,10 @@ def path_gap(p: np.ndarray, ref: np.ndarray, chunk: int = 512) -> float:
 
 
 def run_case(case: Case, t_final: float = 30.0, dt: float = 0.01) -> dict:
-    """Ideal and MuJoCo runs of ``case``; a q0 that either refuses is a row with the reason."""
+    """Ideal and MuJoCo runs of ``case`` (over its own horizon if it has one); a q0 that either refuses is a
+    row with the reason.  A ``converging`` case also runs in MuJoCo at every timestep of ``TIMESTEPS``
+    (``res["by_timestep"]``: timestep -> (run, Judged), the first section)."""
+    t_final = case.horizon(t_final)
     opt = SimOptions(t_final=t_final, dt=dt)
     q0 = case.ic.physical()
     out = dict(case=case, q0=q0)
@@ -145,12 +163,27 @@ def run_case(case: Case, t_final: float = 30.0, dt: float = 0.01) -> dict:
     j = min(len(ideal.t), len(phys.t))
     out["dev"] = float(np.max(np.hypot(*(ideal.q[:j, :2] - phys.q[:j, :2]).T)))
     out["gap"] = path_gap(phys.q[:, :2], ideal.q[:, :2])
+    if case.converging:
+        by_ts = {}
+        for ts in TIMESTEPS:
+            r = phys if ts == PhysicsOptions().timestep else simulate_physics(
+                case.make(), q0, options=opt, physics=PhysicsOptions(servo=case.servo, timestep=ts)).run(0)
+            by_ts[ts] = (r, judge(case.vehicle, r.t, r.q, r.status, t_final))
+        out["by_timestep"] = by_ts
     return out
 
 
 # --- mechanisms (measured; the numbers are in the table and in tests/test_physics_coverage.py) --------
 
 NOTES: dict[tuple[str, str, str], str] = {
+    ("unicycle", "aicardi_stop", "default"): (
+        "the baseline (first section, docs/baselines.md): Aicardi far from the goal, a turn in place inside "
+        "e <= 1e-3 m, then u = 0; final error ~1.4e-3 in the norm, each of position and heading <= 1e-3"),
+    ("car", "homogeneous_tv_stop", "default"): (
+        "the baseline (first section, docs/baselines.md): homogeneous_tv with an input bound and a goal hold "
+        "that catches a pass of x through 0"),
+    ("car_trailer", "homogeneous_tv_stop", "default"): "the baseline (first section): as the car, chain one longer",
+    ("firetruck", "homogeneous_tv_stop", "default"): "the baseline (first section): as the car, on both chains",
     ("unicycle", "aismc", "default"): "as in the ideal model: cos(theta) = 0 in u2 = y / cos(theta) (5.24)",
     ("unicycle", "sstsmc", "default"): (
         "step 3 asks |v| up to 2.7-8 m/s with |dv/dt| up to 7-11 m/s^2 (ideal run); the speed and "
@@ -210,9 +243,11 @@ NOTES: dict[tuple[str, str, str], str] = {
 SUMMARY = """
 ## Mechanisms and remedies
 
-- **At the package defaults only the car has such a law** (`homogeneous_tv`, practical from both
-  thesis ICs). Everything else fails in MuJoCo for the mechanisms in the table; the numbers are pinned
-  in tests/test_physics_coverage.py and tests/test_physics_runner.py.
+- **At the package defaults every vehicle has a law that converges: its baseline** (first section;
+  `aicardi_stop`, `homogeneous_tv_stop`, derived in docs/baselines.md, rows marked `[60 s]`). Of the
+  other laws, only the car's `homogeneous_tv` reaches practical at the defaults (from both thesis
+  ICs); everything else fails in MuJoCo for the mechanisms in the table; the numbers are pinned in
+  tests/test_physics_coverage.py and tests/test_physics_runner.py.
 - **Unicycle: Aicardi's goal tolerance** (gain of the package, off by default). The published polar law
   is singular at e = 0; in MuJoCo it reaches e ~ 5e-5 m and then spins in place (heading error up to
   pi). With `goal_tolerance = heading_tolerance = 1e-3` (hysteresis, release at 2x) it holds
@@ -249,6 +284,8 @@ def row(res: dict) -> str:
     c: Case = res["case"]
     label = f"{c.ic.label}"
     law = c.law if c.kind == "default" else f"{c.law} [{c.kind}: {c.setting}]"
+    if c.t_final is not None:
+        law = f"{law} [{c.t_final:g} s]"
     if "phys" not in res:
         ideal = res.get("ideal")
         istat = f"{ideal.status} {_fmt(ideal.metrics['final_error_norm'])}" if ideal is not None else "—"
@@ -287,13 +324,105 @@ def coverage(results: list[dict]) -> list[str]:
     return lines
 
 
-def render(results: list[dict], t_final: float, dt: float, seconds: float) -> str:
+def _load_baselines_check():
+    """scripts/baselines_check.py (the sampled-box check), loaded by path: a script, not a module."""
+    import importlib.util
+    path = Path(__file__).resolve().parent / "baselines_check.py"
+    spec = importlib.util.spec_from_file_location("baselines_check", path)
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def box_check(samples: int = 20, seed: int = 0) -> dict[tuple[str, float], tuple[int, int, int]]:
+    """(vehicle, timestep) -> (converged, sampled, refused) of the baseline from ``samples`` ICs of the box of
+    scripts/baselines_check.py (positions +-1.5 m, angles +-0.5 rad, seed ``seed``), 60 s, batched."""
+    bc = _load_baselines_check()
+    out = {}
+    for v in BASELINE_LAW:
+        for ts in TIMESTEPS:
+            cs = bc.run_vehicle(v, ts, CONVERGING_HORIZON, samples, seed, thesis=False)
+            out[(v, ts)] = (sum(c.verdict == "converged" for c in cs), len(cs), sum(bool(c.refused) for c in cs))
+    return out
+
+
+def _ts_cells(by_ts: dict, get, spec: str) -> list[str]:
+    return [_fmt(get(by_ts[ts][1]), spec) for ts in TIMESTEPS]
+
+
+def converging_section(results: list[dict], box: dict | None, box_seed: int = 0) -> list[str]:
+    """The first section: per vehicle its baseline, from every realisable thesis IC, at every timestep of
+    TIMESTEPS, judged from the trajectories (nh_mujoco.thesis.converging.judge)."""
+    ts_names = " / ".join(f"{ts:g}" for ts in TIMESTEPS)
+    rows = [r for r in results if r["case"].converging]
+    lines = [
+        "## What converges in MuJoCo at the defaults",
+        "",
+        f"Per vehicle its baseline (docs/baselines.md) at default gains, the default `ServoLimits`, friction 1, "
+        f"horizon {CONVERGING_HORIZON:g} s, dt = 0.01 s, at MuJoCo timesteps {ts_names} s (cells: one value per "
+        f"timestep, in that order). `converged` here: position error hypot(x, y) <= {CONVERGING_TOL:g} m **and** "
+        f"every angle error (wrapped; headings, hitch and steering angles) <= {CONVERGING_TOL:g} rad at every "
+        "sample of the final window (last 20 %), both computed from the trajectory "
+        "(`nh_mujoco.thesis.converging.judge`); settling: the first time from which both stay within the "
+        f"bound. Timestep criterion (scripts/timestep_convergence.py): {TIMESTEPS[0]:g} -> {TIMESTEPS[1]:g} "
+        "changes each number by <= 10 % or <= 1e-3 absolute.",
+        "",
+        "| vehicle | law | IC | status | final-window max position error [m] | final-window max angle error [rad] | "
+        "settling [s] | converged in the timestep |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        c: Case = r["case"]
+        if "by_timestep" not in r:
+            lines.append(f"| {c.vehicle} | `{c.law}` | {c.ic.label} | refused: {_cell(r['refused'])} | — | — | — | — |")
+            continue
+        by = r["by_timestep"]
+        js = [by[ts][1] for ts in TIMESTEPS]
+        ok = all(converged_change(getattr(js[0], k), getattr(js[1], k))
+                 for k in ("position_error", "angle_error", "settling_time"))
+        lines.append(
+            f"| {c.vehicle} | `{c.law}` | {c.ic.label} | " + " / ".join(f"**{j.verdict}**" for j in js) + " | "
+            + " / ".join(_ts_cells(by, lambda j: j.position_error, ".2e")) + " | "
+            + " / ".join(_ts_cells(by, lambda j: j.angle_error, ".2e")) + " | "
+            + " / ".join(_ts_cells(by, lambda j: j.settling_time, ".2f")) + f" | {'yes' if ok else 'no'} |")
+    lines += ["", "Per vehicle:", ""]
+    for v, law in BASELINE_LAW.items():
+        vr = [r for r in rows if r["case"].vehicle == v]
+        n_ok = {ts: sum("by_timestep" in r and r["by_timestep"][ts][1].verdict == "converged" for r in vr)
+                for ts in TIMESTEPS}
+        th = ", ".join(f"{n_ok[ts]}/{len(vr)} at {ts:g}" for ts in TIMESTEPS)
+        na = "; ".join(f"{lab}: {why}" for (vv, lab), why in NOT_APPLICABLE.items() if vv == v)
+        cell = f"* {v}, `{law}`: realisable thesis ICs converged {th}"
+        if box is not None:
+            cell += "; sampled box ICs (seed " + str(box_seed) + ") converged " + ", ".join(
+                f"{box[(v, ts)][0]}/{box[(v, ts)][1]} at {ts:g}" + (f" ({box[(v, ts)][2]} refused)" if box[(v, ts)][2]
+                                                                    else "") for ts in TIMESTEPS)
+        cell += f". Not applicable: {_cell(na)}." if na else "."
+        lines.append(cell)
+    if box is not None:
+        lines += ["", "Box: x, y uniform in +-1.5 m, every heading, hitch and steering angle in +-0.5 rad around the "
+                  "goal (scripts/baselines_check.py, which lists every box IC)."]
+    else:
+        lines += ["", "(Sampled box ICs not run this time: `--no-box`; see scripts/baselines_check.py.)"]
+    return lines
+
+
+def render(results: list[dict], t_final: float, dt: float, seconds: float, box: dict | None = None,
+           box_seed: int = 0) -> str:
     """The Markdown of docs/physics_results.md."""
     lines = [
         "# The laws in MuJoCo: physics against the ideal model",
         "",
-        f"Generated by `python scripts/physics_table.py` (do not edit by hand). Horizon {t_final:g} s, "
-        f"control period dt = {dt:g} s; MuJoCo timestep 0.002 s (implicitfast), friction 1.0, no noise, "
+        "Generated by `python scripts/physics_table.py` (do not edit by hand).",
+        "",
+        *converging_section(results, box, box_seed),
+        "",
+        "## Every law in MuJoCo against its ideal run",
+        "",
+        f"Horizon {t_final:g} s, control period dt = {dt:g} s (rows marked `[60 s]`: a 60 s horizon, the "
+        "baselines of the first section); MuJoCo timestep 0.002 s (implicitfast), friction 1.0, no noise, "
         "no latency; the servo layer at the default `ServoLimits` (speed 2 m/s, acceleration 2 m/s^2, yaw "
         "rate 4 rad/s, yaw acceleration 8 rad/s^2, steering range 1.0 rad and rate 3 rad/s, tiller 1.15 rad "
         "and 3 rad/s) unless the law column says otherwise. Verdicts as docs/thesis_results.md "
@@ -327,14 +456,17 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default="docs/physics_results.md")
     ap.add_argument("--t-final", type=float, default=30.0)
     ap.add_argument("--dt", type=float, default=0.01)
+    ap.add_argument("--no-box", action="store_true", help="skip the sampled box ICs of the first section")
+    ap.add_argument("--box-seed", type=int, default=0)
     a = ap.parse_args(argv)
     t0 = time.perf_counter()
     results = []
-    for case in default_cases() + extra_cases():
+    for case in default_cases() + baseline_cases() + extra_cases():
         results.append(run_case(case, a.t_final, a.dt))
         st = results[-1]["phys"].status if "phys" in results[-1] else "refused"
         print(f"{case.vehicle:12s} {case.law:15s} {case.kind:9s} {case.ic.label[:30]:30s} {st}", file=sys.stderr)
-    text = render(results, a.t_final, a.dt, time.perf_counter() - t0)
+    box = None if a.no_box else box_check(seed=a.box_seed)
+    text = render(results, a.t_final, a.dt, time.perf_counter() - t0, box, a.box_seed)
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
     Path(a.out).write_text(text)
     print(f"wrote {a.out}", file=sys.stderr)

@@ -162,9 +162,34 @@ def test_physics_table_has_a_row_per_case_and_the_coverage():
     assert "Horizon 30 s, control period dt = 0.01 s" in text
     rows = {tuple(c.strip() for c in re.split(r"(?<!\\)\|", line.strip().strip("|"))[:3])
             for line in text.splitlines() if line.startswith("| ")}
-    for case in TABLE.default_cases() + TABLE.extra_cases():
+    for case in TABLE.default_cases() + TABLE.baseline_cases() + TABLE.extra_cases():
         law = case.law if case.kind == "default" else f"{case.law} [{case.kind}: {case.setting}]"
+        if case.t_final is not None:
+            law = f"{law} [{case.t_final:g} s]"
         assert (case.vehicle, law, case.ic.label) in rows, (case.vehicle, law, case.ic.label)
     for vehicle in TABLE.VEHICLES:
         line = next(ln for ln in text.splitlines() if ln.startswith(f"- **{vehicle}**"))
         assert re.search(r"(?<!not_)\bconverged\b|\bpractical\b", line), line
+
+
+def test_physics_table_opens_with_what_converges_at_the_defaults():
+    """Issue 11: the first section lists each vehicle's baseline, converged from every realisable thesis IC
+    at both timesteps, with both errors and the settling time (generated from the runs)."""
+    from nh_mujoco.thesis.converging import BASELINE_LAW, baseline_ics
+    text = (ROOT / "docs" / "physics_results.md").read_text()
+    sections = [ln for ln in text.splitlines() if ln.startswith("## ")]
+    assert sections[0] == "## What converges in MuJoCo at the defaults"
+    first = text.split("## What converges in MuJoCo at the defaults", 1)[1].split("\n## ", 1)[0]
+    for vehicle, law in BASELINE_LAW.items():
+        for ic in baseline_ics(vehicle):
+            line = next(ln for ln in first.splitlines() if ln.startswith(f"| {vehicle} | `{law}` | {ic.label} |"))
+            cells = [c.strip() for c in re.split(r"(?<!\\)\|", line.strip().strip("|"))]
+            assert cells[3] == "**converged** / **converged**", line
+            assert cells[-1] == "yes", line
+        n = len(baseline_ics(vehicle))
+        line = next(ln for ln in first.splitlines() if ln.startswith(f"* {vehicle}, `{law}`:"))
+        assert f"realisable thesis ICs converged {n}/{n} at 0.002, {n}/{n} at 0.001" in line, line
+        box = re.search(r"sampled box ICs \(seed \d+\) converged (\d+)/(\d+) at 0.002.*?, (\d+)/(\d+) at 0.001", line)
+        assert box, line                                      # generated with the box (not --no-box)
+        ok2, n2, ok1, n1 = map(int, box.groups())
+        assert n2 >= 20 and n1 >= 20 and ok2 >= 0.9 * n2 and ok1 >= 0.9 * n1, line
