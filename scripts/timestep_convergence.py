@@ -17,6 +17,16 @@ half). Also printed: the direct timestep error max_k |p_h/2(t_k) - p_h(t_k)| bet
 status, and the final error norm at each timestep, which measures the residual near the goal and is
 far more sensitive than dev (see docs/physics_performance.md).
 
+Converged rows (issue 11): the baselines that converge in MuJoCo at the defaults
+(``nh_mujoco.thesis.converging``: ``aicardi_stop``, ``homogeneous_tv_stop``) from every realisable thesis
+IC of each vehicle, 60 s. For every row whose run is ``converged`` at the timesteps compared (position
+error <= 0.01 m and every angle error <= 0.01 rad over the final window, from the trajectory), the
+script also reports per timestep the final-window largest position error, largest angle error and the
+settling time, with the criterion: each changes by <= 10 % or by <= 1e-3 absolute (errors near zero)
+when the timestep halves (:func:`nh_mujoco.thesis.converging.converged_change`). Rows not converged
+(the four pinned cases above) report the same numbers without that criterion: their residual is not
+converged in the timestep (the car's ``homogeneous_tv``: tests/test_timestep_convergence.py).
+
 The models' contact time constant (solref 0.005) must stay >= 2 * timestep (the runner refuses
 otherwise); 0.0005 is well inside.
 """
@@ -34,8 +44,12 @@ from nh_mujoco.controllers import make_controller
 from nh_mujoco.ideal import RunResult, SimOptions, simulate
 from nh_mujoco.physics.runner import PhysicsOptions, simulate_physics
 from nh_mujoco.thesis import ICS
+from nh_mujoco.thesis.converging import BASELINE_LAW, Judged, baseline_ics, converged_change, judge
+from nh_mujoco.thesis.converging import HORIZON as BASELINE_HORIZON
 
 DT = 0.01
+RESIDUAL = ("position_error", "angle_error", "settling_time")
+"""The numbers of a converged row that must be converged in the timestep (<= 10 % or <= 1e-3 absolute)."""
 TOLERANCE = 0.05
 """Largest relative change of dev allowed when the timestep halves from 0.002 to 0.001."""
 TIMESTEPS = (0.002, 0.001, 0.0005)
@@ -70,6 +84,11 @@ CASES: tuple[Case, ...] = (
     Case("firetruck", "astolfi", "Fig. 6.12", 10.0,
          "bounded (not_converged, final error ~1) over 10 s with the steering rate saturated ~45 % of the time"),
 )
+BASELINE_CASES: tuple[Case, ...] = tuple(
+    Case(v, law, ic.label, BASELINE_HORIZON, "the vehicle's baseline that converges in MuJoCo at the defaults "
+         "(docs/baselines.md), from a realisable thesis IC, 60 s")
+    for v, law in BASELINE_LAW.items() for ic in baseline_ics(v))
+"""The converged rows: each vehicle's baseline from each realisable thesis (or testbed) IC."""
 
 
 def position_deviation(a: RunResult, b: RunResult) -> float:
@@ -90,6 +109,7 @@ class CaseResult:
     seconds: list[float]
     ideal: RunResult = dataclasses.field(repr=False)
     runs: list[RunResult] = dataclasses.field(repr=False, default_factory=list)   # MuJoCo run per timestep
+    judged: list[Judged] = dataclasses.field(default_factory=list)   # issue-11 verdict and errors, per timestep
 
     @property
     def ideal_status(self) -> str:
@@ -103,6 +123,21 @@ class CaseResult:
     def passed(self) -> bool:
         """The criterion on the first halving (0.002 -> 0.001)."""
         return self.rel_change(1) < TOLERANCE
+
+    @property
+    def converged(self) -> bool:
+        """Every run of the row ``converged`` (position and every angle within 0.01 over the final window)."""
+        return all(j.verdict == "converged" for j in self.judged)
+
+    def residual_changes(self, i: int) -> dict[str, bool]:
+        """Per number of :data:`RESIDUAL`: converged in the timestep from run i-1 to run i (<= 10 % or <= 1e-3)."""
+        a, b = self.judged[i - 1], self.judged[i]
+        return {k: converged_change(getattr(a, k), getattr(b, k)) for k in RESIDUAL}
+
+    @property
+    def residual_passed(self) -> bool:
+        """The residual criterion on the first halving; only asked of a converged row (True otherwise)."""
+        return not self.converged or all(self.residual_changes(1).values())
 
 
 def run_case(case: Case, timesteps=TIMESTEPS[:2]) -> CaseResult:
@@ -122,6 +157,7 @@ def run_case(case: Case, timesteps=TIMESTEPS[:2]) -> CaseResult:
         out.status.append(r.status)
         out.t_stop.append(float(r.t_stop))
         out.final_error.append(float(r.metrics["final_error_norm"]))
+        out.judged.append(judge(case.vehicle, r.t, r.q, r.status, case.t_final))
         out.runs.append(r)
         previous = r
     return out
@@ -146,15 +182,46 @@ def format_table(results: list[CaseResult]) -> str:
     return "\n".join(lines)
 
 
+def _num(x: float, spec: str) -> str:
+    return "nan" if x != x else format(x, spec)
+
+
+def format_residual_table(results: list[CaseResult]) -> str:
+    """Per row and timestep: the issue-11 verdict, final-window max position / angle error, settling time,
+    and for a converged row whether each is converged in the timestep (<= 10 % or <= 1e-3 per halving)."""
+    hs = results[0].timesteps
+    head = ["case", "verdict per h", "pos err per h [m]", "angle err per h [rad]", "settling per h [s]"] \
+        + [f"criterion {hs[i - 1]:g}->{hs[i]:g}" for i in range(1, len(hs))]
+    rows = [head]
+    for r in results:
+        crit = []
+        for i in range(1, len(hs)):
+            if not r.converged:
+                crit.append("— (not converged)")
+            else:
+                ch = r.residual_changes(i)
+                crit.append("ok" if all(ch.values()) else "FAIL " + ",".join(k for k, v in ch.items() if not v))
+        rows.append([r.case.name, "/".join(j.verdict for j in r.judged),
+                     "/".join(_num(j.position_error, ".3e") for j in r.judged),
+                     "/".join(_num(j.angle_error, ".3e") for j in r.judged),
+                     "/".join(_num(j.settling_time, ".2f") for j in r.judged)] + crit)
+    widths = [max(len(row[c]) for row in rows) for c in range(len(head))]
+    lines = ["  ".join(cell.ljust(w) for cell, w in zip(row, widths, strict=False)) for row in rows]
+    lines.insert(1, "  ".join("-" * w for w in widths))
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--timesteps", type=float, nargs="+", default=list(TIMESTEPS),
                     help="physics timesteps, largest first (default: 0.002 0.001 0.0005)")
     ap.add_argument("--case", nargs="*", default=None, help="vehicles to run (default: all pinned cases)")
+    ap.add_argument("--no-baselines", action="store_true", help="skip the converged rows (the 60 s baselines)")
     a = ap.parse_args(argv)
     if len(a.timesteps) < 2 or sorted(a.timesteps, reverse=True) != a.timesteps:
         ap.error("give at least two timesteps, largest first")
-    cases = [c for c in CASES if a.case is None or c.vehicle in a.case]
+    pool = CASES if a.no_baselines else CASES + BASELINE_CASES
+    cases = [c for c in pool if a.case is None or c.vehicle in a.case]
     print(f"dt = {DT:g} s, timesteps {', '.join(f'{h:g}' for h in a.timesteps)} s; dev = max |p_mujoco - p_ideal| [m]")
     results = []
     for c in cases:
@@ -162,6 +229,15 @@ def main(argv=None) -> int:
     print(format_table(results))
     for c in cases:
         print(f"  {c.name}: {c.why}")
+    print("\nfinal window (last 20 %) and settling, per timestep (issue 11: position <= 0.01 m and every angle "
+          "<= 0.01 rad; criterion on a converged row: each number changes by <= 10 % or <= 1e-3 per halving)")
+    print(format_residual_table(results))
+    converged = [r for r in results if r.converged]
+    res_failed = [r for r in converged if not r.residual_passed]
+    print(f"residual verdict: {'PASS' if not res_failed else 'FAIL'} -- {len(converged) - len(res_failed)}/"
+          f"{len(converged)} converged rows keep position error, angle error and settling time within 10 % "
+          f"or 1e-3 from {a.timesteps[0]:g} to {a.timesteps[1]:g}"
+          + ("" if not res_failed else f"; over it: {', '.join(r.case.name for r in res_failed)}"))
     failed = [r for r in results if not r.passed]
     worst = max(results, key=lambda r: r.rel_change(1))
     print(f"verdict: {'PASS' if not failed else 'FAIL'} -- halving the timestep "
@@ -169,7 +245,7 @@ def main(argv=None) -> int:
           f"changes dev by at most {100 * worst.rel_change(1):.2f} % ({worst.case.name}); "
           f"criterion < {100 * TOLERANCE:g} %"
           + ("" if not failed else f"; over it: {', '.join(r.case.name for r in failed)}"))
-    return 1 if failed else 0
+    return 1 if (failed or res_failed) else 0
 
 
 if __name__ == "__main__":

@@ -7,6 +7,11 @@ deviation is set by the servo limits (acceleration, steering rate), which do not
 The trajectories themselves converge to first order while the wheels roll (driven-wheel creep ~ h), but
 not once the wheels slide (car_trailer at full steering lock), and the car's near-goal residual is not
 timestep-converged at the 1e-2 level: both are findings, pinned below as measured.
+
+The baselines that converge in MuJoCo at the defaults (issue 11, ``tc.BASELINE_CASES``: each vehicle's
+from each realisable thesis IC, 60 s) are the converged rows: their final-window position error, angle
+error and settling time change by <= 10 % or <= 1e-3 absolute when the timestep halves (measured
+0.002 -> 0.001: position errors within 4.8e-4 m, angle errors within 5.9e-5 rad, settling within 0.1 s).
 """
 
 from __future__ import annotations
@@ -26,11 +31,26 @@ sys.modules[_spec.name] = tc          # dataclasses resolve their module by name
 _spec.loader.exec_module(tc)
 
 CASES = {c.vehicle: c for c in tc.CASES}
+BASELINES = {c.name: c for c in tc.BASELINE_CASES}
 
 
 @functools.lru_cache(maxsize=None)
 def result(vehicle: str, timesteps: tuple[float, ...] = (0.002, 0.001)):
     return tc.run_case(CASES[vehicle], timesteps)
+
+
+@functools.lru_cache(maxsize=None)
+def baseline_result(name: str, timesteps: tuple[float, ...] = (0.002, 0.001)):
+    return tc.run_case(BASELINES[name], timesteps)
+
+
+def assert_residual_converged(r) -> None:
+    """The issue-11 criterion on a converged row, for every halving of ``r``."""
+    assert r.converged, [j.verdict for j in r.judged]
+    assert all(j.position_error <= 0.01 and j.angle_error <= 0.01 for j in r.judged)
+    for i in range(1, len(r.timesteps)):
+        assert all(r.residual_changes(i).values()), (i, r.residual_changes(i), r.judged)
+    assert r.residual_passed
 
 
 def rear_slip(run, t0: float, t1: float) -> float:
@@ -54,9 +74,41 @@ def test_halving_the_timestep_changes_the_deviation_by_less_than_five_percent(ve
 
 
 def test_the_script_prints_a_table_and_a_verdict(capsys):
-    assert tc.main(["--timesteps", "0.002", "0.001", "--case", "car_trailer"]) == 0
+    assert tc.main(["--timesteps", "0.002", "0.001", "--case", "car_trailer", "--no-baselines"]) == 0
     out = capsys.readouterr().out
     assert "car_trailer astolfi testbed IC 1 2.5s" in out and "verdict: PASS" in out
+    assert "residual verdict: PASS -- 0/0 converged rows" in out        # astolfi is not a converged row
+
+
+def test_every_vehicle_has_converged_rows_from_its_realisable_thesis_ics():
+    from nh_mujoco.thesis.converging import BASELINE_LAW, baseline_ics
+    assert sorted({c.vehicle for c in tc.BASELINE_CASES}) == sorted(BASELINE_LAW)
+    assert len(tc.BASELINE_CASES) == sum(len(baseline_ics(v)) for v in BASELINE_LAW) == 8
+    assert all(c.t_final == 60.0 and c.law == BASELINE_LAW[c.vehicle] for c in tc.BASELINE_CASES)
+
+
+def test_the_criterion_is_ten_percent_or_1e3_absolute():
+    from nh_mujoco.thesis.converging import converged_change
+    assert converged_change(19.34, 19.35) and converged_change(2.0e-3, 2.9e-3) and converged_change(0.1, 0.109)
+    assert not converged_change(0.1, 0.112) and not converged_change(19.3, 22.0)
+    assert not converged_change(float("nan"), float("nan")) and not converged_change(1.0, float("nan"))
+
+
+def test_the_unicycle_baseline_is_converged_in_the_timestep():
+    """aicardi_stop from Fig. 5.4 (measured: position 9.96e-4 / 9.94e-4 m, heading 9.96e-4 / 9.70e-4 rad,
+    settling 6.76 / 6.73 s at 0.002 / 0.001)."""
+    r = baseline_result("unicycle aicardi_stop Fig. 5.4, (theta, x, y) 60s")
+    assert_residual_converged(r)
+    assert r.rel_change(1) < tc.TOLERANCE
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(BASELINES))
+def test_every_baseline_is_converged_in_the_timestep(name):
+    """Every converged row, 0.002 -> 0.001 -> 0.0005 (measured: every criterion ok on both halvings)."""
+    r = baseline_result(name, (0.002, 0.001, 0.0005))
+    assert_residual_converged(r)
+    assert r.rel_change(1) < tc.TOLERANCE
 
 
 def test_rolling_creep_and_trajectory_error_are_first_order_in_the_timestep():
