@@ -3,10 +3,15 @@
     python scripts/update_golden.py                 # the regular cases (15 s)
     python scripts/update_golden.py --slow          # also the 30 s cases
     python scripts/update_golden.py --case car__astolfi__t15 --check   # compare only, write nothing
+    python scripts/update_golden.py --converged     # only the converged pins (tests/golden/converged/)
 
 Each case is recomputed with nh_mujoco.comparison.compare; for every pinned metric that moved beyond
 its tolerance (nh_mujoco/thesis/golden.py) the diff line says from what to what.  Exit code 1 with
 --check when something moved.
+
+The converged pins (issue 11; ``CONVERGED_CASES``, tests/golden/converged/: each vehicle's baseline
+from each realisable thesis IC, 60 s) are written from the run at timestep 0.002 and always part of a
+run without ``--case`` (``--converged``: only them); with ``--check`` they are also compared at 0.001.
 """
 
 from __future__ import annotations
@@ -18,7 +23,7 @@ import time
 from pathlib import Path
 
 from nh_mujoco.runs.files import to_jsonable
-from nh_mujoco.thesis.golden import CASES, check, document
+from nh_mujoco.thesis.golden import CASES, CONVERGED_CASES, CONVERGED_DIR, check, converged_document, document
 
 GOLDEN_DIR = Path(__file__).resolve().parents[1] / "tests" / "golden"
 
@@ -29,15 +34,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--case", action="append", default=[], help="only this case (repeatable); names: "
                     + ", ".join(c.name for c in CASES))
     ap.add_argument("--check", action="store_true", help="compare only; write nothing")
+    ap.add_argument("--converged", action="store_true", help="only the converged pins (tests/golden/converged/)")
     args = ap.parse_args(argv)
-    names = {c.name for c in CASES}
+    names = {c.name for c in CASES} | {c.name for c in CONVERGED_CASES}
     for name in args.case:
         if name not in names:
             ap.error(f"unknown case {name!r}; allowed: {', '.join(sorted(names))}")
     if args.case:
         todo = [c for c in CASES if c.name in args.case]
+        conv = [c for c in CONVERGED_CASES if c.name in args.case]
     else:
-        todo = [c for c in CASES if args.slow or not c.slow]
+        todo = [] if args.converged else [c for c in CASES if args.slow or not c.slow]
+        conv = list(CONVERGED_CASES)
     GOLDEN_DIR.mkdir(parents=True, exist_ok=True)
     moved = 0
     for case in todo:
@@ -55,8 +63,25 @@ def main(argv: list[str] | None = None) -> int:
         moved += bool(msgs)
         if not args.check:
             path.write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n")
+    (GOLDEN_DIR / CONVERGED_DIR).mkdir(parents=True, exist_ok=True)
+    for cc in conv:
+        path = GOLDEN_DIR / CONVERGED_DIR / f"{cc.name}.json"
+        for ts in (cc.checked_at if args.check else (cc.timestep,)):
+            t0 = time.perf_counter()
+            cdoc = to_jsonable(converged_document(cc, cc.run(ts)))
+            if path.exists():
+                msgs = check(json.loads(path.read_text()), cdoc["metrics"])
+                status = "unchanged (within tolerance)" if not msgs else f"{len(msgs)} metric(s) moved"
+            else:
+                msgs, status = [], "new"
+            print(f"{CONVERGED_DIR}/{cc.name} @ timestep {ts:g}: {status} [{time.perf_counter() - t0:.1f} s]")
+            for msg in msgs:
+                print(f"  {msg}")
+            moved += bool(msgs)
+            if not args.check:
+                path.write_text(json.dumps(cdoc, indent=2, allow_nan=False) + "\n")
     if not args.check:
-        print(f"wrote {len(todo)} file(s) to {GOLDEN_DIR}")
+        print(f"wrote {len(todo) + len(conv)} file(s) to {GOLDEN_DIR}")
     return 1 if (args.check and moved) else 0
 
 

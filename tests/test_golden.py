@@ -3,6 +3,12 @@ stabilises it in the ideal model (nh_mujoco.thesis.golden), recomputed and check
 tests/golden/*.json.  A failure names the metric and says from what to what; if the change is
 intended, regenerate with ``python scripts/update_golden.py`` (``--slow`` for the 30 s cases) and
 commit the diff it prints.
+
+The converged pins (issue 11, tests/golden/converged/): each vehicle's baseline that converges in MuJoCo
+at the defaults, from each realisable thesis IC, 60 s: the verdict, the final-window errors and the
+settling time, within the timestep criterion max(10 %, 1e-3). One pin per case, written at timestep
+0.002; the run at 0.001 must match the same pin (slow): the pinned numbers are converged in the timestep.
+The first IC of each vehicle at 0.002 is in the default suite, the rest are slow.
 """
 
 from __future__ import annotations
@@ -15,7 +21,15 @@ import pytest
 
 from nh_mujoco.kinematics import VEHICLES
 from nh_mujoco.runs.files import to_jsonable
-from nh_mujoco.thesis.golden import CASES, check, flatten, tolerance
+from nh_mujoco.thesis.golden import (
+    CASES,
+    CONVERGED_CASES,
+    CONVERGED_DIR,
+    check,
+    converged_tolerance,
+    flatten,
+    tolerance,
+)
 
 GOLDEN_DIR = Path(__file__).parent / "golden"
 
@@ -34,6 +48,48 @@ def test_comparison_metrics_match_golden(case):
     assert golden["case"] == to_jsonable(case.record()), "golden file is for another case definition"
     msgs = check(golden, to_jsonable(flatten(case.run())), case.name)
     assert not msgs, "\n".join(msgs)
+
+
+def load_converged(case) -> dict:
+    path = GOLDEN_DIR / CONVERGED_DIR / f"{case.name}.json"
+    if not path.exists():
+        pytest.fail(f"no golden file {CONVERGED_DIR}/{path.name}: run scripts/update_golden.py --converged")
+    return json.loads(path.read_text())
+
+
+def _converged_params():
+    seen: set[str] = set()
+    out = []
+    for c in CONVERGED_CASES:
+        for ts in c.checked_at:
+            fast = ts == c.timestep and c.vehicle not in seen
+            if fast:
+                seen.add(c.vehicle)
+            out.append(pytest.param(c, ts, id=f"{c.name}@{ts:g}", marks=[] if fast else [pytest.mark.slow]))
+    return out
+
+
+@pytest.mark.parametrize(("case", "timestep"), _converged_params())
+def test_converged_baselines_match_their_pin(case, timestep):
+    golden = load_converged(case)
+    assert golden["case"] == to_jsonable(case.record()), "golden file is for another case definition"
+    metrics = to_jsonable(case.run(timestep))
+    assert metrics["verdict"] == "converged" and metrics["status"] == "converged", metrics
+    assert metrics["position_error"] <= 0.01 and metrics["angle_error"] <= 0.01, metrics
+    msgs = check(golden, metrics, f"{case.name} @ timestep {timestep:g}")
+    assert not msgs, "\n".join(msgs)
+
+
+def test_converged_pins_cover_every_vehicle_and_pin_only_converged_quantities():
+    assert {c.vehicle for c in CONVERGED_CASES} == set(VEHICLES)
+    files = sorted(p.stem for p in (GOLDEN_DIR / CONVERGED_DIR).glob("*.json"))
+    assert files == sorted(c.name for c in CONVERGED_CASES)
+    for case in CONVERGED_CASES:
+        golden = load_converged(case)
+        assert set(golden["metrics"]) == {"verdict", "status", "position_error", "angle_error", "settling_time"}
+        assert golden["metrics"]["verdict"] == "converged"
+        assert golden["tolerances"] == {k: converged_tolerance(k) for k in golden["metrics"]}
+        assert golden["tolerances"]["settling_time"] == {"rel": 0.10, "abs": 1e-3}
 
 
 def test_cases_cover_every_vehicle_and_have_files():

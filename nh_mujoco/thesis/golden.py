@@ -176,3 +176,89 @@ def check(golden: dict[str, Any], metrics: dict[str, Any], case_name: str = "") 
             msgs.append(f"{prefix}metric {name!r} changed from {old:.6g} to {new:.6g} (|change| {abs(new - old):.3g} "
                         f"> tolerance {bound:.3g} = max(rel {t['rel']:g} x |old|, abs {t['abs']:g}))")
     return msgs
+
+
+# --- the converged cases (issue 11): only quantities converged in the timestep --------------------
+# Each vehicle's baseline that converges in MuJoCo at the defaults (nh_mujoco.thesis.converging), from
+# each realisable thesis IC, 60 s; one pin per case, written at the models' timestep 0.002 and checked
+# against the run at 0.002 (regular test) and at 0.001 (slow test: the same pin). Pinned: the
+# issue-11 verdict and the runner's status (equal), the final-window largest position error, largest
+# angle error and the settling time, each with the timestep criterion of scripts/timestep_convergence.py
+# as tolerance (max(10 %, 1e-3 absolute)): the numbers that halving the timestep leaves within it
+# (measured 0.002 -> 0.001 -> 0.0005, docs/physics_results.md), so a pin does not move with the
+# timestep, only with a change of the law, the servo or the contact. Raw trajectories, deviations from
+# the ideal run at equal times and saturation fractions are not pinned here: they are not converged in
+# the timestep at this level (tests/test_timestep_convergence.py).
+
+CONVERGED_DIR = "converged"
+"""Sub-directory of tests/golden/ holding the converged pins."""
+CONVERGED_REL = 0.10
+CONVERGED_ABS = 1e-3
+CONVERGED_METRICS = ("position_error", "angle_error", "settling_time")
+
+
+@dataclasses.dataclass(frozen=True)
+class ConvergedCase:
+    vehicle: str
+    law: str
+    ic_label: str
+    timestep: float = 0.002                          # the timestep the pin is written at
+    checked_at: tuple[float, ...] = (0.002, 0.001)  # the timesteps whose runs must match the one pin
+
+    @property
+    def t_final(self) -> float:
+        from nh_mujoco.thesis.converging import HORIZON
+        return HORIZON
+
+    @property
+    def name(self) -> str:
+        ic = "".join(ch if ch.isalnum() else "_" for ch in self.ic_label.split(",")[0].split(" (")[0])
+        ic = "_".join(part for part in ic.split("_") if part)
+        return f"{self.vehicle}__{self.law}__{ic}__t{self.t_final:g}"
+
+    @property
+    def q0(self) -> np.ndarray:
+        return GoldenCase(self.vehicle, self.law, self.ic_label).q0
+
+    def record(self) -> dict[str, Any]:
+        return {"vehicle": self.vehicle, "law": self.law, "ic_label": self.ic_label, "q0": self.q0.tolist(),
+                "t_final": self.t_final, "dt": DT, "timestep": self.timestep, "checked_at": list(self.checked_at),
+                "friction": None}
+
+    def run(self, timestep: float | None = None) -> dict[str, Any]:
+        """The pinned metrics of one MuJoCo run of the case (default gains, servo limits, friction) at
+        ``timestep`` (default: the pin's)."""
+        from nh_mujoco.controllers import make_controller
+        from nh_mujoco.ideal import SimOptions
+        from nh_mujoco.physics.runner import PhysicsOptions, simulate_physics
+        from nh_mujoco.thesis.converging import judge
+        r = simulate_physics(make_controller(self.law, self.vehicle), self.q0,
+                             options=SimOptions(t_final=self.t_final, dt=DT),
+                             physics=PhysicsOptions(timestep=self.timestep if timestep is None else timestep)).run(0)
+        j = judge(self.vehicle, r.t, r.q, r.status, self.t_final)
+        out = {"verdict": j.verdict, "status": str(r.status),
+               "position_error": j.position_error, "angle_error": j.angle_error, "settling_time": j.settling_time}
+        return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in out.items()}
+
+
+def _converged_cases() -> tuple[ConvergedCase, ...]:
+    from nh_mujoco.thesis.converging import BASELINE_LAW, TIMESTEPS, baseline_ics
+    return tuple(ConvergedCase(v, law, ic.label, TIMESTEPS[0], tuple(TIMESTEPS))
+                 for v, law in BASELINE_LAW.items() for ic in baseline_ics(v))
+
+
+CONVERGED_CASES: tuple[ConvergedCase, ...] = _converged_cases()
+
+
+def converged_tolerance(name: str) -> dict[str, float] | None:
+    """The tolerance of a converged pin: None (equal) for the verdict and status, else the timestep criterion."""
+    return None if name in ("verdict", "status") else {"rel": CONVERGED_REL, "abs": CONVERGED_ABS}
+
+
+def converged_document(case: ConvergedCase, metrics: dict[str, Any]) -> dict[str, Any]:
+    """The golden file content of a converged ``case`` from its metrics (:meth:`ConvergedCase.run`)."""
+    from nh_mujoco.runs import versions
+    return {"case": case.record(), "generated_with": versions(),
+            "note": ("regenerate with scripts/update_golden.py; tolerances: nh_mujoco/thesis/golden.py "
+                     "(converged cases: the timestep criterion, max(10 %, 1e-3))"),
+            "metrics": metrics, "tolerances": {k: converged_tolerance(k) for k in metrics}}
