@@ -38,23 +38,14 @@ from nh_mujoco.controllers import make_controller
 from nh_mujoco.ideal.sim import SimOptions
 from nh_mujoco.kinematics import get_model
 from nh_mujoco.physics.runner import PhysicsOptions, simulate_physics
+from nh_mujoco.thesis import converging
 from nh_mujoco.thesis.catalogue import ICS
 
-BASELINES: dict[str, str] = {
-    "unicycle": "aicardi_stop",
-    "car": "homogeneous_tv_stop",
-    "car_trailer": "homogeneous_tv_stop",
-    "firetruck": "homogeneous_tv_stop",
-}
+BASELINES: dict[str, str] = dict(converging.BASELINE_LAW)
 """Vehicle -> its baseline law (registry name)."""
-TOL = 0.01
+TOL = converging.TOL
 BOX_POS = 1.5
 BOX_ANGLE = 0.5
-
-
-def angle_names(vehicle: str) -> tuple[str, ...]:
-    m = get_model(vehicle)
-    return tuple(m.angle_states) + tuple(m.steering_states)
 
 
 def sample_box(vehicle: str, n: int, seed: int) -> np.ndarray:
@@ -91,25 +82,10 @@ def screen(law: str, vehicle: str, cases: list[Case], timestep: float) -> None:
 
 
 def judge(vehicle: str, t: np.ndarray, q: np.ndarray, status: str, t_final: float) -> tuple[str, float, float, float]:
-    """(verdict, max position error, max angle error over the final window, settling time) of one run."""
-    m = get_model(vehicle)
-    e = m.state_error(q)
-    pos = np.hypot(m.get(e, "x"), m.get(e, "y"))
-    ang = np.zeros(len(q))
-    for name in angle_names(vehicle):
-        ang = np.maximum(ang, np.abs(m.get(e, name)))
-    w = t >= (1.0 - 0.2) * t_final - 1e-9
-    pmax, amax = float(pos[w].max()), float(ang[w].max())
-    bad = (pos > TOL) | (ang > TOL)
-    settling = float("nan")
-    if not bad[-1]:
-        idx = np.flatnonzero(bad)
-        settling = float(t[idx[-1] + 1]) if len(idx) else 0.0
-    if status in ("diverged", "singular"):
-        verdict = status
-    else:
-        verdict = "converged" if (pmax <= TOL and amax <= TOL) else "not_converged"
-    return verdict, pmax, amax, settling
+    """(verdict, max position error, max angle error over the final window, settling time) of one run
+    (:func:`nh_mujoco.thesis.converging.judge`, the one definition the tables and pins use)."""
+    j = converging.judge(vehicle, t, q, status, t_final)
+    return j.verdict, j.position_error, j.angle_error, j.settling_time
 
 
 def run_vehicle(vehicle: str, timestep: float, t_final: float, samples: int, seed: int,
