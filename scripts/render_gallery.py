@@ -2,10 +2,10 @@
 
     python scripts/render_gallery.py [--out reports/gallery] [--seconds 30] [--speed 3]
 
-For each vehicle, the law that does best in MuJoCo (docs/physics_results.md, the rows marked
-**converged** / **practical** with the smallest final error) runs from its thesis (or testbed) initial
-condition; the run is recorded and rendered at 640x480, 30 fps, ``--speed`` simulated seconds per
-video second (a 30 s run in 10 s), tracking camera. Writes ``<vehicle>.mp4``, ``contact_sheet.png``
+For each vehicle, its baseline that converges in MuJoCo at the package defaults (docs/baselines.md;
+first section of docs/physics_results.md) runs from its thesis (or testbed) initial condition; the
+run is recorded and rendered at 640x480, 30 fps, ``--speed`` simulated seconds per video second
+(a 30 s run in 10 s), tracking camera. Writes ``<vehicle>.mp4``, ``contact_sheet.png``
 (four frames of each video, one row per vehicle), ``README.md`` (the cases, statuses and deviations)
 and ``gallery.json`` (full config of every run, versions).
 """
@@ -32,16 +32,16 @@ ROOT = Path(__file__).resolve().parents[1]
 
 # vehicle: (law, gains, IC label, why it is the headline case)
 CASES = {
-    "unicycle": ("aicardi", {"goal_tolerance": 1e-3, "heading_tolerance": 1e-3, "release_factor": 2.0},
-                 "Fig. 5.4, (theta, x, y)",
-                 "the only law that converges in MuJoCo (with its goal tolerance: "
-                 "the pure polar law spins at e ~ 5e-5 m)"),
-    "car": ("homogeneous_tv", {}, "Figs 6.7/6.16/6.17, chained",
-            "practical in MuJoCo (0.025 at 30 s), the smallest final error of the car's laws"),
-    "car_trailer": ("sstsmc", {"boundary_layer": 0.5}, "testbed IC 2 (not in thesis)",
-                    "practical in MuJoCo with the step-4 boundary layer (the printed relay limit-cycles)"),
-    "firetruck": ("sstsmc", {"boundary_layer": 0.5}, "Fig. 6.12, chained",
-                  "practical in MuJoCo with the step-4 boundary layer (the printed relay limit-cycles)"),
+    "unicycle": ("aicardi_stop", {}, "Fig. 5.4, (theta, x, y)",
+                 "the baseline that converges in MuJoCo at the defaults (docs/baselines.md; the published "
+                 "polar law spins at e ~ 5e-5 m)"),
+    "car": ("homogeneous_tv_stop", {}, "Figs 6.7/6.16/6.17, chained",
+            "the baseline that converges in MuJoCo at the defaults (docs/baselines.md; homogeneous_tv "
+            "stays practical at 0.025)"),
+    "car_trailer": ("homogeneous_tv_stop", {}, "testbed IC 1 (not in thesis)",
+                    "the baseline that converges in MuJoCo at the defaults (docs/baselines.md)"),
+    "firetruck": ("homogeneous_tv_stop", {}, "Fig. 6.12, chained",
+                  "the baseline that converges in MuJoCo at the defaults (docs/baselines.md)"),
 }
 SHEET_FRAMES = 4
 THUMB = (320, 240)
