@@ -185,7 +185,7 @@ def check(golden: dict[str, Any], metrics: dict[str, Any], case_name: str = "") 
 # issue-11 verdict and the runner's status (equal), the final-window largest position error, largest
 # angle error and the settling time, each with the timestep criterion of scripts/timestep_convergence.py
 # as tolerance (max(10 %, 1e-3 absolute)): the numbers that halving the timestep leaves within it
-# (measured 0.002 -> 0.001 -> 0.0005, docs/physics_results.md), so a pin does not move with the
+# (measured 0.002 -> 0.001 -> 0.0005, docs/physics_performance.md §2), so a pin does not move with the
 # timestep, only with a change of the law, the servo or the contact. Raw trajectories, deviations from
 # the ideal run at equal times and saturation fractions are not pinned here: they are not converged in
 # the timestep at this level (tests/test_timestep_convergence.py).
