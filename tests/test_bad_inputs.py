@@ -899,6 +899,7 @@ def _tiny(argv: list[str], tmp: Path, saved: Path) -> list[str] | None:
     return args
 
 
+@pytest.mark.slow
 def test_every_documented_command_runs(tmp_path, capsys, saved, monkeypatch):
     """Each `nh-mujoco` command of the READMEs runs as written, made cheap by :func:`_tiny` (the README's
     Replaying and Videos sequences run in order: a later command reads an earlier one's output)."""

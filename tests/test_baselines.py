@@ -47,7 +47,8 @@ def thesis_ics(vehicle: str, law: str) -> np.ndarray:
     return np.array(out)
 
 
-@pytest.mark.parametrize("vehicle", list(bc.BASELINES))
+@pytest.mark.parametrize("vehicle", [pytest.param(v, marks=pytest.mark.slow) if v in ("car_trailer", "firetruck") else v
+                                     for v in bc.BASELINES])
 def test_ideal_sampled_convergence(vehicle):
     """Ideal model, dt = 0.01, 40 s: thesis ICs and 6 box ICs converge by the script's criterion."""
     law = bc.BASELINES[vehicle]
@@ -78,6 +79,7 @@ def test_input_bound_on_the_ideal_model(vehicle):
     assert np.abs(res.u[..., 0]).max() > 1.9                   # the bound is active
 
 
+@pytest.mark.slow
 def test_car_bound_where_homogeneous_tv_asks_too_much():
     """From Fig. 6.9 homogeneous_tv asks 6.5 m/s; the bounded law stays at 2 m/s and still converges."""
     q0 = thesis_ics("car", "homogeneous_tv")[1]
@@ -149,7 +151,8 @@ MUJOCO_CASES = {
 }
 
 
-@pytest.mark.parametrize("vehicle", list(MUJOCO_CASES))
+@pytest.mark.parametrize("vehicle", [pytest.param(v, marks=pytest.mark.slow) if v in ("car_trailer", "firetruck") else v
+                                     for v in MUJOCO_CASES])
 def test_mujoco_converges(vehicle):
     q0, horizon = MUJOCO_CASES[vehicle]
     res = simulate_physics(make_controller(bc.BASELINES[vehicle], vehicle), q0,

@@ -87,6 +87,7 @@ def test_astolfi_firetruck_ic2_leaves_the_chart():
         assert abs(np.degrees(hitch) - 90.0) < 2.0
 
 
+@pytest.mark.slow
 def test_astolfi_car_without_open_loop_phase_is_singular_at_dt_001_but_converges_at_dt_0001():
     # From x1 = 0.3 with x4 = 0.5 (xi_3 = 5.6) and x1 = 1 with x3 = 3 the feedback starts
     # with phi_rate = 521 and 2127 rad/s; held for dt = 0.01 this steps phi through
@@ -103,6 +104,7 @@ def test_astolfi_car_without_open_loop_phase_is_singular_at_dt_001_but_converges
         assert r.metrics["peak_abs_steering"]["phi"] > 1.5
 
 
+@pytest.mark.slow
 def test_astolfi_car_trailer_ic2_needs_a_finer_sampling():
     # |K| grows fast with the chain length (poles -2..-5: K = (20, -180, 840, -1680)), so
     # the first phi_rate already steps phi past 90 deg; at dt = 1e-3 the run converges.
@@ -154,7 +156,8 @@ def test_astolfi_gains_validation(gains, message):
     assert message in str(exc.value)
 
 
-@pytest.mark.parametrize("vehicle", ["unicycle", "car", "car_trailer", "firetruck"])
+@pytest.mark.parametrize("vehicle", ["unicycle", "car", pytest.param("car_trailer", marks=pytest.mark.slow),
+                                     pytest.param("firetruck", marks=pytest.mark.slow)])
 def test_astolfi_inputs_stay_finite_to_60_s(vehicle):
     # The law divides by x1^j down to |x1| ~ x1(0) e^{-60} ~ 1e-26 (no floor).  For the car
     # with trailer this needs x1 = x + 2 d sin^2(theta1 / 2): the former x - d cos(theta1) + d
@@ -211,6 +214,7 @@ def test_homogeneous_tv_thesis_car_ics_converge_rho_exponentially():
         assert np.log(rho[2000] / rho[6000]) / 40.0 == pytest.approx(0.2436, rel=0.01)
 
 
+@pytest.mark.slow
 def test_homogeneous_tv_continuous_mode_agrees():
     cont = run("homogeneous_tv", "car", t_final=40.0, mode="continuous")
     samp = run("homogeneous_tv", "car", t_final=40.0)
@@ -232,6 +236,7 @@ def test_homogeneous_tv_feedback_is_homogeneous_of_degree_one():
     assert np.all(ctrl.chained_inputs(0.3, np.zeros((1, 4)), None) == 0.0)     # continuous at 0
 
 
+@pytest.mark.slow
 def test_homogeneous_tv_closed_loop_is_homogeneous_of_degree_zero():
     # Degree-0 closed loop: the solution from the dilated IC delta_l(x0) is delta_l(x(t)).  In
     # continuous time on the real car (the chained map is a diffeomorphism) this holds to the

@@ -62,7 +62,7 @@ def _converged_params():
     out = []
     for c in CONVERGED_CASES:
         for ts in c.checked_at:
-            fast = ts == c.timestep and c.vehicle not in seen
+            fast = ts == c.timestep and c.vehicle == "unicycle" and c.vehicle not in seen   # the rest: slow (60 s runs)
             if fast:
                 seen.add(c.vehicle)
             out.append(pytest.param(c, ts, id=f"{c.name}@{ts:g}", marks=[] if fast else [pytest.mark.slow]))

@@ -111,7 +111,7 @@ def test_car_homogeneous_tv_is_practical_in_mujoco():
 @pytest.mark.parametrize("vehicle, label, final, dev_max", [
     # measured: ideal practical 0.0725; MuJoCo not_converged 0.224 (final-window max 0.256), x1 swings
     # by ~k^2 / (2a) = 0.25 m; 40 % of periods at the acceleration limit
-    ("car_trailer", "testbed IC 2", 0.224, 1.3),
+    pytest.param("car_trailer", "testbed IC 2", 0.224, 1.3, marks=pytest.mark.slow),
     # measured: ideal practical 0.0511; MuJoCo not_converged 0.204 (final-window max 0.255)
     ("firetruck", "Fig. 6.12", 0.204, 0.6),
 ])
@@ -131,7 +131,7 @@ def test_default_sstsmc_relay_is_a_limit_cycle_in_mujoco(vehicle, label, final, 
 @pytest.mark.parametrize("vehicle, label, final, dev_max", [
     # measured: practical 0.0429 (ideal with the layer: practical 0.0725), deviation 1.22 m,
     # acceleration limit 5 % of periods. (Testbed IC 1: practical 0.0724.)
-    ("car_trailer", "testbed IC 2", 0.0429, 1.3),
+    pytest.param("car_trailer", "testbed IC 2", 0.0429, 1.3, marks=pytest.mark.slow),
     # measured: practical 0.0445 (ideal: practical 0.0511), deviation 0.543 m. (Fig. 6.14's q0 needs the
     # tiller at -1.283 rad, beyond its servo's ctrlrange 1.25: it cannot be realised in MuJoCo.)
     ("firetruck", "Fig. 6.12", 0.0445, 0.6),

@@ -40,7 +40,8 @@ def commented_runs(block: str) -> list[tuple[list[str], str]]:
     return out
 
 
-@pytest.mark.parametrize("heading", ["## Running", "### Replaying a run", "### Physics runs (MuJoCo)",
+@pytest.mark.parametrize("heading", ["## Running", "### Replaying a run",
+                                     pytest.param("### Physics runs (MuJoCo)", marks=pytest.mark.slow),
                                      "### Videos (headless)"])
 def test_every_run_example_says_the_status_it_ends_in(heading, tmp_path, monkeypatch, capsys):
     """A newcomer reads the status before running: an example ending `singular` or `not_converged` says so."""

@@ -328,6 +328,7 @@ def test_servo_settings_of_the_binding(tmp_path):
         load_robot(_bind(tmp_path, toml=TOML + "[servo]\nwheel_kd = 0.3\n"))
 
 
+@pytest.mark.slow
 def test_the_commands_of_docs_robots_md_print_what_it_says(tmp_path, capsys, monkeypatch):
     """Each ``$ nh-mujoco ...`` line of docs/robots.md, run in a scratch directory, prints the line under
     it (the sweep's wall time aside)."""

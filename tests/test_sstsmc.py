@@ -143,6 +143,7 @@ def test_step4_residual_is_the_frozen_chain():
     assert abs(xf[3]) > 0.04
 
 
+@pytest.mark.slow
 def test_step4_sign_chatters_x1_at_k_return_dt():
     # Sampled sign(x1): x1 ends in a two-cycle whose jump is k_return * dt (0.01 for
     # the defaults, the size of tol): the verdict cannot be better than 'practical'
@@ -178,6 +179,7 @@ def test_switch_tol_and_k_return(switch_tol, k_return, status, err):
     assert r.metrics["final_error_norm"] == pytest.approx(err, rel=0.05)
 
 
+@pytest.mark.slow
 def test_car_trailer():
     # Same algorithm on the 5-state chain: the frozen residual now grows like
     # switch_tol |x1s|^3 / 6 (|x1s| ~ 10): IC 1 ends at 0.128 > practical_radius.

@@ -34,7 +34,18 @@ def test_table_covers_every_case():
     assert {ic.vehicle for ic in ICS} == set(LAWS)
 
 
-@pytest.mark.parametrize("law, ic", list(cases()), ids=lambda x: getattr(x, "label", x))
+def _row_params() -> list:
+    """Every row: the first of each (law, vehicle) in the default suite, the others slow."""
+    seen: set = set()
+    out = []
+    for law, ic in cases():
+        first = (law, ic.vehicle) not in seen
+        seen.add((law, ic.vehicle))
+        out.append(pytest.param(law, ic, id=f"{law}-{ic.label}", marks=[] if first else [pytest.mark.slow]))
+    return out
+
+
+@pytest.mark.parametrize("law, ic", _row_params())
 def test_row_matches_a_fresh_run(law, ic):
     status, err = table_rows()[(ic.vehicle, law, ic.label)]
     assert status in STATUSES

@@ -94,6 +94,7 @@ def test_the_criterion_is_ten_percent_or_1e3_absolute():
     assert not converged_change(float("nan"), float("nan")) and not converged_change(1.0, float("nan"))
 
 
+@pytest.mark.slow
 def test_the_unicycle_baseline_is_converged_in_the_timestep():
     """aicardi_stop from Fig. 5.4 (measured: position 9.96e-4 / 9.94e-4 m, heading 9.96e-4 / 9.70e-4 rad,
     settling 6.76 / 6.73 s at 0.002 / 0.001)."""
