@@ -28,6 +28,22 @@ from nh_mujoco.thesis.golden import CASES, CONVERGED_CASES, CONVERGED_DIR, check
 GOLDEN_DIR = Path(__file__).resolve().parents[1] / "tests" / "golden"
 
 
+def update(path: Path, doc: dict, label: str, t0: float, *, write: bool) -> bool:
+    """Compare ``doc`` with the golden file ``path`` (print what moved), write it if ``write``; True
+    if a pinned metric moved."""
+    if path.exists():
+        msgs = check(json.loads(path.read_text()), doc["metrics"])
+        status = "unchanged (within tolerance)" if not msgs else f"{len(msgs)} metric(s) moved"
+    else:
+        msgs, status = [], "new"
+    print(f"{label}: {status} [{time.perf_counter() - t0:.1f} s]")
+    for msg in msgs:
+        print(f"  {msg}")
+    if write:
+        path.write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n")
+    return bool(msgs)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--slow", action="store_true", help="also the slow (30 s) cases")
@@ -51,35 +67,14 @@ def main(argv: list[str] | None = None) -> int:
     for case in todo:
         t0 = time.perf_counter()
         doc = to_jsonable(document(case, case.run()))
-        path = GOLDEN_DIR / f"{case.name}.json"
-        if path.exists():
-            msgs = check(json.loads(path.read_text()), doc["metrics"])
-            status = "unchanged (within tolerance)" if not msgs else f"{len(msgs)} metric(s) moved"
-        else:
-            msgs, status = [], "new"
-        print(f"{case.name}: {status} [{time.perf_counter() - t0:.1f} s]")
-        for msg in msgs:
-            print(f"  {msg}")
-        moved += bool(msgs)
-        if not args.check:
-            path.write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n")
+        moved += update(GOLDEN_DIR / f"{case.name}.json", doc, case.name, t0, write=not args.check)
     (GOLDEN_DIR / CONVERGED_DIR).mkdir(parents=True, exist_ok=True)
     for cc in conv:
-        path = GOLDEN_DIR / CONVERGED_DIR / f"{cc.name}.json"
         for ts in (cc.checked_at if args.check else (cc.timestep,)):
             t0 = time.perf_counter()
-            cdoc = to_jsonable(converged_document(cc, cc.run(ts)))
-            if path.exists():
-                msgs = check(json.loads(path.read_text()), cdoc["metrics"])
-                status = "unchanged (within tolerance)" if not msgs else f"{len(msgs)} metric(s) moved"
-            else:
-                msgs, status = [], "new"
-            print(f"{CONVERGED_DIR}/{cc.name} @ timestep {ts:g}: {status} [{time.perf_counter() - t0:.1f} s]")
-            for msg in msgs:
-                print(f"  {msg}")
-            moved += bool(msgs)
-            if not args.check:
-                path.write_text(json.dumps(cdoc, indent=2, allow_nan=False) + "\n")
+            doc = to_jsonable(converged_document(cc, cc.run(ts)))
+            moved += update(GOLDEN_DIR / CONVERGED_DIR / f"{cc.name}.json", doc,
+                            f"{CONVERGED_DIR}/{cc.name} @ timestep {ts:g}", t0, write=not args.check)
     if not args.check:
         print(f"wrote {len(todo) + len(conv)} file(s) to {GOLDEN_DIR}")
     return 1 if (args.check and moved) else 0
