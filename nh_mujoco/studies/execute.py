@@ -230,7 +230,8 @@ def base_row(p: Mapping[str, Any]) -> dict[str, Any]:
     if cfg["q0_chained"] is not None:
         for i, v in enumerate(cfg["q0_chained"]):
             row[f"q0_chained.x{i + 1}"] = float(v)
-    goal = run_config(cfg).make_controller().goal_state()   # the origin, or the run's goal pose
+    rc = run_config(cfg)       # the origin (the model's goal), or the run's goal pose: no law built per row
+    goal = model.goal(rc.model_params) if rc.goal is None else model.goal_state(rc.goal)
     row["q0_norm"] = float(np.linalg.norm(model.state_error(q0[None], goal)[0]))
     row["config_json"] = canonical_json(cfg)
     row["versions_json"] = versions_json()
