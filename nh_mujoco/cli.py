@@ -72,7 +72,7 @@ def _add_run_arguments(r: argparse.ArgumentParser, *, backend: bool) -> None:
     r.add_argument("--t-final", help="horizon [s] (default 20)")
     r.add_argument("--dt", help="control period [s] (default 0.01)")
     r.add_argument("--substeps", help="RK4 plant steps per control period (default 4)")
-    r.add_argument("--tol", help="convergence tolerance on |q - q*| (default 0.01)")
+    r.add_argument("--tol", help="bound on the position error [m] and each angle error [rad] (default 0.01)")
     if backend:
         r.add_argument("--mode", help="sampled (default) or continuous (smooth laws)")
         r.add_argument("--backend", help="kinematic (ideal model, default) or mujoco (physics)")

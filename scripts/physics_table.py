@@ -37,7 +37,7 @@ from nh_mujoco import errors
 from nh_mujoco.controllers import make_controller
 from nh_mujoco.controllers.base import Controller
 from nh_mujoco.controllers.sstsmc import SSTSMC
-from nh_mujoco.ideal import SimOptions, simulate
+from nh_mujoco.ideal import SimOptions, simulate, verdict_rule
 from nh_mujoco.physics.runner import PhysicsOptions, simulate_physics
 from nh_mujoco.servo import ServoLimits
 from nh_mujoco.thesis import ICS, ThesisIC, cases
@@ -426,7 +426,7 @@ def render(results: list[dict], t_final: float, dt: float, seconds: float, box: 
         "no latency; the servo layer at the default `ServoLimits` (speed 2 m/s, acceleration 2 m/s^2, yaw "
         "rate 4 rad/s, yaw acceleration 8 rad/s^2, steering range 1.0 rad and rate 3 rad/s, tiller 1.15 rad "
         "and 3 rad/s) unless the law column says otherwise. Verdicts as docs/thesis_results.md "
-        "(`converged`: ‖q−q*‖ ≤ 0.01 over at least the final 20 %; `practical`: ≤ 0.1 there). "
+        f"({verdict_rule()}). "
         "ICs from `nh_mujoco/thesis/catalogue.py`; the car_trailer's only thesis IC (Fig. 5.8) lies "
         "outside every chained-form domain, so its rows use the two testbed ICs (not in the thesis). "
         "max ‖Δp(t)‖: largest distance between the MuJoCo and the ideal (x, y) at equal times; path gap: "

@@ -26,7 +26,7 @@ import time
 from pathlib import Path
 
 from nh_mujoco import errors
-from nh_mujoco.ideal import SimOptions
+from nh_mujoco.ideal import SimOptions, verdict_rule
 from nh_mujoco.physics.runner import PhysicsOptions
 from nh_mujoco.runs import to_plain, versions
 from nh_mujoco.runs.files import commit_out, prepare_out, to_jsonable
@@ -167,8 +167,7 @@ def render_readme(rows: list[dict], captions: dict[str, str], config: dict, summ
         f"below names the items its law corrects). Ideal kinematic model: sampled-data loop, dt = {DT:g} s, RK4. "
         f"Vehicle figures overlay the MuJoCo run (`backend=\"mujoco\"`: MJCF vehicle through the velocity-servo "
         f"layer, physics and servo limits at their defaults; dashed) on the ideal one (solid). {t_note}. "
-        f"Statuses as docs/thesis_results.md: `converged` = ‖q−q*‖ ≤ 0.01 (angles wrapped) from the settling "
-        f"time on, for at least the final 20 %; `practical` = ≤ 0.1 over the final 20 %; `singular` = entered "
+        f"Statuses as docs/thesis_results.md: {verdict_rule()}; `singular` = entered "
         f"the singular set of a map the law uses; `diverged` = beyond 1e6. A claim *holds* when the run (or, "
         f"for a claim on the control effort or on σ, that quantity's norm) is `converged` and, if the thesis "
         f"gives a settling time, settles by then; qualitative claims (chattering, smoothness) are *not "

@@ -16,6 +16,7 @@ import sys
 import time
 from pathlib import Path
 
+from nh_mujoco.ideal import verdict_rule
 from nh_mujoco.thesis import BASELINES, CLAIMS, HORIZON, agrees, cases, mechanism, run_case
 
 
@@ -44,9 +45,7 @@ def main(argv=None) -> int:
         f"sampled-data loop: control period dt = {a.dt:g} s (zero-order hold), plant by RK4 "
         "(4 substeps); vehicle horizon "
         f"{a.t_final:g} s (plants: {', '.join(f'{k} {v:g} s' for k, v in HORIZON.items())}). "
-        "Status: `converged` = |q − q*| ≤ 0.01 (angles wrapped) from the settling time on, for at "
-        "least the final 20 % of the horizon; `practical` = not converged but ≤ 0.1 over the final "
-        "20 %; `singular` = the state entered the singular set of a map the law uses (or started "
+        f"Status: {verdict_rule()}; `singular` = the state entered the singular set of a map the law uses (or started "
         "in it); `diverged` = non-finite or beyond 1e6. Thesis ICs are converted from the form "
         "the thesis prints them in (its own state order, or chained coordinates) by "
         "`nh_mujoco/thesis/catalogue.py`. Gains are the thesis's (with docs/ERRATA.md applied); "

@@ -42,11 +42,11 @@ def run(law: str, vehicle: str, t_final: float = 20.0, dt: float = DT, mode: str
 ASTOLFI = {
     ("unicycle", 0): ("converged", 6.28, True),
     ("unicycle", 1): ("converged", 6.68, True),
-    ("car", 0): ("converged", 5.92, True),
-    ("car", 1): ("converged", 6.31, True),
-    ("firetruck", 0): ("converged", 4.47, False),
+    ("car", 0): ("converged", 5.85, True),
+    ("car", 1): ("converged", 6.28, True),
+    ("firetruck", 0): ("converged", 4.36, False),
     ("firetruck", 1): ("singular", 0.16, True),
-    ("car_trailer", 0): ("converged", 6.21, True),
+    ("car_trailer", 0): ("converged", 5.99, True),
     ("car_trailer", 1): ("singular", 0.01, False),
 }
 
@@ -110,7 +110,7 @@ def test_astolfi_car_trailer_ic2_needs_a_finer_sampling():
     # the first phi_rate already steps phi past 90 deg; at dt = 1e-3 the run converges.
     r = run("astolfi", "car_trailer", t_final=10.0, dt=1e-3).run(1)
     assert r.status == "converged"
-    assert r.metrics["settling_time"] == pytest.approx(6.137, abs=0.01)
+    assert r.metrics["settling_time"] == pytest.approx(6.126, abs=0.01)
 
 
 def test_astolfi_open_loop_phase_from_x1_zero():
@@ -118,7 +118,7 @@ def test_astolfi_open_loop_phase_from_x1_zero():
     # 1 s moves x1 to ~1 first, then the feedback converges.
     q0 = np.array([[0.0, 0.3, 0.1, 0.0], [0.0, -0.5, 0.0, 0.2]])
     res = simulate(make_controller("astolfi", "car"), q0, t_final=20.0, dt=DT)
-    for i, t_settle in enumerate((5.72, 5.76)):
+    for i, t_settle in enumerate((5.59, 5.59)):
         r = res.run(i)
         assert r.status == "converged"
         assert r.metrics["open_loop_end_time"] == 1.0

@@ -4,8 +4,10 @@ import numpy as np
 import pytest
 
 from nh_mujoco import errors
+from nh_mujoco.controllers import make_controller
 from nh_mujoco.controllers.base import Controller
-from nh_mujoco.ideal import SimOptions, classify, simulate
+from nh_mujoco.ideal import SimOptions, classify, simulate, verdict_error
+from nh_mujoco.kinematics import get_model
 
 
 class ConstantInput(Controller):
@@ -155,6 +157,38 @@ def test_classify_verdicts():
     # dips below tol only at the very end: not converged (must stay for the final window)
     e = np.where(t < 9.5, 1.0, 0.0)
     assert classify(e, t, opt)[0] == "not_converged"
+
+
+def test_verdict_judges_position_and_angles_apart():
+    """The verdict bounds the position error [m] and every angle error [rad] by tol, not their norm."""
+    car = get_model("car")
+    e = np.zeros((3, car.n))
+    e[:, car.index("x")], e[:, car.index("y")] = 0.006, 0.006      # hypot 0.0085 m
+    e[:, car.index("theta")], e[:, car.index("phi")] = 0.009, -0.0095
+    verr, parts = verdict_error(car, e)
+    assert set(parts) == {"position", "angle"}
+    assert np.allclose(parts["position"], np.hypot(0.006, 0.006)) and np.allclose(parts["angle"], 0.0095)
+    assert np.allclose(verr, 0.0095)
+    assert np.linalg.norm(e[0]) > 0.01                                # the old single norm: not converged
+    t = np.array([0.0, 5.0, 10.0])
+    opt = SimOptions(t_final=10.0, dt=5.0)
+    assert classify(verr, t, opt)[0] == "converged"
+    e[:, car.index("phi")] = 0.011                                    # one angle beyond the bound
+    assert classify(verdict_error(car, e)[0], t, opt)[0] == "practical"
+    plant = get_model("endi")                                         # a plant: the norm, as before
+    p = np.full((3, plant.n), 0.004)
+    vp, pparts = verdict_error(plant, p)
+    assert list(pparts) == ["state"] and np.allclose(vp, np.linalg.norm(p[0]))
+
+
+def test_run_metrics_report_both_parts():
+    res = simulate(make_controller("homogeneous_tv_stop", "car"), [[0.3, 0.2, 0.1, 0.0]], t_final=40.0)
+    m = res.run(0).metrics
+    assert res.run(0).status == "converged", res.run(0).stop_reason
+    assert m["final_window_max_position_error"] <= 0.01 and m["final_window_max_angle_error"] <= 0.01
+    assert m["final_window_max_error"] == max(m["final_window_max_position_error"],
+                                              m["final_window_max_angle_error"])
+    assert "position error [m] and every angle error [rad]" in res.run(0).stop_reason
 
 
 @pytest.mark.parametrize("q0, exc, text", [

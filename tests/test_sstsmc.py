@@ -67,7 +67,7 @@ def test_car_trailer_thesis_ic_is_outside_the_chained_domain():
 
 # (vehicle, IC index): (status at 40 s, final |q|, phase-switch time [s])
 MEASURED = {
-    ("unicycle", 0): ("practical", 0.0098, 8.19),
+    ("unicycle", 0): ("converged", 0.0098, 8.19),   # the residual ends inside the bound by 1e-14 (below)
     ("unicycle", 1): ("practical", 0.0108, 8.06),
     ("car", 0): ("practical", 0.0431, 8.85),
     ("car", 1): ("practical", 0.0587, 9.51),
@@ -78,7 +78,10 @@ MEASURED = {
 
 @pytest.mark.parametrize("vehicle,i", sorted(MEASURED))
 def test_status_from_thesis_ics(vehicle, i):
-    """Not 'converged' as claimed: 'practical' (error 0.01-0.06 > tol = 0.01).
+    """Not 'converged' as claimed: 'practical' (position error 0.01-0.06 m > tol = 0.01), except the
+    unicycle from Fig. 5.4, whose frozen residual, 0.0098 m, ends inside the bound: its final-window
+    maximum is 0.01 - 1e-14 (the position error crosses 0.01 at 17.38 s). Converged to the tolerance,
+    not asymptotically: the residual does not decay.
 
     Mechanism: step 4 sets every chain input to 0, so the chain heads are frozen at
     their values at the switch (< switch_tol = 1e-3) and x_{i+1}' = x_i v1 carries

@@ -55,3 +55,11 @@ def test_row_matches_a_fresh_run(law, ic):
         assert math.isclose(res["err"], float(err), rel_tol=5e-3, abs_tol=1e-9)
     else:
         assert res["err"] is None or not math.isfinite(res["err"])
+
+
+def test_readme_quotes_the_tables_count_of_claims_that_hold():
+    table = re.search(r"(\d+) of (\d+) thesis claims hold in the ideal model", TABLE.read_text())
+    readme = (TABLE.parents[1] / "README.md").read_text()
+    quoted = re.search(r"(\d+) of the thesis's (\d+) claims hold", readme)
+    assert table and quoted, "the count sentence is missing from docs/thesis_results.md or README.md"
+    assert quoted.groups() == table.groups()

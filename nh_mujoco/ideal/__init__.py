@@ -1,5 +1,15 @@
 """The ideal (kinematic) closed-loop simulator."""
 
-from nh_mujoco.ideal.sim import STATUSES, BatchResult, RunResult, SimOptions, classify, simulate
+from nh_mujoco.ideal.sim import (
+    STATUSES,
+    BatchResult,
+    RunResult,
+    SimOptions,
+    classify,
+    simulate,
+    verdict_error,
+    verdict_rule,
+)
 
-__all__ = ["STATUSES", "BatchResult", "RunResult", "SimOptions", "classify", "simulate"]
+__all__ = ["STATUSES", "BatchResult", "RunResult", "SimOptions", "classify", "simulate", "verdict_error",
+           "verdict_rule"]

@@ -38,8 +38,9 @@ class SimOptions:
       t_final: horizon [s], > 0.
       dt: control period [s], > 0 and <= t_final.
       substeps: RK4 steps of the plant per control period (>= 1).
-      tol: ``converged`` when ``|q - q*|`` (angles wrapped) stays <= tol.
-      practical_radius: ``practical`` when not converged but ``|q - q*|`` stays
+      tol: ``converged`` when the position error [m] and every angle error [rad, wrapped] (a
+        plant's: ``|q - q*|``) stay <= tol (:func:`verdict_error`).
+      practical_radius: ``practical`` when not converged but those errors stay
         <= practical_radius over the final window.
       final_window: fraction of the horizon judged for ``practical`` (and held
         for ``converged``: the error must be <= tol over at least this window).
@@ -311,17 +312,18 @@ def _simulate_continuous(ctrl: Controller, q0: np.ndarray, opt: SimOptions) -> B
 
 
 def classify(err: np.ndarray, t: np.ndarray, opt: SimOptions) -> tuple[str, float, float]:
-    """Verdict of one complete run from its error norm ``err(t)``.
+    """Verdict of one complete run from its error ``err(t)``.
 
-    Returns ``(status, settling_time, final_window_max)``: ``converged`` if the
-    error is <= tol from the settling time on and that lasts at least the final
-    window; ``practical`` if not, but the error stays <= practical_radius over the
-    final window; else ``not_converged``.  The settling time is NaN unless converged.
+    ``err`` is the verdict error of :func:`verdict_error` (the largest of the error's parts: position
+    [m], angles [rad], a plant's state norm), or any other norm judged the same way.  Returns
+    ``(status, settling_time, final_window_max)``: ``converged`` if the error is <= tol from the
+    settling time on and that lasts at least the final window; ``practical`` if not, but the error
+    stays <= practical_radius over the final window; else ``not_converged``.  The settling time is NaN
+    unless converged.
     """
     t_end = t[-1]
     window_start = t_end - opt.final_window * opt.t_final
-    in_window = t >= window_start - 1e-12
-    wmax = float(np.max(err[in_window]))
+    wmax = final_window_max(err, t, opt)
     above = np.flatnonzero(err > opt.tol)
     if above.size == 0:
         settle = float(t[0])
@@ -335,6 +337,50 @@ def classify(err: np.ndarray, t: np.ndarray, opt: SimOptions) -> tuple[str, floa
     if wmax <= opt.practical_radius:
         return "practical", math.nan, wmax
     return "not_converged", math.nan, wmax
+
+
+def final_window_max(err: np.ndarray, t: np.ndarray, opt: SimOptions) -> float:
+    """Largest ``err`` over the final window (the last ``final_window * t_final`` of the run)."""
+    window_start = t[-1] - opt.final_window * opt.t_final
+    return float(np.max(err[t >= window_start - 1e-12]))
+
+
+def verdict_error(model: Model, err_vec: np.ndarray) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """``(verdict error, parts)`` of state errors ``err_vec`` (K, n): the parts of
+    :meth:`~nh_mujoco.kinematics.Model.error_parts` (position [m], angle [rad], a plant's state norm)
+    and their largest at each sample, which :func:`classify` judges: ``converged`` then means that the
+    position error <= tol *and* every angle error <= tol (docs/thesis_results.md)."""
+    parts = model.error_parts(err_vec)
+    return np.max(np.stack(list(parts.values()), axis=0), axis=0), parts
+
+
+def verdict_terms(model: Model) -> str:
+    """What the verdict bounds, in words: e.g. ``position error [m] and every angle error [rad]``."""
+    words = {"position": "position error [m]", "angle": "every angle error [rad]", "state": "|q - q*|"}
+    return " and ".join(words[p] for p in model.error_part_names)
+
+
+def verdict_rule(opt: SimOptions | None = None) -> str:
+    """The verdicts ``converged`` / ``practical`` in words, with the bounds of ``opt`` (default options),
+    for the headers of the generated tables."""
+    opt = SimOptions() if opt is None else opt
+    window = f"{opt.final_window:.0%}".replace("%", " %")
+    return (f"`converged` = the position error hypot(x, y) ≤ {opt.tol:g} m **and** every angle error "
+            f"(headings, hitch and steering angles; wrapped) ≤ {opt.tol:g} rad — for a plant without "
+            f"position or angles, ‖q−q*‖ ≤ {opt.tol:g} — from the settling time on, for at least the final "
+            f"{window} of the horizon; `practical` = not converged but each ≤ {opt.practical_radius:g} over "
+            f"the final {window}")
+
+
+def _reason(model: Model, status: str, opt: SimOptions, settle: float, wmax: float, final: float) -> str:
+    terms = verdict_terms(model)
+    if status == "converged":
+        return f"{terms} <= tol={opt.tol:g} from t={settle:.4g} s on"
+    if status == "practical":
+        return (f"{terms} <= {wmax:.3g} over the final window "
+                f"(tol={opt.tol:g}, practical_radius={opt.practical_radius:g})")
+    largest = terms if len(model.error_part_names) == 1 else f"max({terms.replace(' and ', ', ')})"
+    return f"{largest} = {final:.3g} at the end; max {wmax:.3g} over the final window"
 
 
 def assemble_result(ctrl: Controller, opt: SimOptions, t: np.ndarray, Q: np.ndarray, U: np.ndarray,
@@ -356,15 +402,14 @@ def assemble_result(ctrl: Controller, opt: SimOptions, t: np.ndarray, Q: np.ndar
         j = int(stop[i])
         err_vec = model.state_error(Q[i, : j + 1], goal)
         err = np.linalg.norm(err_vec, axis=1)
+        verr, parts = verdict_error(model, err_vec)
         if status[i] == "":
-            status[i], settle, wmax = classify(err, t[: j + 1], opt)
-            reason[i] = {"converged": f"|q - q*| <= tol={opt.tol:g} from t={settle:.4g} s on",
-                         "practical": f"|q - q*| <= {wmax:.3g} over the final window "
-                                      f"(tol={opt.tol:g}, practical_radius={opt.practical_radius:g})",
-                         "not_converged": f"|q - q*| = {err[-1]:.3g} at the end; "
-                                          f"max {wmax:.3g} over the final window"}[status[i]]
+            status[i], settle, wmax = classify(verr, t[: j + 1], opt)
+            reason[i] = _reason(model, str(status[i]), opt, settle, wmax, float(verr[-1]))
+            part_wmax = {p: final_window_max(e, t[: j + 1], opt) for p, e in parts.items()}
         else:
             settle, wmax = math.nan, math.nan
+            part_wmax = {p: math.nan for p in parts}
         u_seen = U[i, : max(j, 1)]
         peak_state = {name: float(np.max(np.abs(Q[i, : j + 1, c]))) for c, name in enumerate(model.state_names)}
         met: dict[str, Any] = {
@@ -372,6 +417,8 @@ def assemble_result(ctrl: Controller, opt: SimOptions, t: np.ndarray, Q: np.ndar
             "final_error": {name: float(err_vec[-1, c]) for c, name in enumerate(model.state_names)},
             "settling_time": settle,
             "final_window_max_error": wmax,
+            **{f"final_{p}_error": float(e[-1]) for p, e in parts.items()},
+            **{f"final_window_max_{p}_error": v for p, v in part_wmax.items()},
             "peak_abs_input": {name: float(np.max(np.abs(u_seen[:, c]))) for c, name in enumerate(model.input_names)},
             "peak_abs_state": peak_state,
             "t_stop": float(t[j]),

@@ -225,6 +225,43 @@ class Model:
         return e
 
 
+    @property
+    def error_part_names(self) -> tuple[str, ...]:
+        """The parts of :meth:`error_parts`, in order: ``position`` (a model with states x and y),
+        ``angle`` (angle or steering states), ``state`` (the remaining states: a plant's)."""
+        names = []
+        if {"x", "y"} <= set(self.state_names):
+            names.append("position")
+        if self.angle_states or self.steering_states:
+            names.append("angle")
+        if self._other_states():
+            names.append("state")
+        return tuple(names)
+
+    def _other_states(self) -> tuple[str, ...]:
+        position = ("x", "y") if {"x", "y"} <= set(self.state_names) else ()
+        return tuple(s for s in self.state_names
+                     if s not in position and s not in self.angle_states and s not in self.steering_states)
+
+    def error_parts(self, e: Array) -> dict[str, Array]:
+        """The state error ``e`` (..., n) of :meth:`state_error` in parts of one unit each, every part
+        (...,): ``position`` = hypot(x, y) [m]; ``angle`` = the largest |angle error| over the angle and
+        steering states [rad]; ``state`` = the Euclidean norm of the other states (the plants'). The
+        verdicts judge each part against the same bound (docs/thesis_results.md)."""
+        e = np.asarray(e, dtype=float)
+        parts: dict[str, Array] = {}
+        for name in self.error_part_names:
+            if name == "position":
+                parts[name] = np.hypot(self.get(e, "x"), self.get(e, "y"))
+            elif name == "angle":
+                angles = tuple(self.angle_states) + tuple(self.steering_states)
+                parts[name] = np.max(np.abs(np.stack([self.get(e, a) for a in angles], axis=-1)), axis=-1)
+            else:
+                others = self._other_states()
+                parts[name] = np.linalg.norm(np.stack([self.get(e, s) for s in others], axis=-1), axis=-1)
+        return parts
+
+
 def make_params(cls: type, overrides: Mapping[str, Any], *, owner: str) -> Any:
     """Build frozen dataclass ``cls`` with ``overrides``, validating names and finiteness."""
     fields = {f.name: f for f in dataclasses.fields(cls)}

@@ -8,7 +8,8 @@ car_trailer's from its two testbed ICs: its thesis IC lies outside the chained c
 ``converged`` here means what issue 11 asks: position error hypot(x, y) <= 0.01 m *and* every angle
 error (wrapped; headings, hitch angles, steering angles) <= 0.01 rad at every sample of the final
 window (the last 20 % of the horizon). Both errors are reported separately, computed from the
-trajectory (the runner's own verdict, a single norm over the state, is left as it is). Used by
+trajectory; the runner's own verdict (nh_mujoco.ideal.sim.verdict_error) judges the same two parts
+against the same bound and adds ``practical`` (both within 0.1 over the final window). Used by
 scripts/physics_table.py (first section of docs/physics_results.md), scripts/timestep_convergence.py
 and the converged golden pins (nh_mujoco/thesis/golden.py).
 """
