@@ -379,7 +379,9 @@ def _reason(model: Model, status: str, opt: SimOptions, settle: float, wmax: flo
     if status == "practical":
         return (f"{terms} <= {wmax:.3g} over the final window "
                 f"(tol={opt.tol:g}, practical_radius={opt.practical_radius:g})")
-    largest = terms if len(model.error_part_names) == 1 else f"max({terms.replace(' and ', ', ')})"
+    short = {"position": "position [m]", "angle": "angle [rad]", "state": "|q - q*|"}
+    parts = [short[p] for p in model.error_part_names]
+    largest = parts[0] if len(parts) == 1 else f"largest error ({' or '.join(parts)})"
     return f"{largest} = {final:.3g} at the end; max {wmax:.3g} over the final window"
 
 
