@@ -126,7 +126,7 @@ def test_geometry_disagreement_warns(tmp_path):
       '<velocity name="left_motor" joint="left_hinge" kv="1"/>'), None,
      r"roles left_wheel, right_wheel: both wheel actuators must be of one kind"),
     (('</actuator>', '<motor name="lamp" joint="left_hinge"/></actuator>'), None,
-     r"role left_wheel: joint 'left_hinge' needs one actuator \(velocity or motor\), has 2"),
+     r"role left_wheel: joint 'left_hinge' needs one actuator \(velocity or motor\), or none .*, has 2"),
     (('<body name="left_wheel_link" pos="0 0.19 0">', '<body name="left_wheel_link" pos="0 0.19 0" euler="0 0 1">'),
      None, r"role left_wheel: joint 'left_hinge' must spin about the chassis y axis"),
 ])

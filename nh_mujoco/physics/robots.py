@@ -44,7 +44,7 @@ import mujoco
 import numpy as np
 
 from nh_mujoco import errors
-from nh_mujoco.physics.models import MODELS_DIR, MjcfError, layout
+from nh_mujoco.physics.models import MODELS_DIR, MjcfError, geometry, layout, load_spec
 from nh_mujoco.servo import Servo
 from nh_mujoco.servo.torque import DEFAULT_TIME_CONSTANT, TorqueWheelPlant, TorqueWheels, default_gains
 
@@ -58,10 +58,59 @@ TORQUE_NUMERIC = "nh_mujoco_torque_wheels"
 max_wheel_speed), kp / ki < 0 meaning derived from the inertia."""
 DEFAULT_MAX_WHEEL_SPEED = 30.0
 """Default ``max_wheel_speed`` [rad/s] of torque-driven wheels (their speed commands' range)."""
-SUPPORTED = ("unicycle",)
-ROLES = {"unicycle": ("chassis", "left_wheel", "right_wheel", "caster")}
+
+
+@dataclasses.dataclass(frozen=True)
+class Role:
+    """One role of a binding (docs/robots.md has the tables).
+
+    Attributes:
+      key: its key in ``[roles]``.
+      target: the testbed's name of the bound element (:data:`nh_mujoco.physics.models.LAYOUTS`).
+      kind: ``chassis`` (a body), ``caster`` (a geom of the chassis), or the kind of hinge:
+        ``drive`` (a driven wheel), ``wheel`` (a passive wheel), ``steer``, ``tiller``, ``hitch``
+        (vertical, its body the trailer), ``pitch`` (the hitch's pitch freedom, after it in the trailer).
+      parent: the role whose body is the parent of this joint's body (``pitch``: whose body it shares).
+    """
+
+    key: str
+    target: str
+    kind: str
+    parent: str = "chassis"
+
+
+_CHASSIS = Role("chassis", "chassis", "chassis", "")
+_CAR_ROLES = (_CHASSIS, Role("rear_left_wheel", "wheel_rl", "drive"), Role("rear_right_wheel", "wheel_rr", "drive"),
+              Role("front_left_steer", "steer_fl", "steer"), Role("front_right_steer", "steer_fr", "steer"),
+              Role("front_left_wheel", "wheel_fl", "wheel", "front_left_steer"),
+              Role("front_right_wheel", "wheel_fr", "wheel", "front_right_steer"))
+_HITCH_ROLES = (Role("hitch", "hitch", "hitch"), Role("hitch_pitch", "hitch_pitch", "pitch", "hitch"))
+ROLE_TABLE: dict[str, tuple[Role, ...]] = {
+    "unicycle": (_CHASSIS, Role("left_wheel", "wheel_left", "drive"), Role("right_wheel", "wheel_right", "drive"),
+                 Role("caster", "caster", "caster")),
+    "car": _CAR_ROLES,
+    "car_trailer": _CAR_ROLES + _HITCH_ROLES + (Role("trailer_left_wheel", "trailer_wheel_l", "wheel", "hitch"),
+                                                Role("trailer_right_wheel", "trailer_wheel_r", "wheel", "hitch")),
+    "firetruck": _CAR_ROLES + _HITCH_ROLES + (Role("tiller", "tiller", "tiller", "hitch"),
+                                              Role("trailer_left_wheel", "trailer_wheel_l", "wheel", "tiller"),
+                                              Role("trailer_right_wheel", "trailer_wheel_r", "wheel", "tiller")),
+}
+"""The roles of each vehicle's binding, in the order they are checked."""
+SUPPORTED = tuple(ROLE_TABLE)
+ROLES = {vehicle: tuple(r.key for r in table) for vehicle, table in ROLE_TABLE.items()}
 OPTIONAL_ROLES = ("caster",)
-GEOMETRY_KEYS = ("wheel_radius", "track")
+_PAIRS = (("left_wheel", "right_wheel"), ("rear_left_wheel", "rear_right_wheel"),
+          ("front_left_steer", "front_right_steer"), ("trailer_left_wheel", "trailer_right_wheel"))
+_ACTUATION = {"drive": ("velocity", "torque"), "steer": ("position",), "tiller": ("position",)}
+"""The actuator kinds each kind of role takes (none: passive)."""
+_CAR_GEOMETRY = ("wheel_radius", "track", "wheelbase", "front_track")
+GEOMETRY_KEYS_OF = {"unicycle": ("wheel_radius", "track"), "car": _CAR_GEOMETRY,
+                    "car_trailer": _CAR_GEOMETRY + ("trailer_length", "trailer_track"),
+                    "firetruck": _CAR_GEOMETRY + ("trailer_length", "trailer_track")}
+"""The ``[geometry]`` keys of each vehicle's binding [m] (all measured; ``hitch_offset`` is measured too)."""
+GEOMETRY_KEYS = tuple(dict.fromkeys(k for keys in GEOMETRY_KEYS_OF.values() for k in keys))
+_KINEMATIC = {"l": "wheelbase", "l0": "wheelbase", "d": "trailer_length", "l1": "trailer_length"}
+"""Kinematic model parameter -> the measured length it is."""
 SERVO_KEYS = ("wheel_kp", "wheel_ki", "wheel_time_constant", "max_wheel_speed")
 _TOP_KEYS = ("vehicle", "mjcf", "roles", "geometry", "servo")
 
@@ -81,8 +130,13 @@ class Robot:
       roles: (role, name in the robot file) pairs.
       geometry: (key, value) pairs of ``[geometry]``; servo: of ``[servo]``.
       model_sha256: SHA-256 of the composed, compiled model (MJB bytes): what a run-id holds.
-      measured: (key, value) pairs measured from the compiled model (track, wheel_radius).
-      actuation: ``velocity`` or ``torque`` (the wheel actuators' kind).
+      measured: (key, value) pairs measured from the compiled model (:data:`GEOMETRY_KEYS_OF`, and
+        ``hitch_offset`` with a trailer) [m].
+      actuation: ``velocity`` or ``torque`` (the driven wheels' actuator kind).
+      actuators: (role, kind) of every actuated role: ``velocity``, ``torque``, ``position``, or
+        ``added velocity`` / ``added position`` (the robot had none there: the testbed added the
+        shipped model's actuator).
+      flipped: the roles whose hinge axis the testbed reversed (positive = rolling forward, turned left).
     """
 
     binding: str
@@ -96,6 +150,8 @@ class Robot:
     model_sha256: str = ""
     measured: tuple[tuple[str, float], ...] = ()
     actuation: str = ""
+    actuators: tuple[tuple[str, str], ...] = ()
+    flipped: tuple[str, ...] = ()
 
     def role(self, name: str) -> str | None:
         return dict(self.roles).get(name)
@@ -109,7 +165,13 @@ class Robot:
         return {"binding": self.binding, "binding_sha256": self.binding_sha256, "vehicle": self.vehicle,
                 "mjcf": Path(self.mjcf).name, "mjcf_sha256": self.mjcf_sha256, "roles": dict(self.roles),
                 "geometry": dict(self.geometry), "servo": dict(self.servo), "measured": dict(self.measured),
-                "actuation": self.actuation, "model_sha256": self.model_sha256}
+                "actuation": self.actuation, "actuators": dict(self.actuators), "flipped": list(self.flipped),
+                "model_sha256": self.model_sha256}
+
+    def lengths(self) -> dict[str, float]:
+        """The kinematic model's lengths (``l``; ``l``, ``d``; ``l0``, ``l1``) as measured [m]."""
+        measured = dict(self.measured)
+        return {key: measured[name] for key, name in _KINEMATIC.items() if key in layout(self.vehicle).stretch}
 
 
 def _fail(binding: Path | str, what: str) -> errors.BadParameterError:
@@ -137,9 +199,7 @@ def load_robot(path: str | Path, base_dir: str | Path | None = None) -> Robot:
             raise _fail(file, str(errors.unknown_name("key", key, _TOP_KEYS)))
     vehicle = table.get("vehicle")
     if vehicle not in SUPPORTED:
-        raise _fail(file, f"vehicle {vehicle!r}: bindings support {', '.join(SUPPORTED)} so far"
-                    if vehicle in ("car", "car_trailer", "firetruck") else
-                    f"vehicle must be one of {', '.join(SUPPORTED)}, got {vehicle!r}")
+        raise _fail(file, f"vehicle must be one of {', '.join(SUPPORTED)}, got {vehicle!r}")
     if not isinstance(table.get("mjcf"), str):
         raise _fail(file, "mjcf must be the robot's MJCF file (a path relative to the binding)")
     mjcf = (file.parent / table["mjcf"]).resolve()
@@ -147,7 +207,7 @@ def load_robot(path: str | Path, base_dir: str | Path | None = None) -> Robot:
         raise _fail(file, f"mjcf file {mjcf} not found")
     roles = table.get("roles")
     if not isinstance(roles, dict):
-        raise _fail(file, "needs a [roles] table (chassis, left_wheel, right_wheel, optional caster)")
+        raise _fail(file, f"needs a [roles] table ({', '.join(ROLES[vehicle])}; docs/robots.md)")
     allowed = ROLES[vehicle]
     for role, name in roles.items():
         if role not in allowed:
@@ -158,7 +218,7 @@ def load_robot(path: str | Path, base_dir: str | Path | None = None) -> Robot:
         if role not in roles and role not in OPTIONAL_ROLES:
             raise _fail(file, f"role {role} is missing from [roles]")
     numbers: dict[str, tuple[tuple[str, float], ...]] = {}
-    for part, keys in (("geometry", GEOMETRY_KEYS), ("servo", SERVO_KEYS)):
+    for part, keys in (("geometry", GEOMETRY_KEYS_OF[vehicle]), ("servo", SERVO_KEYS)):
         given = table.get(part, {})
         if not isinstance(given, dict):
             raise _fail(file, f"[{part}] must be a table")
@@ -171,11 +231,13 @@ def load_robot(path: str | Path, base_dir: str | Path | None = None) -> Robot:
     robot = Robot(str(file), hashlib.sha256(raw).hexdigest(), vehicle, str(mjcf),
                   hashlib.sha256(mjcf.read_bytes()).hexdigest(), tuple((r, roles[r]) for r in allowed if r in roles),
                   numbers["geometry"], numbers["servo"])
-    spec, actuation = _compose(robot)
+    spec, kinds, flipped = _compose(robot)
     model = _compile(spec, robot)
     _check_rest(model, robot)
     measured = _measure(model, robot)
-    robot = dataclasses.replace(robot, model_sha256=model_hash(model), measured=measured, actuation=actuation)
+    drive = next(k for r, k in kinds.items() if r in _drive_roles(vehicle)).replace("added ", "")
+    robot = dataclasses.replace(robot, model_sha256=model_hash(model), measured=measured, actuation=drive,
+                                actuators=tuple(kinds.items()), flipped=flipped)
     if pinned and pinned != robot.model_sha256:
         raise _fail(file, f"the robot changed since it was pinned (model sha256 {pinned[:12]}..., now "
                           f"{robot.model_sha256[:12]}...)")
@@ -185,7 +247,7 @@ def load_robot(path: str | Path, base_dir: str | Path | None = None) -> Robot:
 def robot_spec(robot: Robot, friction: float | None = None) -> mujoco.MjSpec:
     """The robot on the testbed's floor, its roles under the testbed's names (module docstring);
     ``friction``: the floor's mu (None: the floor file's)."""
-    spec, _ = _compose(robot)
+    spec, *_ = _compose(robot)
     if friction is not None:
         spec.geom("floor").friction[0] = friction
     return spec
@@ -243,92 +305,306 @@ def _parse(robot: Robot) -> mujoco.MjSpec:
                         f"{str(exc).splitlines()[0]}") from None
 
 
-def _compose(robot: Robot) -> tuple[mujoco.MjSpec, str]:
-    """(the composed spec, the wheels' actuation kind); every check that needs only the spec."""
+def _compose(robot: Robot) -> tuple[mujoco.MjSpec, dict[str, str], tuple[str, ...]]:
+    """(the composed spec, each actuated role's actuator kind, the roles whose joint axis the testbed
+    reversed); every check that needs only the spec (module docstring)."""
     spec = _parse(robot)
     alone = _compile(spec, robot, "alone")   # orientations resolved (euler, axisangle, ...) by the compiler
-    name = Path(robot.mjcf).name
-    lay = layout(robot.vehicle)
+    frame = _Frame(alone)
     fail = lambda what: _fail(robot.binding, what)  # noqa: E731
+    name = Path(robot.mjcf).name
+    chassis, chassis_joints = _chassis(spec, robot, fail, name)
+    frame.chassis = int(alone.body(chassis.name).id)
+    bound: dict[str, Any] = {"chassis": chassis}   # role -> its joint (joint roles) or body
+    flipped = []
+    for role in ROLE_TABLE[robot.vehicle]:
+        if role.kind in ("chassis", "caster"):
+            continue
+        joint = _bound_joint(spec, robot, role, bound, frame, fail, name)
+        if _orient(joint, role, frame, fail):
+            flipped.append(role.key)
+        bound[role.key] = joint
+    _check_sides(robot, bound, frame, fail)
+    _check_pivots(robot, bound, frame, fail)
+    kinds = _actuators(spec, robot, bound, fail)
+    _check_unbound(spec, robot, bound, chassis, fail)
+    caster, hull = _caster_and_hull(spec, robot, chassis, fail, name)
+    sites = _sites(robot, bound, frame)
+    for site in sites:
+        if spec.site(site) is not None:
+            raise fail(f"site {site!r} of {name} has the name of a site the testbed adds (rename it)")
+    _rename_roles(spec, robot, bound)
+    if caster is not None:
+        _name_geom(spec, caster, "caster")
+    _name_geom(spec, max(hull, key=_volume), "chassis")
+    if chassis_joints:
+        chassis_joints[0].name = "chassis"
+    else:
+        free = chassis.add_freejoint()
+        free.name = "chassis"
+    _rename(spec, mujoco.mjtObj.mjOBJ_BODY, chassis.name, "chassis")
+    for site, (body, pos) in sites.items():
+        body.add_site(name=site, pos=pos.tolist(), size=[0.02, 0.0, 0.0])
+    _servo_settings(spec, robot, kinds, fail)
+    _attach_floor(spec)
+    return spec, kinds, tuple(flipped)
 
+
+class _Frame:
+    """Positions and axes of the robot compiled alone at ``qpos0``, in the chassis frame (or a body's)."""
+
+    def __init__(self, model: mujoco.MjModel):
+        self.model = model
+        self.data = mujoco.MjData(model)
+        mujoco.mj_kinematics(model, self.data)
+        self.chassis = 0
+
+    def local(self, point: np.ndarray, body: int | None = None) -> np.ndarray:
+        b = self.chassis if body is None else body
+        rot = self.data.xmat[b].reshape(3, 3)
+        out: np.ndarray = rot.T @ (np.asarray(point, dtype=float) - self.data.xpos[b])
+        return out
+
+    def axis(self, joint: str) -> np.ndarray:
+        rot = self.data.xmat[self.chassis].reshape(3, 3)
+        axis: np.ndarray = rot.T @ self.data.joint(joint).xaxis
+        return axis / np.linalg.norm(axis)
+
+    def anchor(self, joint: str) -> np.ndarray:
+        """The joint's anchor in the world frame."""
+        return np.array(self.data.joint(joint).xanchor, dtype=float)
+
+    def body_pos(self, body: str) -> np.ndarray:
+        return np.array(self.data.body(body).xpos, dtype=float)
+
+
+def _chassis(spec: mujoco.MjSpec, robot: Robot, fail: Any, name: str) -> tuple[Any, list[Any]]:
     chassis_name = robot.role("chassis") or ""
     chassis = spec.body(chassis_name)
     if chassis is None:
         raise fail(f"role chassis: no body {chassis_name!r} in {name}")
     if chassis.parent != spec.worldbody:
         raise fail(f"role chassis: body {chassis_name!r} must be a child of the worldbody (the robot's root)")
-    body_joints = list(chassis.joints)
-    if len(body_joints) > 1 or (body_joints and body_joints[0].type != mujoco.mjtJoint.mjJNT_FREE):
+    joints = list(chassis.joints)
+    if len(joints) > 1 or (joints and joints[0].type != mujoco.mjtJoint.mjJNT_FREE):
         raise fail(f"role chassis: body {chassis_name!r} may have a free joint only, has "
-                   f"{', '.join(repr(j.name) for j in body_joints)}")
+                   f"{', '.join(repr(j.name) for j in joints)}")
+    return chassis, joints
 
-    wheels: dict[str, Any] = {}
-    for role, target in zip(("left_wheel", "right_wheel"), lay.drive, strict=True):
-        jname = robot.role(role) or ""
-        joint = spec.joint(jname)
-        if joint is None:
-            raise fail(f"role {role}: no joint {jname!r} in {name}")
-        if joint.type != mujoco.mjtJoint.mjJNT_HINGE:
-            kind = str(joint.type).rsplit("_", 1)[-1].lower()
-            raise fail(f"role {role}: joint {jname!r} is a {kind} joint, not a hinge")
-        body = joint.parent
-        if body.parent != chassis:
-            raise fail(f"role {role}: joint {jname!r} must be in a child body of the chassis {chassis_name!r}")
-        if len(list(body.joints)) != 1:
-            raise fail(f"role {role}: body {body.name!r} of joint {jname!r} must have that one joint")
-        compiled = alone.body(body.name)
-        axis = _rotate(compiled.quat, np.asarray(alone.joint(jname).axis, dtype=float))
-        axis /= np.linalg.norm(axis)
-        if abs(abs(axis[1]) - 1.0) > 1e-6:
-            raise fail(f"role {role}: joint {jname!r} must spin about the chassis y axis, its axis is "
-                       f"{np.round(axis, 6).tolist()} in the chassis frame")
-        geoms = [g for g in body.geoms if _collides(g)]
-        if len(geoms) != 1:
-            raise fail(f"role {role}: body {body.name!r} of joint {jname!r} must have one collision geom (the tyre), "
-                       f"has {len(geoms)}")
-        geom = geoms[0]
-        if geom.type == mujoco.mjtGeom.mjGEOM_SPHERE:
-            geom.type = mujoco.mjtGeom.mjGEOM_ELLIPSOID        # the same shape, as the testbed's tyres
-            geom.size = [geom.size[0]] * 3
-        elif not (geom.type == mujoco.mjtGeom.mjGEOM_ELLIPSOID and abs(geom.size[0] - geom.size[2]) < 1e-12):
-            raise fail(f"role {role}: tyre geom {geom.name!r} must be a sphere or an ellipsoid 'r w r' "
-                       f"(one smooth contact point, exact rolling radius: docs/robots.md)")
-        collides = (alone.geom_contype != 0) | (alone.geom_conaffinity != 0)
-        tyre = alone.geom(int(np.flatnonzero((alone.geom_bodyid == compiled.id) & collides)[0]))
-        if not np.allclose(tyre.pos, 0.0) or not np.allclose(_rotate(tyre.quat, np.array([0.0, 1.0, 0.0])),
-                                                             [0.0, 1.0, 0.0]):
-            raise fail(f"role {role}: tyre geom {geom.name!r} must be centred on the wheel body, axes aligned")
-        if axis[1] < 0:                       # positive = rolling forward, as the testbed's wheels
-            joint.axis = 0.0 - np.asarray(joint.axis, dtype=float)   # 0 - x: no -0.0 (the same model bytes)
+
+def _body_of(bound: dict[str, Any], key: str) -> Any:
+    """The body of a bound role: the chassis body, or the body of a bound joint."""
+    element = bound[key]
+    return element if key == "chassis" else element.parent
+
+
+def _bound_joint(spec: mujoco.MjSpec, robot: Robot, role: Role, bound: dict[str, Any], frame: _Frame, fail: Any,
+                 name: str) -> Any:
+    """The hinge of ``role``, checked: it exists, is a hinge, hangs where the role says, alone in its body
+    (the hitch's body: the hitch, then the hitch pitch), and a wheel has one tyre geom."""
+    jname = robot.role(role.key) or ""
+    joint = spec.joint(jname)
+    if joint is None:
+        raise fail(f"role {role.key}: no joint {jname!r} in {name}")
+    if joint.type != mujoco.mjtJoint.mjJNT_HINGE:
+        kind = str(joint.type).rsplit("_", 1)[-1].lower()
+        raise fail(f"role {role.key}: joint {jname!r} is a {kind} joint, not a hinge")
+    body = joint.parent
+    joints = [j.name for j in body.joints]
+    if role.kind == "pitch":
+        if body != _body_of(bound, role.parent) or joints != [robot.role("hitch"), jname]:
+            raise fail(f"role hitch_pitch: joint {jname!r} must follow the hitch {robot.role('hitch')!r} in its "
+                       f"body (the trailer), the two its only joints")
+        return joint
+    parent = _body_of(bound, role.parent)
+    if body.parent != parent:
+        raise fail(f"role {role.key}: joint {jname!r} must be in a child body of {parent.name!r} "
+                   f"(role {role.parent})")
+    if role.kind != "hitch" and len(joints) != 1:
+        raise fail(f"role {role.key}: body {body.name!r} of joint {jname!r} must have that one joint")
+    if role.kind in ("drive", "wheel"):
+        _tyre(joint, role, frame, fail)
+    return joint
+
+
+def _tyre(joint: Any, role: Role, frame: _Frame, fail: Any) -> Any:
+    body = joint.parent
+    geoms = [g for g in body.geoms if _collides(g)]
+    if len(geoms) != 1:
+        raise fail(f"role {role.key}: body {body.name!r} of joint {joint.name!r} must have one collision geom "
+                   f"(the tyre), has {len(geoms)}")
+    geom = geoms[0]
+    if geom.type == mujoco.mjtGeom.mjGEOM_SPHERE:
+        geom.type = mujoco.mjtGeom.mjGEOM_ELLIPSOID        # the same shape, as the testbed's tyres
+        geom.size = [geom.size[0]] * 3
+    elif not (geom.type == mujoco.mjtGeom.mjGEOM_ELLIPSOID and abs(geom.size[0] - geom.size[2]) < 1e-12):
+        raise fail(f"role {role.key}: tyre geom {geom.name!r} must be a sphere or an ellipsoid 'r w r' "
+                   f"(one smooth contact point, exact rolling radius: docs/robots.md)")
+    model = frame.model
+    collides = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
+    tyre = model.geom(int(np.flatnonzero((model.geom_bodyid == model.body(body.name).id) & collides)[0]))
+    if not np.allclose(tyre.pos, 0.0) or not np.allclose(_rotate(tyre.quat, np.array([0.0, 1.0, 0.0])),
+                                                         [0.0, 1.0, 0.0]):
+        raise fail(f"role {role.key}: tyre geom {geom.name!r} must be centred on the wheel body, axes aligned")
+    return geom
+
+
+def _orient(joint: Any, role: Role, frame: _Frame, fail: Any) -> bool:
+    """Check the axis of a bound hinge (wheels and pitch: the chassis y axis; steering, tiller and
+    hitch: its z axis); reverse it where positive is not the testbed's sense (rolling forward, turned
+    left). True if reversed."""
+    axis = frame.axis(joint.name)
+    along = 2 if role.kind in ("steer", "tiller", "hitch") else 1
+    if abs(abs(axis[along]) - 1.0) > 1e-6:
+        word = "turn about the chassis z axis (vertical)" if along == 2 else "spin about the chassis y axis"
+        raise fail(f"role {role.key}: joint {joint.name!r} must {word}, its axis is "
+                   f"{np.round(axis, 6).tolist()} in the chassis frame")
+    if axis[along] > 0 or role.kind == "pitch":
+        return False
+    joint.axis = 0.0 - np.asarray(joint.axis, dtype=float)   # 0 - x: no -0.0 (the same model bytes)
+    low, high = (float(v) for v in joint.range)
+    if low or high:
+        joint.range = [0.0 - high, 0.0 - low]
+    return True
+
+
+def _check_sides(robot: Robot, bound: dict[str, Any], frame: _Frame, fail: Any) -> None:
+    """The left element of each pair at larger chassis y than the right one."""
+    for left, right in _PAIRS:
+        if left not in bound:
+            continue
+        y = [frame.local(frame.body_pos(bound[k].parent.name))[1] for k in (left, right)]
+        if not y[0] > y[1]:
+            raise fail(f"role {left}: joint {robot.role(left)!r} is on the right of {robot.role(right)!r} "
+                       f"(the chassis y axis points left)")
+
+
+def _check_pivots(robot: Robot, bound: dict[str, Any], frame: _Frame, fail: Any) -> None:
+    """Steering and tiller hinges at their bodies' origins, through their wheels' centres; the hitch at
+    the rear-axle midpoint with the trailer axle straight behind it (the kinematic models' geometry)."""
+    for role in ROLE_TABLE[robot.vehicle]:
+        if role.kind not in ("steer", "tiller", "hitch"):
+            continue
+        joint = bound[role.key]
+        anchor = frame.anchor(joint.name)
+        if role.kind != "hitch" and np.linalg.norm(anchor - frame.body_pos(joint.parent.name)) > REST_TOLERANCE:
+            raise fail(f"role {role.key}: joint {joint.name!r} must sit at the origin of its body "
+                       f"{joint.parent.name!r}")
+        for child in ROLE_TABLE[robot.vehicle]:
+            if child.parent == role.key and child.kind == "wheel" and role.kind == "steer":
+                off = frame.local(frame.body_pos(bound[child.key].parent.name)) - frame.local(anchor)
+                if np.hypot(off[0], off[1]) > REST_TOLERANCE:
+                    raise fail(f"role {role.key}: joint {joint.name!r} must pass through the centre of its wheel "
+                               f"{bound[child.key].name!r} (zero scrub radius), it is {np.hypot(off[0], off[1]):.3g} "
+                               f"m from it")
+    if "hitch" not in bound:
+        return
+    ref = _midpoint(frame, bound, "rear_left_wheel", "rear_right_wheel")
+    hitch = frame.local(frame.anchor(bound["hitch"].name))
+    if np.hypot(*(hitch - ref)[:2]) > REST_TOLERANCE:
+        raise fail(f"role hitch: joint {bound['hitch'].name!r} is {np.hypot(*(hitch - ref)[:2]):.3g} m from the "
+                   f"rear-axle midpoint; the {robot.vehicle} model hitches the trailer there (off-axle hitches: "
+                   f"not supported)")
+    axle = _trailer_axle(frame, bound)
+    if not (abs(axle[1] - hitch[1]) <= REST_TOLERANCE and axle[0] < hitch[0]):
+        raise fail(f"role hitch: at hitch angle 0 the trailer axle must be straight behind the hitch (along the "
+                   f"chassis -x axis), it is at {np.round(axle - hitch, 4).tolist()} from it")
+
+
+def _midpoint(frame: _Frame, bound: dict[str, Any], left: str, right: str) -> np.ndarray:
+    """Chassis-frame midpoint of the bodies of two bound joints."""
+    a, b = (frame.local(frame.body_pos(bound[k].parent.name)) for k in (left, right))
+    out: np.ndarray = 0.5 * (a + b)
+    return out
+
+
+def _trailer_axle(frame: _Frame, bound: dict[str, Any]) -> np.ndarray:
+    """Chassis-frame trailer axle point: the tiller hinge, or the trailer wheels' midpoint."""
+    if "tiller" in bound:
+        return frame.local(frame.anchor(bound["tiller"].name))
+    return _midpoint(frame, bound, "trailer_left_wheel", "trailer_right_wheel")
+
+
+def _sites(robot: Robot, bound: dict[str, Any], frame: _Frame) -> dict[str, tuple[Any, np.ndarray]]:
+    """The testbed's sites: name -> (body, position in that body's frame)."""
+    rear = ("left_wheel", "right_wheel") if robot.vehicle == "unicycle" else ("rear_left_wheel", "rear_right_wheel")
+    chassis = bound["chassis"]
+    sites = {"ref": (chassis, _midpoint(frame, bound, *rear))}
+    if "front_left_steer" in bound:
+        sites["front_axle"] = (chassis, _midpoint(frame, bound, "front_left_steer", "front_right_steer"))
+    if "hitch" in bound:
+        trailer = bound["hitch"].parent
+        tid = int(frame.model.body(trailer.name).id)
+        world = lambda p: frame.data.xmat[frame.chassis].reshape(3, 3) @ p + frame.data.xpos[frame.chassis]  # noqa: E731
+        sites["hitch"] = (trailer, frame.local(frame.anchor(bound["hitch"].name), tid))
+        sites["trailer_axle"] = (trailer, frame.local(world(_trailer_axle(frame, bound)), tid))
+    return sites
+
+
+def _actuators(spec: mujoco.MjSpec, robot: Robot, bound: dict[str, Any], fail: Any) -> dict[str, str]:
+    """Each actuated role's actuator kind (``velocity``, ``torque``, ``position``, or ``added ...``:
+    the testbed added the shipped model's); refuses kinds a role cannot take and actuators on no role."""
+    kinds: dict[str, str] = {}
+    for role in ROLE_TABLE[robot.vehicle]:
+        if role.key not in bound or role.key == "chassis":
+            continue
+        jname = bound[role.key].name
         acts = [a for a in spec.actuators if a.trntype == mujoco.mjtTrn.mjTRN_JOINT and a.target == jname]
-        if len(acts) != 1:
-            raise fail(f"role {role}: joint {jname!r} needs one actuator (velocity or motor), has {len(acts)}")
-        wheels[role] = (joint, body, geom, acts[0], target)
-    centre = {role: np.array(alone.body(w[1].name).pos, dtype=float) for role, w in wheels.items()}
-    left_y, right_y = centre["left_wheel"][1], centre["right_wheel"][1]
-    if not left_y > right_y:
-        raise fail(f"role left_wheel: joint {robot.role('left_wheel')!r} is on the right of "
-                   f"{robot.role('right_wheel')!r} (the chassis y axis points left)")
-    for role, (*_, act, _) in wheels.items():
-        if _actuation(act) == "":
-            raise fail(f"role {role}: actuator {act.name or act.target!r} must be a velocity servo or a motor "
-                       f"(torque); position actuators are not supported yet")
-    kinds = {_actuation(a) for *_, a, _ in wheels.values()}
-    if len(kinds) != 1:
-        raise fail("roles left_wheel, right_wheel: both wheel actuators must be of one kind (velocity or motor)")
-    actuation = kinds.pop()
-    bound = {a.target for *_, a, _ in wheels.values()}
+        allowed = _ACTUATION.get(role.kind, ())
+        if not allowed:
+            if acts:
+                raise fail(f"role {role.key}: joint {jname!r} is passive; actuator {acts[0].name or jname!r} on it "
+                           f"is refused")
+            continue
+        if len(acts) > 1:
+            words = "velocity or motor" if role.kind == "drive" else "position"
+            raise fail(f"role {role.key}: joint {jname!r} needs one actuator ({words}), or none (the testbed adds "
+                       f"the shipped {robot.vehicle}'s), has {len(acts)}")
+        if not acts:
+            _add_actuator(spec, robot.vehicle, role, jname)
+            kinds[role.key] = "added " + ("position" if role.kind in ("steer", "tiller") else "velocity")
+            continue
+        kind = _actuation(acts[0])
+        if kind not in allowed:
+            what = ("a velocity servo or a motor (torque); position actuators on wheels are refused (a wheel turns "
+                    "without bound)") if role.kind == "drive" else "a position servo"
+            raise fail(f"role {role.key}: actuator {acts[0].name or jname!r} must be {what}")
+        kinds[role.key] = kind
+    drive = {k for r, k in kinds.items() if _kind_of(robot.vehicle, r) == "drive"}
+    if len({k.replace("added ", "") for k in drive}) != 1:
+        keys = ", ".join(r.key for r in ROLE_TABLE[robot.vehicle] if r.kind == "drive")
+        raise fail(f"roles {keys}: both wheel actuators must be of one kind (velocity or motor)")
+    return kinds
+
+
+def _kind_of(vehicle: str, key: str) -> str:
+    return next(r.kind for r in ROLE_TABLE[vehicle] if r.key == key)
+
+
+def _add_actuator(spec: mujoco.MjSpec, vehicle: str, role: Role, joint: str) -> None:
+    """The shipped model's actuator of ``role`` (its class values: gains, ranges), on ``joint``."""
+    shipped = load_spec(vehicle).actuator(role.target)
+    act = spec.add_actuator(name=role.target, trntype=mujoco.mjtTrn.mjTRN_JOINT, target=joint)
+    for field in ("dyntype", "gaintype", "biastype", "dynprm", "gainprm", "biasprm", "gear", "ctrlrange",
+                  "forcerange", "ctrllimited", "forcelimited"):
+        setattr(act, field, getattr(shipped, field))
+
+
+def _check_unbound(spec: mujoco.MjSpec, robot: Robot, bound: dict[str, Any], chassis: Any, fail: Any) -> None:
+    """No actuator on an unbound element, no joint outside the roles, one free body."""
+    joints = {j.name for k, j in bound.items() if k != "chassis"}
     for act in spec.actuators:
-        if not (act.trntype == mujoco.mjtTrn.mjTRN_JOINT and act.target in bound):
+        if not (act.trntype == mujoco.mjtTrn.mjTRN_JOINT and act.target in joints):
             raise fail(f"actuator {act.name or act.target!r} drives no bound role (other actuators: not supported yet)")
-    wheel_joints = {j.name for j, *_ in wheels.values()}
     for joint in spec.joints:
-        if joint.name not in wheel_joints and joint.type != mujoco.mjtJoint.mjJNT_FREE:
-            raise fail(f"joint {joint.name!r} is in no role (a {robot.vehicle} binding has chassis and wheel "
-                       f"joints only)")
+        if joint.name not in joints and joint.type != mujoco.mjtJoint.mjJNT_FREE:
+            raise fail(f"joint {joint.name!r} is in no role (a {robot.vehicle} binding binds "
+                       f"{', '.join(r.key for r in ROLE_TABLE[robot.vehicle] if r.kind not in ('chassis', 'caster'))})")
         if joint.type == mujoco.mjtJoint.mjJNT_FREE and joint.parent != chassis:
             raise fail(f"joint {joint.name!r}: a second free body (only the chassis may be free)")
 
+
+def _caster_and_hull(spec: mujoco.MjSpec, robot: Robot, chassis: Any, fail: Any, name: str) -> tuple[Any, list[Any]]:
     caster = None
     caster_name = robot.role("caster")
     if caster_name is not None:
@@ -336,33 +612,44 @@ def _compose(robot: Robot) -> tuple[mujoco.MjSpec, str]:
         if caster is None:
             raise fail(f"role caster: no geom {caster_name!r} in {name}")
         if caster.parent != chassis or not _collides(caster):
-            raise fail(f"role caster: geom {caster_name!r} must be a collision geom of the chassis {chassis_name!r}")
+            raise fail(f"role caster: geom {caster_name!r} must be a collision geom of the chassis {chassis.name!r}")
     hull = [g for g in chassis.geoms if _collides(g) and (caster_name is None or g.name != caster_name)]
     if not hull:
-        raise fail(f"role chassis: body {chassis_name!r} has no collision geom (the hull the testbed watches)")
+        raise fail(f"role chassis: body {chassis.name!r} has no collision geom (the hull the testbed watches)")
+    return caster, hull
 
-    # renames, references following
-    for joint, body, geom, act, target in wheels.values():
-        old_joint = joint.name
-        _rename(spec, mujoco.mjtObj.mjOBJ_JOINT, old_joint, target)
-        _rename(spec, mujoco.mjtObj.mjOBJ_BODY, body.name, target)
-        _name_geom(spec, geom, target)
-        if act.name:
-            _rename(spec, mujoco.mjtObj.mjOBJ_ACTUATOR, act.name, target)
-        else:
-            act.name = target
-    if caster is not None:
-        _name_geom(spec, caster, "caster")
-    _name_geom(spec, max(hull, key=_volume), "chassis")
-    if body_joints:
-        body_joints[0].name = "chassis"
-    else:
-        free = chassis.add_freejoint()
-        free.name = "chassis"
-    _rename(spec, mujoco.mjtObj.mjOBJ_BODY, chassis_name, "chassis")
-    axle = 0.5 * (centre["left_wheel"] + centre["right_wheel"])
-    chassis.add_site(name="ref", pos=axle.tolist(), size=[0.02, 0.0, 0.0])
-    if actuation == "torque":
+
+def _rename_roles(spec: mujoco.MjSpec, robot: Robot, bound: dict[str, Any]) -> None:
+    """Every bound joint, its body, tyre and actuator under the testbed's names (the hitch's body:
+    ``trailer``, its largest collision geom the trailer hull ``trailer``)."""
+    for role in ROLE_TABLE[robot.vehicle]:
+        if role.kind in ("chassis", "caster"):
+            continue
+        joint = bound[role.key]
+        old = joint.name
+        body = joint.parent
+        if role.kind in ("drive", "wheel"):
+            _name_geom(spec, next(g for g in body.geoms if _collides(g)), role.target)
+        if role.kind == "hitch":
+            hull = [g for g in body.geoms if _collides(g)]
+            if not hull:
+                raise _fail(robot.binding, f"role hitch: the trailer body {body.name!r} has no collision geom (the "
+                                           f"hull the testbed watches)")
+            _name_geom(spec, max(hull, key=_volume), "trailer")
+        acts = [a for a in spec.actuators if a.trntype == mujoco.mjtTrn.mjTRN_JOINT and a.target == old]
+        _rename(spec, mujoco.mjtObj.mjOBJ_JOINT, old, role.target)
+        if role.kind != "pitch":
+            _rename(spec, mujoco.mjtObj.mjOBJ_BODY, body.name, "trailer" if role.kind == "hitch" else role.target)
+        for act in acts:
+            if act.name:
+                _rename(spec, mujoco.mjtObj.mjOBJ_ACTUATOR, act.name, role.target)
+            else:
+                act.name = role.target
+
+
+def _servo_settings(spec: mujoco.MjSpec, robot: Robot, kinds: dict[str, str], fail: Any) -> None:
+    """The numeric :data:`TORQUE_NUMERIC` of torque wheels; ``[servo]`` refused on velocity servos."""
+    if "torque" in kinds.values():
         servo = dict(robot.servo)
         spec.add_numeric(name=TORQUE_NUMERIC, data=[servo.get("wheel_kp", -1.0), servo.get("wheel_ki", -1.0),
                                                     servo.get("wheel_time_constant", DEFAULT_TIME_CONSTANT),
@@ -370,14 +657,15 @@ def _compose(robot: Robot) -> tuple[mujoco.MjSpec, str]:
     elif robot.servo:
         raise fail(f"[servo] {robot.servo[0][0]} is a setting of torque-driven wheels; these have velocity servos")
 
-    # the testbed's options and floor
+
+def _attach_floor(spec: mujoco.MjSpec) -> None:
+    """The testbed's options and floor."""
     options = mujoco.MjSpec.from_file(str(MODELS_DIR / "common" / "options.xml"))
     for field in ("timestep", "integrator", "cone", "impratio"):
         setattr(spec.option, field, getattr(options.option, field))
     floor = mujoco.MjSpec.from_file(str(MODELS_DIR / "common" / "floor.xml"))
     spec.attach(floor, prefix="floor/", frame=spec.worldbody.add_frame())
     spec.geom("floor/floor").name = "floor"
-    return spec, actuation
 
 
 def _name_geom(spec: mujoco.MjSpec, geom: Any, new: str) -> None:
@@ -388,7 +676,8 @@ def _name_geom(spec: mujoco.MjSpec, geom: Any, new: str) -> None:
 
 
 def _actuation(act: Any) -> str:
-    """``velocity`` (a velocity servo), ``torque`` (a motor) or '' (another kind)."""
+    """``velocity`` (a velocity servo), ``torque`` (a motor), ``position`` (a position servo) or ''
+    (another kind)."""
     if act.dyntype != mujoco.mjtDyn.mjDYN_NONE or act.gaintype != mujoco.mjtGain.mjGAIN_FIXED:
         return ""
     if act.biastype == mujoco.mjtBias.mjBIAS_NONE:
@@ -396,6 +685,8 @@ def _actuation(act: Any) -> str:
     bias = np.asarray(act.biasprm, dtype=float)
     if act.biastype == mujoco.mjtBias.mjBIAS_AFFINE and bias[0] == 0 and bias[1] == 0 and bias[2] == -act.gainprm[0]:
         return "velocity"
+    if act.biastype == mujoco.mjtBias.mjBIAS_AFFINE and bias[0] == 0 and bias[1] == -act.gainprm[0]:
+        return "position"      # kp (ctrl - q) - kv qdot (biasprm[2] = -kv, or the dampratio if > 0)
     return ""
 
 
@@ -452,20 +743,24 @@ def _lowest(model: mujoco.MjModel, data: mujoco.MjData, g: int) -> float:
     return z + float(rz @ aabb[:3]) - float(np.sum(np.abs(rz) * aabb[3:]))
 
 
+def _drive_roles(vehicle: str) -> tuple[str, ...]:
+    return tuple(r.key for r in ROLE_TABLE[vehicle] if r.kind == "drive")
+
+
 def _check_rest(model: mujoco.MjModel, robot: Robot) -> None:
     """Refuse a robot that does not rest on the floor on its wheels (and caster), level (module docstring)."""
     data = _level(model)
     lay = layout(robot.vehicle)
     fail = lambda what: _fail(robot.binding, f"the robot does not rest on the floor: {what}")  # noqa: E731
-    bottoms = {w: _lowest(model, data, model.geom(w).id) for w in lay.drive}
-    roles = dict(zip(lay.drive, ("left_wheel", "right_wheel"), strict=True))
+    roles = {r.target: r.key for r in ROLE_TABLE[robot.vehicle] if r.kind in ("drive", "wheel")}
+    bottoms = {w: _lowest(model, data, model.geom(w).id) for w in lay.wheels}
     ground = min(bottoms.values())
     for w, z in bottoms.items():
         if z - ground > REST_TOLERANCE:
             raise fail(f"role {roles[w]}: wheel {robot.role(roles[w])!r} is {1e3 * (z - ground):.3g} mm above the "
-                       f"other wheel's contact point")
+                       f"lowest wheel's contact point")
     floor = model.geom("floor").id
-    supports = set(lay.drive) | {"caster"}
+    supports = set(lay.wheels) | {"caster"}
     for g in range(model.ngeom):
         name = model.geom(g).name
         if g == floor or name in supports or not (model.geom_contype[g] or model.geom_conaffinity[g]):
@@ -473,6 +768,18 @@ def _check_rest(model: mujoco.MjModel, robot: Robot) -> None:
         if _lowest(model, data, g) - ground < REST_TOLERANCE:
             raise fail(f"collision geom {name or g!r} reaches the floor when the wheels touch it "
                        f"({1e3 * (_lowest(model, data, g) - ground):.3g} mm above it; a support geom is role caster)")
+    points = [data.geom_xpos[model.geom(w).id][:2] for w in lay.wheels]
+    if robot.vehicle == "unicycle":
+        points.append(_caster_point(model, data, robot, ground, fail))
+    com = data.subtree_com[model.body("chassis").id][:2]
+    if not _inside(com, np.array(points)):
+        supports_text = "wheels' and the caster's" if robot.vehicle == "unicycle" else "wheels'"
+        raise fail(f"its centre of mass {np.round(com, 4).tolist()} (chassis frame) is outside the polygon of "
+                   f"the {supports_text} contact points")
+
+
+def _caster_point(model: mujoco.MjModel, data: mujoco.MjData, robot: Robot, ground: float, fail: Any) -> np.ndarray:
+    """The caster's contact point (x, y), checked to touch the floor when the wheels do."""
     if robot.role("caster") is None:
         raise fail("two wheels and no role caster: it would tip over (name its support geom as caster)")
     c = model.geom("caster").id
@@ -481,37 +788,53 @@ def _check_rest(model: mujoco.MjModel, robot: Robot) -> None:
         where = "above the floor" if gap > 0 else "into the floor"
         raise fail(f"role caster: geom {robot.role('caster')!r} is {1e3 * abs(gap):.3g} mm {where} when the "
                    f"wheels touch it")
-    points = np.array([data.geom_xpos[model.geom(w).id][:2] for w in lay.drive] + [data.geom_xpos[c][:2]])
-    com = data.subtree_com[model.body("chassis").id][:2]
-    if not _inside(com, points):
-        raise fail(f"its centre of mass {np.round(com, 4).tolist()} (chassis frame) is outside the triangle of "
-                   f"the wheels' and the caster's contact points")
+    point: np.ndarray = data.geom_xpos[c][:2]
+    return point
 
 
-def _inside(p: np.ndarray, tri: np.ndarray) -> bool:
+def _inside(p: np.ndarray, points: np.ndarray) -> bool:
+    """``p`` strictly inside the convex hull of ``points`` (M, 2)."""
+    hull = _hull(points)
     signs = []
-    for i in range(3):
-        a, b = tri[i], tri[(i + 1) % 3]
+    for i in range(len(hull)):
+        a, b = hull[i], hull[(i + 1) % len(hull)]
         signs.append(float((b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0])))
-    return all(s > 0 for s in signs) or all(s < 0 for s in signs)
+    return len(hull) >= 3 and all(s > 0 for s in signs)
+
+
+def _hull(points: np.ndarray) -> list[np.ndarray]:
+    """Convex hull, counter-clockwise (Andrew's monotone chain)."""
+    pts = sorted(map(tuple, np.round(points, 12)))
+
+    def half(seq: list[tuple[float, ...]]) -> list[tuple[float, ...]]:
+        out: list[tuple[float, ...]] = []
+        for q in seq:
+            while len(out) >= 2 and ((out[-1][0] - out[-2][0]) * (q[1] - out[-2][1])
+                                     - (out[-1][1] - out[-2][1]) * (q[0] - out[-2][0])) <= 0:
+                out.pop()
+            out.append(q)
+        return out
+
+    lower, upper = half(pts), half(pts[::-1])
+    return [np.array(q) for q in lower[:-1] + upper[:-1]]
 
 
 def _measure(model: mujoco.MjModel, robot: Robot) -> tuple[tuple[str, float], ...]:
-    """(track, wheel_radius) measured from the compiled model; warns where ``[geometry]`` disagrees."""
-    lay = layout(robot.vehicle)
-    data = _level(model)
-    radii = [float(model.geom(w).size[0]) for w in lay.drive]
-    if abs(radii[0] - radii[1]) > 1e-9:
-        raise _fail(robot.binding, f"roles left_wheel/right_wheel: the tyres have different radii {radii}")
-    measured = {"wheel_radius": radii[0],
-                "track": float(np.linalg.norm(data.body(lay.drive[0]).xpos - data.body(lay.drive[1]).xpos))}
+    """The lengths of :data:`GEOMETRY_KEYS_OF` (and ``hitch_offset``) measured from the composed model
+    (:func:`nh_mujoco.physics.models.geometry`); warns where ``[geometry]`` disagrees."""
+    try:
+        geo = geometry(model)
+    except MjcfError as exc:
+        raise _fail(robot.binding, f"roles {', '.join(_drive_roles(robot.vehicle))}: {exc}") from None
+    measured = {_KINEMATIC.get(k, k): v for k, v in geo.items()}
     for key, value in robot.geometry:
         if abs(value - measured[key]) > GEOMETRY_TOLERANCE * measured[key]:
             warnings.warn(f"robot binding {robot.binding}: [geometry] {key} = {value:g} m differs from the model's "
                           f"{measured[key]:.6g} m by {100 * abs(value / measured[key] - 1):.3g} % (more than "
                           f"{100 * GEOMETRY_TOLERANCE:g} %); the testbed uses the model's", RobotGeometryWarning,
                           stacklevel=3)
-    return tuple((k, measured[k]) for k in ("track", "wheel_radius"))
+    keys = GEOMETRY_KEYS_OF[robot.vehicle] + (("hitch_offset",) if "hitch_offset" in measured else ())
+    return tuple((k, measured[k]) for k in keys)
 
 
 # --- hooks of the servo plant and the runner --------------------------------------------------------

@@ -188,6 +188,8 @@ class RunConfig:
                                                    f"argument)")
                 merged[name] = value
         parts = _split(keys, merged, what, vehicle)
+        if bound is not None:       # the law's lengths default to the robot's, as measured (docs/robots.md)
+            parts["model"] = {**bound.lengths(), **parts["model"]}
         gains_obj = make_params(law.Gains, parts["gains"],
                                 owner=f"controller {loading.display(controller)} on {vehicle}")
         params = get_model(vehicle).params(**parts["model"])
