@@ -156,7 +156,7 @@ def test_torque_motors_on_the_driven_wheels_of_a_car(tmp_path):
     res = _run("car", 3.0, robot)
     ref = _run("car", 3.0)
     assert list(res.status) == ["not_converged"]                  # 3 s: on its way, as the shipped car
-    assert _apart(res, ref) < 0.05                                 # PI loops instead of velocity servos
+    assert _apart(res, ref) < 0.05                                 # PI loops instead of velocity servos: 0.030
 
 
 @pytest.mark.parametrize("vehicle, edits, roles, message", [
@@ -212,3 +212,29 @@ def test_the_cli_runs_a_derived_car_and_records_its_actuators(tmp_path, capsys):
                    "--q0=1,1,1,0,1,0", "--out", str(tmp_path / "x")])
     _, err = capsys.readouterr()
     assert rc == 2 and "disagrees with the robot binding" in err and err.count("\n") == 1
+
+
+MAST = ('<site name="my_front_axle" size="0.02" pos="1 0 0" material="marker"/>',
+        '<site name="my_front_axle" size="0.02" pos="1 0 0" material="marker"/>'
+        '<body name="mast" pos="0.5 0 0.1"><joint name="pan" axis="0 0 1"/>'
+        '<geom type="box" size="0.02 0.02 0.1" mass="0.1" contype="0" conaffinity="0"/></body>'
+        '<body name="reel" pos="0.2 0 0.1"><joint name="spin" axis="1 0 0"/>'
+        '<geom type="cylinder" size="0.05 0.02" mass="0.1" contype="0" conaffinity="0"/></body>')
+
+
+def test_other_actuators_are_held_at_their_rest_command(tmp_path):
+    """A pan servo and a reel motor on joints in no role: held (the servo at its joint's rest position, a
+    spring kp with damping kv; the motor at ctrl 0, no force), not refused; the car runs as the shipped one."""
+    acts = ('</actuator>', '<position name="pan_servo" joint="pan" kp="5" kv="0.5"/>'
+                           '<motor name="reel_motor" joint="spin" gear="1" ctrlrange="-1 1"/></actuator>')
+    robot = load_robot(derive("car", tmp_path, edits=(MAST, acts)))
+    assert dict(robot.held) == {"pan_servo": "position 0", "reel_motor": "ctrl 0"}
+    model = robot_spec(robot).compile()
+    pan = model.joint("pan")
+    assert model.nu == 4 and pan.stiffness[0] == 5.0 and model.dof_damping[pan.dofadr[0]] == 0.5
+    a, b = _run("car", 2.0), _run("car", 2.0, robot)
+    assert list(a.status) == list(b.status)
+    assert _apart(a, b) < 1e-4                                     # 0.2 kg more on the chassis: 1.0e-5
+    tendon = ('</actuator>', '<velocity name="pan_servo" joint="my_chassis" kv="1"/></actuator>')
+    with pytest.raises(errors.BadParameterError, match=r"actuator 'pan_servo' drives no bound role and is not a motor"):
+        load_robot(derive("car", tmp_path, edits=(MAST, tendon)))

@@ -374,8 +374,19 @@ def _stretch_x(body: mujoco.MjsBody, scale: float) -> None:
             geom.size[0] *= scale
 
 
+VEHICLE_TEXT = "nh_mujoco_vehicle"
+"""Custom text element of a composed robot model (``nh_mujoco.physics.robots``): the vehicle it is bound
+to (a robot may have joints beyond its vehicle's)."""
+
+
 def vehicle_of(model: mujoco.MjModel) -> str:
-    """Which vehicle a compiled model is, from its joint names."""
+    """Which vehicle a compiled model is: its :data:`VEHICLE_TEXT`, else from its joint names."""
+    text = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TEXT, VEHICLE_TEXT)
+    if text >= 0:
+        adr, size = int(model.text_adr[text]), int(model.text_size[text])
+        name = bytes(model.text_data[adr:adr + size - 1]).decode()
+        layout(name)                  # an unknown name raises, naming the vehicles
+        return name
     joints = tuple(model.joint(i).name for i in range(model.njnt))
     for name, lay in LAYOUTS.items():
         if sorted(joints) == sorted(lay.joints):

@@ -44,7 +44,7 @@ import mujoco
 import numpy as np
 
 from nh_mujoco import errors
-from nh_mujoco.physics.models import MODELS_DIR, MjcfError, geometry, layout, load_spec
+from nh_mujoco.physics.models import MODELS_DIR, VEHICLE_TEXT, MjcfError, geometry, layout, load_spec
 from nh_mujoco.servo import Servo
 from nh_mujoco.servo.torque import DEFAULT_TIME_CONSTANT, TorqueWheelPlant, TorqueWheels, default_gains
 
@@ -137,6 +137,8 @@ class Robot:
         ``added velocity`` / ``added position`` (the robot had none there: the testbed added the
         shipped model's actuator).
       flipped: the roles whose hinge axis the testbed reversed (positive = rolling forward, turned left).
+      held: (actuator, how it is held) of the robot's actuators on joints in no role: ``ctrl 0`` or
+        ``position <qpos0>`` (docs/robots.md).
     """
 
     binding: str
@@ -152,6 +154,7 @@ class Robot:
     actuation: str = ""
     actuators: tuple[tuple[str, str], ...] = ()
     flipped: tuple[str, ...] = ()
+    held: tuple[tuple[str, str], ...] = ()
 
     def role(self, name: str) -> str | None:
         return dict(self.roles).get(name)
@@ -166,6 +169,7 @@ class Robot:
                 "mjcf": Path(self.mjcf).name, "mjcf_sha256": self.mjcf_sha256, "roles": dict(self.roles),
                 "geometry": dict(self.geometry), "servo": dict(self.servo), "measured": dict(self.measured),
                 "actuation": self.actuation, "actuators": dict(self.actuators), "flipped": list(self.flipped),
+                "held": dict(self.held),
                 "model_sha256": self.model_sha256}
 
     def lengths(self) -> dict[str, float]:
@@ -231,13 +235,14 @@ def load_robot(path: str | Path, base_dir: str | Path | None = None) -> Robot:
     robot = Robot(str(file), hashlib.sha256(raw).hexdigest(), vehicle, str(mjcf),
                   hashlib.sha256(mjcf.read_bytes()).hexdigest(), tuple((r, roles[r]) for r in allowed if r in roles),
                   numbers["geometry"], numbers["servo"])
-    spec, kinds, flipped = _compose(robot)
+    spec, composed = _compose(robot)
+    kinds = composed.kinds
     model = _compile(spec, robot)
     _check_rest(model, robot)
     measured = _measure(model, robot)
     drive = next(k for r, k in kinds.items() if r in _drive_roles(vehicle)).replace("added ", "")
     robot = dataclasses.replace(robot, model_sha256=model_hash(model), measured=measured, actuation=drive,
-                                actuators=tuple(kinds.items()), flipped=flipped)
+                                actuators=tuple(kinds.items()), flipped=composed.flipped, held=composed.held)
     if pinned and pinned != robot.model_sha256:
         raise _fail(file, f"the robot changed since it was pinned (model sha256 {pinned[:12]}..., now "
                           f"{robot.model_sha256[:12]}...)")
@@ -305,9 +310,18 @@ def _parse(robot: Robot) -> mujoco.MjSpec:
                         f"{str(exc).splitlines()[0]}") from None
 
 
-def _compose(robot: Robot) -> tuple[mujoco.MjSpec, dict[str, str], tuple[str, ...]]:
-    """(the composed spec, each actuated role's actuator kind, the roles whose joint axis the testbed
-    reversed); every check that needs only the spec (module docstring)."""
+@dataclasses.dataclass(frozen=True)
+class _Composed:
+    """What composing found: each actuated role's actuator kind, the roles whose hinge axis was
+    reversed, the other actuators and how they are held (:class:`Robot`)."""
+
+    kinds: dict[str, str]
+    flipped: tuple[str, ...]
+    held: tuple[tuple[str, str], ...]
+
+
+def _compose(robot: Robot) -> tuple[mujoco.MjSpec, _Composed]:
+    """The composed spec and what composing found; every check that needs only the spec (module docstring)."""
     spec = _parse(robot)
     alone = _compile(spec, robot, "alone")   # orientations resolved (euler, axisangle, ...) by the compiler
     frame = _Frame(alone)
@@ -326,8 +340,9 @@ def _compose(robot: Robot) -> tuple[mujoco.MjSpec, dict[str, str], tuple[str, ..
         bound[role.key] = joint
     _check_sides(robot, bound, frame, fail)
     _check_pivots(robot, bound, frame, fail)
+    held = _hold_others(spec, alone, bound, fail)
     kinds = _actuators(spec, robot, bound, fail)
-    _check_unbound(spec, robot, bound, chassis, fail)
+    _check_unbound(spec, chassis, fail)
     caster, hull = _caster_and_hull(spec, robot, chassis, fail, name)
     sites = _sites(robot, bound, frame)
     for site in sites:
@@ -347,7 +362,8 @@ def _compose(robot: Robot) -> tuple[mujoco.MjSpec, dict[str, str], tuple[str, ..
         body.add_site(name=site, pos=pos.tolist(), size=[0.02, 0.0, 0.0])
     _servo_settings(spec, robot, kinds, fail)
     _attach_floor(spec)
-    return spec, kinds, tuple(flipped)
+    spec.add_text(name=VEHICLE_TEXT, data=robot.vehicle)
+    return spec, _Composed(kinds, tuple(flipped), held)
 
 
 class _Frame:
@@ -590,18 +606,50 @@ def _add_actuator(spec: mujoco.MjSpec, vehicle: str, role: Role, joint: str) -> 
         setattr(act, field, getattr(shipped, field))
 
 
-def _check_unbound(spec: mujoco.MjSpec, robot: Robot, bound: dict[str, Any], chassis: Any, fail: Any) -> None:
-    """No actuator on an unbound element, no joint outside the roles, one free body."""
-    joints = {j.name for k, j in bound.items() if k != "chassis"}
-    for act in spec.actuators:
-        if not (act.trntype == mujoco.mjtTrn.mjTRN_JOINT and act.target in joints):
-            raise fail(f"actuator {act.name or act.target!r} drives no bound role (other actuators: not supported yet)")
+def _check_unbound(spec: mujoco.MjSpec, chassis: Any, fail: Any) -> None:
+    """One free body: the chassis (other joints are the robot's own, passive or held: :func:`_hold_others`)."""
     for joint in spec.joints:
-        if joint.name not in joints and joint.type != mujoco.mjtJoint.mjJNT_FREE:
-            raise fail(f"joint {joint.name!r} is in no role (a {robot.vehicle} binding binds "
-                       f"{', '.join(r.key for r in ROLE_TABLE[robot.vehicle] if r.kind not in ('chassis', 'caster'))})")
         if joint.type == mujoco.mjtJoint.mjJNT_FREE and joint.parent != chassis:
             raise fail(f"joint {joint.name!r}: a second free body (only the chassis may be free)")
+
+
+def _hold_others(spec: mujoco.MjSpec, model: mujoco.MjModel, bound: dict[str, Any],
+                 fail: Any) -> tuple[tuple[str, str], ...]:
+    """The robot's actuators on joints in no role, held at their rest command as the passive forces
+    they then exert (exact while the force stays inside the actuator's limits): a motor at ctrl 0 exerts
+    none (removed); a velocity servo at ctrl 0 is the joint damping kv; a position servo at its joint's
+    rest position (qpos0) is a joint spring kp at that position with damping kv. Returns (actuator,
+    how it is held) pairs; other kinds and transmissions are refused."""
+    joints = {j.name for k, j in bound.items() if k != "chassis"}
+    held, gone = [], []
+    for i, act in enumerate(spec.actuators):
+        if act.trntype == mujoco.mjtTrn.mjTRN_JOINT and act.target in joints:
+            continue
+        label = act.name or f"#{i}"
+        joint = spec.joint(act.target) if act.trntype == mujoco.mjtTrn.mjTRN_JOINT else None
+        kind = _actuation(act)
+        if joint is None or joint.type not in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE) or not kind:
+            raise fail(f"actuator {label!r} drives no bound role and is not a motor, velocity or position servo on a "
+                       f"hinge or slide joint (the other actuators the testbed holds at rest: docs/robots.md)")
+        low, high = model.actuator_ctrlrange[i] if model.actuator_ctrllimited[i] else (-math.inf, math.inf)
+        if kind != "position" and not low <= 0.0 <= high:
+            raise fail(f"actuator {label!r} drives no bound role; its rest command 0 is outside its ctrlrange")
+        kv = {"torque": 0.0, "velocity": float(model.actuator_gainprm[i, 0]),
+              "position": -float(model.actuator_biasprm[i, 2])}[kind]
+        how = "ctrl 0"
+        if kind == "position":
+            kp = float(model.actuator_gainprm[i, 0])
+            rest = float(model.qpos0[model.jnt_qposadr[model.joint(joint.name).id]])
+            k0 = float(joint.stiffness[0])
+            joint.springref = (k0 * float(joint.springref) + kp * rest) / (k0 + kp)
+            joint.stiffness[0] = k0 + kp
+            how = f"position {rest:g}"
+        joint.damping[0] = float(joint.damping[0]) + kv
+        held.append((label, how))
+        gone.append(act)
+    for act in gone:
+        spec.delete(act)
+    return tuple(held)
 
 
 def _caster_and_hull(spec: mujoco.MjSpec, robot: Robot, chassis: Any, fail: Any, name: str) -> tuple[Any, list[Any]]:
