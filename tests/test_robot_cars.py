@@ -238,3 +238,39 @@ def test_other_actuators_are_held_at_their_rest_command(tmp_path):
     tendon = ('</actuator>', '<velocity name="pan_servo" joint="my_chassis" kv="1"/></actuator>')
     with pytest.raises(errors.BadParameterError, match=r"actuator 'pan_servo' drives no bound role and is not a motor"):
         load_robot(derive("car", tmp_path, edits=(MAST, tendon)))
+
+
+KART = ROOT / "examples" / "robots" / "kart" / "kart.toml"
+
+
+def test_added_steering_servos_stay_inside_the_joint_range(tmp_path):
+    narrow = ('<joint name="my_steer_fl"/>', '<joint name="my_steer_fl" range="-0.6 0.9"/>')
+    unactuated = ('<general name="my_steer_fl" class="steer" joint="my_steer_fl" biasprm="0 -40 -1.31544"/>', '')
+    binding = derive("car", tmp_path, edits=(narrow, unactuated))
+    plant = servo_plant(robot_spec(load_robot(binding)).compile())
+    assert plant.ctrl_low[plant.index("steer_fl")] == -0.6 and plant.ctrl_high[plant.index("steer_fl")] == 0.9
+
+
+def test_the_kart_example_is_measured_and_runs():
+    robot = load_robot(KART)
+    assert dict(robot.measured) == pytest.approx({"wheel_radius": 0.1, "track": 0.5, "wheelbase": 0.8,
+                                                  "front_track": 0.5})
+    assert robot.actuation == "torque" and dict(robot.actuators)["front_left_steer"] == "added position"
+    model = robot_spec(robot).compile()
+    assert mujoco.mj_getTotalmass(model) == pytest.approx(15.8)
+    res = _run_law(robot, 2.0)
+    assert list(res.status) == ["not_converged"] and res.metrics[0]["saturation_count"]["wheel_torque"] == 0
+
+
+def _run_law(robot, t_final: float):
+    config = RunConfig.build(None, "homogeneous_tv_stop", q0_chained=[0.3, 0.4, 0.2, 0.5], backend="mujoco",
+                             robot=robot, t_final=t_final)
+    assert config.model_params.l == pytest.approx(0.8)
+    return simulate_physics(config.make_controller(), config.q0, options=config.options, physics=config.physics)
+
+
+@pytest.mark.slow
+def test_homogeneous_tv_stop_converges_on_the_kart():
+    res = _run_law(load_robot(KART), 60.0)
+    assert list(res.status) == ["converged"]
+    assert res.metrics[0]["goal_reached_time"] < 20.0 and res.metrics[0]["final_error_norm"] < 2e-3

@@ -341,7 +341,7 @@ def _compose(robot: Robot) -> tuple[mujoco.MjSpec, _Composed]:
     _check_sides(robot, bound, frame, fail)
     _check_pivots(robot, bound, frame, fail)
     held = _hold_others(spec, alone, bound, fail)
-    kinds = _actuators(spec, robot, bound, fail)
+    kinds = _actuators(spec, alone, robot, bound, fail)
     _check_unbound(spec, chassis, fail)
     caster, hull = _caster_and_hull(spec, robot, chassis, fail, name)
     sites = _sites(robot, bound, frame)
@@ -557,7 +557,8 @@ def _sites(robot: Robot, bound: dict[str, Any], frame: _Frame) -> dict[str, tupl
     return sites
 
 
-def _actuators(spec: mujoco.MjSpec, robot: Robot, bound: dict[str, Any], fail: Any) -> dict[str, str]:
+def _actuators(spec: mujoco.MjSpec, model: mujoco.MjModel, robot: Robot, bound: dict[str, Any],
+               fail: Any) -> dict[str, str]:
     """Each actuated role's actuator kind (``velocity``, ``torque``, ``position``, or ``added ...``:
     the testbed added the shipped model's); refuses kinds a role cannot take and actuators on no role."""
     kinds: dict[str, str] = {}
@@ -577,7 +578,7 @@ def _actuators(spec: mujoco.MjSpec, robot: Robot, bound: dict[str, Any], fail: A
             raise fail(f"role {role.key}: joint {jname!r} needs one actuator ({words}), or none (the testbed adds "
                        f"the shipped {robot.vehicle}'s), has {len(acts)}")
         if not acts:
-            _add_actuator(spec, robot.vehicle, role, jname)
+            _add_actuator(spec, model, robot.vehicle, role, jname)
             kinds[role.key] = "added " + ("position" if role.kind in ("steer", "tiller") else "velocity")
             continue
         kind = _actuation(acts[0])
@@ -597,13 +598,17 @@ def _kind_of(vehicle: str, key: str) -> str:
     return next(r.kind for r in ROLE_TABLE[vehicle] if r.key == key)
 
 
-def _add_actuator(spec: mujoco.MjSpec, vehicle: str, role: Role, joint: str) -> None:
-    """The shipped model's actuator of ``role`` (its class values: gains, ranges), on ``joint``."""
+def _add_actuator(spec: mujoco.MjSpec, model: mujoco.MjModel, vehicle: str, role: Role, joint: str) -> None:
+    """The shipped model's actuator of ``role`` (its class values: gains, ranges), on ``joint``; a
+    position servo's ctrlrange within the joint's range (``model``: the robot compiled alone)."""
     shipped = load_spec(vehicle).actuator(role.target)
     act = spec.add_actuator(name=role.target, trntype=mujoco.mjtTrn.mjTRN_JOINT, target=joint)
     for field in ("dyntype", "gaintype", "biastype", "dynprm", "gainprm", "biasprm", "gear", "ctrlrange",
                   "forcerange", "ctrllimited", "forcelimited"):
         setattr(act, field, getattr(shipped, field))
+    if role.kind in ("steer", "tiller") and model.jnt_limited[model.joint(joint).id]:
+        low, high = spec.joint(joint).range            # as oriented (positive = turned left)
+        act.ctrlrange = [max(float(act.ctrlrange[0]), float(low)), min(float(act.ctrlrange[1]), float(high))]
 
 
 def _check_unbound(spec: mujoco.MjSpec, chassis: Any, fail: Any) -> None:
