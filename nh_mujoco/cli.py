@@ -355,7 +355,7 @@ def _cmd_list(a) -> int:
         params = ", ".join(f"{k}={val}" for k, val in v["parameters"].items()) or "-"
         print(f"  {name:12s} states ({', '.join(v['states'])}) inputs ({', '.join(v['inputs'])}) "
               f"params {params}{'  [chained form]' if v['chained_form'] else ''}")
-    print("  your own robot: --robot ROBOT.toml binds an MJCF robot to the unicycle (docs/robots.md)")
+    print("  your own robot: --robot ROBOT.toml binds an MJCF robot to a vehicle (docs/robots.md)")
     print("controllers:")
     for name, per in cat["controllers"].items():
         print(f"  {name}: {', '.join(per)}")

@@ -1,4 +1,5 @@
-"""Bring your own robot (docs/robots.md): a TOML binding of a user's MJCF robot to the unicycle model.
+"""Bring your own robot (docs/robots.md): a TOML binding of a user's MJCF robot to the unicycle model
+(the car family: tests/test_robot_cars.py).
 
 The shipped example ``examples/robots/diffbot`` (torque actuators, other sizes and masses than
 models/unicycle) is stabilised by ``aicardi_stop`` in MuJoCo as the shipped unicycle is; the same
@@ -335,7 +336,7 @@ def test_the_commands_of_docs_robots_md_print_what_it_says(tmp_path, capsys, mon
     import shlex
     doc = (ROOT / "docs" / "robots.md").read_text().splitlines()
     pairs = [(line[2:], doc[i + 1]) for i, line in enumerate(doc) if line.startswith("$ nh-mujoco ")]
-    assert len(pairs) == 4
+    assert len(pairs) == 6
     (tmp_path / "examples").symlink_to(ROOT / "examples")
     monkeypatch.chdir(tmp_path)
     wall = re.compile(r"; [0-9.]+ s;")
