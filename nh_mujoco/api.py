@@ -27,7 +27,8 @@ from nh_mujoco.runs.config import check_length
 __all__ = ["RUN_FORMAT", "Run", "RunConfig", "catalogue", "load_config", "simulate", "versions"]
 
 
-def simulate(vehicle: str | RunConfig | None, controller: str | type | None = None, q0: Any = None, *,
+def simulate(vehicle: str | RunConfig | None, controller: str | type | controllers.Controller | None = None,
+             q0: Any = None, *,
              q0_chained: Any = None, overrides: Mapping[str, Any] | None = None, gains: Mapping[str, Any] | None = None,
              model_params: Mapping[str, Any] | None = None, backend: str | None = None,
              friction: float | None = None, noise_std: Mapping[str, float] | None = None,
@@ -35,6 +36,11 @@ def simulate(vehicle: str | RunConfig | None, controller: str | type | None = No
              robot: Any = None, **options: Any) -> Run:
     """Run ``controller`` on ``vehicle`` from ``q0`` (physical order) or ``q0_chained``; or run a
     :class:`~nh_mujoco.runs.RunConfig` given as the only argument.
+
+    ``controller``: a registry name, ``PATH.py:Class``, ``package.module:Class``, a class, or a
+    :class:`~nh_mujoco.Controller` *object* (its own gains and model parameters; each run a copy of
+    it): the last runs in this process only, and its run.json says ``"replayable": false`` with the
+    reason (``nh-mujoco run --config`` refuses it).
 
     ``backend``: ``"kinematic"`` (the ideal model, the default without a robot) or ``"mujoco"`` (the MJCF
     vehicle through the servo layer; ``friction`` sets the ground mu, ``noise_std`` seeded sensor noise per

@@ -5,13 +5,16 @@
     cls = law_class(spec, "unicycle")                             # loaded from that file (or by content)
     ctrl = checked(cls(gains=..., model_params=...))              # outputs checked every call
 
-A law *spec* names a law in one of four ways:
+A law *spec* names a law in one of five ways:
 
 * a registry name (``aicardi``; ``nh-mujoco list`` prints them), including the laws that installed
   packages register through the entry-point group :data:`ENTRY_POINT_GROUP` (``name = "pkg.mod:Class"``);
 * ``package.module:Class``: imported (the module must be importable where the run executes);
 * ``PATH.py:Class``: the class ``Class`` of the Python file ``PATH`` (relative to the current directory,
-  or to the study file in a study), executed as a module of its own.
+  or to the study file in a study), executed as a module of its own;
+* ``instance:Class#id=<token>``: a :class:`~nh_mujoco.controllers.base.Controller` *object* given to
+  the Python API (:func:`pin_instance`), for runs in this process only: the object's code and state are
+  not in the spec, so a run of it cannot be replayed (:data:`NOT_REPLAYABLE`).
 
 :func:`pin` turns a spec into its *pinned* form, which is what run configs, run.json and study rows
 hold: file laws become ``/absolute/path.py:Class#sha256=<hex of the file's bytes>`` and module laws
@@ -53,12 +56,18 @@ ENTRY_POINT_GROUP = "nh_mujoco.controllers"
 
 _SOURCES: dict[str, tuple[str, str]] = {}          # sha256 -> (source text, file name it came from)
 _MODULES: dict[str, types.ModuleType] = {}         # sha256 -> the module executed from that source
+_INSTANCES: dict[str, Controller] = {}             # token -> a Controller object given to the Python API
+NOT_REPLAYABLE = ("its controller was given as a Python object ({cls} instance), whose code and state the record "
+                  "does not hold: give the law as a registry name, PATH.py:Class, package.module:Class or a class "
+                  "to record a run that replays")
+"""Why a run of a Controller instance cannot be replayed (``{cls}``: its class name)."""
 
 
 @dataclasses.dataclass(frozen=True)
 class LawSpec:
-    """A parsed law spec: ``kind`` is ``registry``, ``module`` or ``file``; ``target`` the registry name,
-    module name or absolute file path; ``cls`` the class name; ``sha256`` the pinned hash (or None)."""
+    """A parsed law spec: ``kind`` is ``registry``, ``module``, ``file`` or ``instance``; ``target`` the
+    registry name, module name, absolute file path or the instance's token; ``cls`` the class name;
+    ``sha256`` the pinned hash (or None)."""
 
     kind: str
     target: str
@@ -68,6 +77,8 @@ class LawSpec:
     def text(self) -> str:
         if self.kind == "registry":
             return self.target
+        if self.kind == "instance":
+            return f"instance:{self.cls}#id={self.target}"
         return f"{self.target}:{self.cls}" + (f"#sha256={self.sha256}" if self.sha256 else "")
 
     def identity(self) -> str:
@@ -83,6 +94,11 @@ def parse(spec: str) -> LawSpec:
     if not isinstance(spec, str) or not spec.strip():
         raise errors.BadParameterError(f"a controller must be a registry name, PATH.py:Class or "
                                        f"package.module:Class, got {spec!r}")
+    if spec.startswith("instance:"):
+        cls, _, token = spec[len("instance:"):].partition("#id=")
+        if not (cls.isidentifier() and token):
+            raise errors.BadParameterError(f"controller {spec!r} must be instance:Class#id=TOKEN")
+        return LawSpec("instance", token, cls)
     body, _, pinned = spec.partition("#sha256=")
     if ":" not in body:
         if pinned:
@@ -98,13 +114,19 @@ def parse(spec: str) -> LawSpec:
     return LawSpec(kind, target, cls, pinned or None)
 
 
-def pin(spec: str | type, base_dir: str | Path | None = None) -> str:
+def pin(spec: str | type | Controller, base_dir: str | Path | None = None) -> str:
     """The pinned spec of ``spec`` (module docstring): a file path made absolute (relative to
     ``base_dir``, default the current directory) with its content's hash; a module law with its
-    source's hash; a class object by where it was defined. Registry names stay as they are."""
+    source's hash; a class object by where it was defined; a Controller object by :func:`pin_instance`.
+    Registry names stay as they are."""
     if isinstance(spec, type):
         return _spec_of_class(spec)
+    if isinstance(spec, Controller):
+        return pin_instance(spec)
     law = parse(spec)
+    if law.kind == "instance":
+        instance_of(spec)                   # held here, else refused
+        return law.text()
     if law.kind == "registry":
         if law.target not in REGISTRY and law.target in entry_points():   # an installed law: by its source
             return pin(entry_points()[law.target])
@@ -126,6 +148,27 @@ def pin(spec: str | type, base_dir: str | Path | None = None) -> str:
     return LawSpec("module", law.target, law.cls, law.sha256 or _module_sha(module)).text()
 
 
+def pin_instance(ctrl: Controller) -> str:
+    """The spec ``instance:Class#id=<token>`` of a Controller object for runs in this process (the
+    object is kept here; its class checked against the contract). Not replayable (module docstring)."""
+    check_class(type(ctrl), f"{type(ctrl).__name__} (an instance)")
+    token = f"{id(ctrl):x}"              # unique while the object lives, and it lives here
+    _INSTANCES[token] = ctrl
+    return LawSpec("instance", token, type(ctrl).__name__).text()
+
+
+def instance_of(spec: str) -> Controller | None:
+    """The Controller object of an ``instance:`` spec (None for other laws); BadParameterError if this
+    process does not hold it (a record of another process: not replayable)."""
+    law = parse(spec)
+    if law.kind != "instance":
+        return None
+    if law.target not in _INSTANCES:
+        raise errors.BadParameterError(f"controller {law.text()}: this run cannot be replayed: "
+                                       f"{NOT_REPLAYABLE.format(cls=law.cls)}")
+    return _INSTANCES[law.target]
+
+
 def provide(source: str, filename: str = "<law>") -> str:
     """Make a law file's ``source`` known by its content (a Dask worker's copy of the user's file);
     returns its sha256. Pinned file laws with that hash are then loaded from it, not from disk."""
@@ -135,11 +178,13 @@ def provide(source: str, filename: str = "<law>") -> str:
 
 
 def clear_cache() -> None:
-    """Forget the law files loaded or provided in this process (as a new process would; tests)."""
+    """Forget the law files loaded or provided and the instances given in this process (as a new
+    process would; tests)."""
     for module in _MODULES.values():
         sys.modules.pop(module.__name__, None)
     _MODULES.clear()
     _SOURCES.clear()
+    _INSTANCES.clear()
 
 
 def source_of(spec: str) -> tuple[str, str] | None:
@@ -156,6 +201,10 @@ def law_class(spec: str, vehicle: str | None = None) -> type[Controller]:
     """The law class of ``spec`` for ``vehicle`` (None: the law's own), checked against the contract;
     UnknownNameError / BadParameterError / UserLawError name the spec and what is wrong."""
     law = parse(spec)
+    instance = instance_of(spec)
+    if instance is not None:
+        check_class(type(instance), f"{law.cls} (an instance)", vehicle)
+        return type(instance)
     if law.kind == "registry":
         if law.target not in REGISTRY and law.target in entry_points():
             return law_class(entry_points()[law.target], vehicle)
@@ -211,6 +260,8 @@ def display(spec: str) -> str:
     law = parse(spec)
     if law.kind == "registry":
         return law.target
+    if law.kind == "instance":
+        return f"{law.cls} (instance)"
     return f"{law.cls} ({Path(law.target).name if law.kind == 'file' else law.target})"
 
 

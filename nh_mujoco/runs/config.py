@@ -26,6 +26,7 @@ the code: rows and run.json files record the versions.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import hashlib
 import json
@@ -123,7 +124,7 @@ class RunConfig:
     # --- construction -------------------------------------------------------------------------
 
     @classmethod
-    def build(cls, vehicle: str | None, controller: str | type, *, q0: Any = None, q0_chained: Any = None,
+    def build(cls, vehicle: str | None, controller: str | type | Controller, *, q0: Any = None, q0_chained: Any = None,
               backend: str = "kinematic", settings: Mapping[str, Any] | None = None,
               gains: Mapping[str, Any] | None = None, model_params: Mapping[str, Any] | None = None,
               friction: Any = None, noise_std: Mapping[str, Any] | None = None,
@@ -150,12 +151,14 @@ class RunConfig:
                 raise errors.UnknownNameError(f"{exc} (or a robot binding, docs/robots.md)") from None
         assert vehicle is not None, "get_model(None) raises"
         get_model(vehicle)
-        if not isinstance(controller, (str, type)):
+        if not isinstance(controller, (str, type, Controller)):
             from nh_mujoco.controllers import REGISTRY
-            raise errors.unknown_name("controller (a name, PATH.py:Class, package.module:Class or a class)",
-                                      str(controller), (k for k in REGISTRY if not k.startswith("_")))
+            raise errors.unknown_name("controller (a name, PATH.py:Class, package.module:Class, a class or a "
+                                      "Controller object)", str(controller),
+                                      (k for k in REGISTRY if not k.startswith("_")))
         controller = loading.pin(controller)      # a file or module law: its path and hash (loading)
         law = loading.law_class(controller, vehicle)
+        instance = loading.instance_of(controller)   # a Controller object: its own gains and lengths
         for what, given in (("settings (overrides)", settings), ("gains", gains), ("model_params", model_params),
                             ("noise_std", noise_std)):
             if given is not None and not isinstance(given, Mapping):
@@ -188,11 +191,16 @@ class RunConfig:
                                                    f"argument)")
                 merged[name] = value
         parts = _split(keys, merged, what, vehicle)
-        if bound is not None:       # the law's lengths default to the robot's, as measured (docs/robots.md)
+        if instance is not None:
+            parts["gains"] = {**to_plain(instance.gains), **parts["gains"]}
+            parts["model"] = {**to_plain(instance.model_params), **parts["model"]}
+        elif bound is not None:     # the law's lengths default to the robot's, as measured (docs/robots.md)
             parts["model"] = {**bound.lengths(), **parts["model"]}
         gains_obj = make_params(law.Gains, parts["gains"],
                                 owner=f"controller {loading.display(controller)} on {vehicle}")
         params = get_model(vehicle).params(**parts["model"])
+        if instance is not None:
+            _check_instance(instance, controller, gains_obj, params)
         opt = _sim_options(parts["options"])
         q0_arr, xc, batch = _initial_states(vehicle, params, q0, q0_chained)
         physics = physics_options(vehicle, parts, params) if mujoco else None
@@ -202,7 +210,8 @@ class RunConfig:
             from nh_mujoco.physics.runner import steps_per_period
             steps_per_period(opt.dt, physics.timestep)
             _check_physics_bounds(physics, opt)
-        law(gains=gains_obj, model_params=params)      # a law refuses its gains here (e.g. not Hurwitz)
+        if instance is None:
+            law(gains=gains_obj, model_params=params)  # a law refuses its gains here (e.g. not Hurwitz)
         goal = None
         if "goal" in parts["goal"]:
             goal = get_model(vehicle).check_goal_pose(_floats(parts["goal"]["goal"], "goal"))
@@ -214,6 +223,8 @@ class RunConfig:
     def from_record(cls, record: Mapping[str, Any], **recording: Any) -> RunConfig:
         """The config of a recorded run: the ``config`` of run.json (formats 1 and 2), of a
         comparison's runs, or a sweep row's ``resolved_json``."""
+        if record.get("replayable") is False:
+            raise errors.BadParameterError(f"this run cannot be replayed: {record.get('not_replayable', '')}")
         try:
             vehicle, controller = record["vehicle"], record["controller"]
             backend = record.get("backend", "kinematic")
@@ -262,6 +273,11 @@ class RunConfig:
         return None if self.physics is None else self.physics.robot
 
     @property
+    def replayable(self) -> bool:
+        """False for a run of a Controller object (its record cannot rebuild the law: ``not_replayable``)."""
+        return loading.parse(self.controller).kind != "instance"
+
+    @property
     def n_runs(self) -> int:
         return len(self.q0)
 
@@ -273,8 +289,13 @@ class RunConfig:
         """A fresh instance of the configured law (``gains``: other gains of it, e.g. a row's in a
         grouped batch); a law from outside the package checked on every call
         (:func:`nh_mujoco.controllers.loading.checked`); run to the goal pose unless ``to_goal`` is False."""
-        ctrl = self.law(gains=self.gains if gains is None else gains, model_params=self.model_params)
-        ctrl = ctrl if loading.is_shipped(self.controller) else loading.checked(ctrl)
+        instance = loading.instance_of(self.controller)
+        if instance is not None:        # a copy of the object (its own gains), so that runs never share state
+            _check_instance(instance, self.controller, self.gains if gains is None else gains, self.model_params)
+            ctrl = loading.checked(copy.deepcopy(instance))
+        else:
+            ctrl = self.law(gains=self.gains if gains is None else gains, model_params=self.model_params)
+            ctrl = ctrl if loading.is_shipped(self.controller) else loading.checked(ctrl)
         return ctrl if self.goal is None or not to_goal else in_goal_frame(ctrl, self.goal)
 
     def keys(self) -> dict[str, RunKey]:
@@ -313,7 +334,10 @@ class RunConfig:
         physics = None if self.physics is None else to_plain(self.physics)
         if physics is not None:
             physics.pop("robot")         # recorded on its own, below (and absent for the shipped models)
-        extra = {} if self.robot is None else {"robot": self.robot.record()}
+        extra: dict[str, Any] = {} if self.robot is None else {"robot": self.robot.record()}
+        if not self.replayable:
+            extra.update(replayable=False,
+                         not_replayable=loading.NOT_REPLAYABLE.format(cls=loading.parse(self.controller).cls))
         return {**extra, "vehicle": self.vehicle, "controller": self.controller, "controller_title": self.law.title,
                 "backend": self.backend, "gains": to_plain(self.gains), "model_params": to_plain(self.model_params),
                 "q0": q0, "q0_chained": xc, "options": to_plain(self.options), "physics": physics,
@@ -366,6 +390,16 @@ class RunConfig:
 
 
 # --- helpers of build ---------------------------------------------------------------------------------
+
+
+def _check_instance(instance: Controller, spec: str, gains: Any, params: Any) -> None:
+    """BadParameterError unless ``gains`` and ``params`` are the Controller object's own (an object
+    brings them: a run of it cannot set others)."""
+    for what, given, own in (("gains", gains, instance.gains), ("model parameters", params, instance.model_params)):
+        if given != own:
+            raise errors.BadParameterError(
+                f"controller {loading.display(spec)}: a Controller object runs with its own {what} ({own}); "
+                f"build another object, or give its class, to run with {given}")
 
 
 def _robot(robot: Any, base_dir: Any, vehicle: str | None, backend: str) -> Any:
