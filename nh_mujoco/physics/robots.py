@@ -39,13 +39,19 @@ actuators are held at their rest command as the passive forces they then exert (
 
 from __future__ import annotations
 
+import atexit
 import dataclasses
 import hashlib
 import math
+import os
+import shutil
+import tempfile
 import tomllib
 import warnings
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any, cast
+from xml.etree import ElementTree
 
 import mujoco
 import numpy as np
@@ -146,6 +152,8 @@ class Robot:
       flipped: the roles whose hinge axis the testbed reversed (positive = rolling forward, turned left).
       held: (actuator, how it is held) of the robot's actuators on joints in no role: ``ctrl 0`` or
         ``position <qpos0>`` (docs/robots.md).
+      read_from: the MJCF file actually read, where it is a copy of sent content (:func:`provide_robot`;
+        ``mjcf`` stays the original path); "" for ``mjcf`` itself.
     """
 
     binding: str
@@ -162,6 +170,7 @@ class Robot:
     actuators: tuple[tuple[str, str], ...] = ()
     flipped: tuple[str, ...] = ()
     held: tuple[tuple[str, str], ...] = ()
+    read_from: str = dataclasses.field(default="", compare=False)
 
     def role(self, name: str) -> str | None:
         return dict(self.roles).get(name)
@@ -198,9 +207,13 @@ def load_robot(path: str | Path, base_dir: str | Path | None = None) -> Robot:
     if not file.is_absolute():
         file = Path(base_dir or Path.cwd()) / file
     file = file.resolve()
-    if not file.is_file():
+    if pinned and pinned not in _PROVIDED and pinned in _BUNDLES and not file.is_file():
+        provide_robot(_BUNDLES[pinned])       # its files gone since this process loaded it: their content
+    copy = _PROVIDED.get(pinned) if pinned else None     # a worker's copy of the files a sweep sent
+    read = copy.path_of(file) if copy is not None else file
+    if not read.is_file():
         raise _fail(file, "file not found")
-    raw = file.read_bytes()
+    raw = read.read_bytes()
     try:
         table = tomllib.loads(raw.decode())
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
@@ -214,7 +227,8 @@ def load_robot(path: str | Path, base_dir: str | Path | None = None) -> Robot:
     if not isinstance(table.get("mjcf"), str):
         raise _fail(file, "mjcf must be the robot's MJCF file (a path relative to the binding)")
     mjcf = (file.parent / table["mjcf"]).resolve()
-    if not mjcf.is_file():
+    mjcf_read = copy.path_of(mjcf) if copy is not None else mjcf
+    if not mjcf_read.is_file():
         raise _fail(file, f"mjcf file {mjcf} not found")
     roles = table.get("roles")
     if not isinstance(roles, dict):
@@ -240,8 +254,9 @@ def load_robot(path: str | Path, base_dir: str | Path | None = None) -> Robot:
                 raise _fail(file, f"[{part}] {key} must be a finite number > 0, got {val!r}")
         numbers[part] = tuple((k, float(given[k])) for k in keys if k in given)
     robot = Robot(str(file), hashlib.sha256(raw).hexdigest(), vehicle, str(mjcf),
-                  hashlib.sha256(mjcf.read_bytes()).hexdigest(), tuple((r, roles[r]) for r in allowed if r in roles),
-                  numbers["geometry"], numbers["servo"])
+                  hashlib.sha256(mjcf_read.read_bytes()).hexdigest(),
+                  tuple((r, roles[r]) for r in allowed if r in roles), numbers["geometry"], numbers["servo"],
+                  read_from="" if copy is None else str(mjcf_read))
     spec, composed = _compose(robot)
     kinds = composed.kinds
     model = _compile(spec, robot)
@@ -253,6 +268,8 @@ def load_robot(path: str | Path, base_dir: str | Path | None = None) -> Robot:
     if pinned and pinned != robot.model_sha256:
         raise _fail(file, f"the robot changed since it was pinned (model sha256 {pinned[:12]}..., now "
                           f"{robot.model_sha256[:12]}...)")
+    if copy is None and robot.model_sha256 not in _BUNDLES:    # the files' content, for sweeps to send
+        _BUNDLES[robot.model_sha256] = _bundle(robot)
     return robot
 
 
@@ -310,8 +327,12 @@ def _rename(spec: mujoco.MjSpec, obj: mujoco.mjtObj, old: str, new: str) -> None
 
 
 def _parse(robot: Robot) -> mujoco.MjSpec:
+    path = Path(robot.read_from or robot.mjcf)
+    copy = _PROVIDED.get(robot.model_sha256)
+    if copy is not None and not path.is_file():      # loaded before its files went: the bundle's copy
+        path = copy.path_of(Path(robot.mjcf))
     try:
-        return mujoco.MjSpec.from_file(robot.mjcf)
+        return mujoco.MjSpec.from_file(str(path))
     except ValueError as exc:
         raise MjcfError(f"MJCF file {robot.mjcf} of robot binding {robot.binding} could not be read: "
                         f"{str(exc).splitlines()[0]}") from None
@@ -895,6 +916,114 @@ def _measure(model: mujoco.MjModel, robot: Robot) -> tuple[tuple[str, float], ..
                           stacklevel=3)
     keys = GEOMETRY_KEYS_OF[robot.vehicle] + (("hitch_offset",) if "hitch_offset" in measured else ())
     return tuple((k, measured[k]) for k in keys)
+
+
+# --- shipping a binding by content (Dask workers) -------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class RobotBundle:
+    """A binding's files by content, for a process that may not see them (a Dask worker):
+    ``model_sha256`` of the bound model, ``root`` the directory the files lie under, ``files`` their
+    (path relative to ``root``, bytes): the TOML file, the MJCF and every file it includes or names
+    (meshes, textures, height fields, skins)."""
+
+    model_sha256: str
+    root: str
+    files: tuple[tuple[str, bytes], ...]
+
+
+@dataclasses.dataclass(frozen=True)
+class _Copy:
+    """Where this process wrote a bundle's files: ``tmp`` holds what lay under ``root``."""
+
+    root: Path
+    tmp: Path
+
+    def path_of(self, path: Path) -> Path:
+        try:
+            return self.tmp / path.relative_to(self.root)
+        except ValueError:
+            return path
+
+
+_PROVIDED: dict[str, _Copy] = {}      # model sha256 -> this process's copy of the sent files
+_BUNDLES: dict[str, RobotBundle] = {}  # model sha256 -> the files' content when this process loaded them
+
+
+def robot_bundle(robot: Robot) -> RobotBundle:
+    """The :class:`RobotBundle` of a loaded binding: its files' content as they were when this process
+    first loaded it (so that a sweep can send a robot whose files have gone since)."""
+    return _BUNDLES.get(robot.model_sha256) or _bundle(robot)
+
+
+def _bundle(robot: Robot) -> RobotBundle:
+    """The bundle of a binding loaded from its files where they lie."""
+    mjcf = Path(robot.mjcf)
+    files = list(dict.fromkeys([Path(robot.binding), mjcf, *_referenced(mjcf)]))
+    root = Path(os.path.commonpath([str(p.parent) for p in files]))
+    return RobotBundle(robot.model_sha256, str(root), tuple((str(p.relative_to(root)), p.read_bytes()) for p in files))
+
+
+def robot_bundles(pinned: Iterable[str | None]) -> list[RobotBundle]:
+    """The bundles of the pinned bindings among ``pinned`` (None: a shipped model), each once."""
+    out = []
+    for p in dict.fromkeys(p for p in pinned if p):
+        sha = p.partition("#model_sha256=")[2]
+        out.append(_BUNDLES[sha] if sha in _BUNDLES else robot_bundle(load_robot(p)))
+    return out
+
+
+def provide_robot(bundle: RobotBundle) -> None:
+    """Make a bundle's files known to this process (written to a private temporary directory):
+    :func:`load_robot` of a binding pinned to its model reads them there, wherever the originals are."""
+    _BUNDLES.setdefault(bundle.model_sha256, bundle)      # a process that was sent it can send it on
+    if bundle.model_sha256 in _PROVIDED:
+        return
+    tmp = Path(tempfile.mkdtemp(prefix="nh_mujoco_robot_"))
+    atexit.register(shutil.rmtree, tmp, True)
+    for rel, data in bundle.files:
+        (tmp / rel).parent.mkdir(parents=True, exist_ok=True)
+        (tmp / rel).write_bytes(data)
+    _PROVIDED[bundle.model_sha256] = _Copy(Path(bundle.root), tmp)
+
+
+def clear_provided() -> None:
+    """Forget the bundles provided to this process and the content it captured (as a new process
+    would; tests)."""
+    _PROVIDED.clear()
+    _BUNDLES.clear()
+
+
+_ASSET_DIRS = {"mesh": "meshdir", "skin": "meshdir", "texture": "texturedir", "hfield": "assetdir"}
+_FILE_ATTRS = ("file", "fileright", "fileleft", "fileup", "filedown", "filefront", "fileback")
+
+
+def _referenced(mjcf: Path) -> list[Path]:
+    """The files an MJCF file includes (recursively) or names as assets, those that exist."""
+    out: list[Path] = []
+    dirs: dict[str, str] = {}
+    todo = [mjcf]
+    while todo:
+        path = todo.pop()
+        try:
+            tree = ElementTree.parse(path)
+        except (ElementTree.ParseError, OSError):
+            continue
+        for compiler in tree.iter("compiler"):
+            dirs.update({k: v for k, v in compiler.attrib.items() if k in ("meshdir", "texturedir", "assetdir")})
+        for inc in tree.iter("include"):
+            for candidate in (path.parent / inc.get("file", ""), mjcf.parent / inc.get("file", "")):
+                if candidate.is_file() and candidate.resolve() not in out:
+                    out.append(candidate.resolve())
+                    todo.append(candidate.resolve())
+        for tag, key in _ASSET_DIRS.items():
+            for element in tree.iter(tag):
+                base = mjcf.parent / dirs.get(key, dirs.get("assetdir", ""))
+                for attr in _FILE_ATTRS:
+                    if element.get(attr) and (base / element.get(attr, "")).is_file():
+                        out.append((base / element.get(attr, "")).resolve())
+    return list(dict.fromkeys(out))
 
 
 # --- hooks of the servo plant and the runner --------------------------------------------------------

@@ -96,16 +96,23 @@ def clear_cache() -> None:
 
 
 def execute_chunk(payloads: list[Mapping[str, Any]], batch: bool = True,
-                  sources: Sequence[tuple[str, str]] = ()) -> list[dict[str, Any]]:
+                  sources: Sequence[tuple[str, str]] = (), robots: Sequence[Any] = ()) -> list[dict[str, Any]]:
     """Rows of the runs ``payloads`` (:meth:`~nh_mujoco.studies.expand.RunSpec.payload`), in their order.
 
     Never raises for a run: a run that raises gives a row with status ``error`` and the message.
     ``batch``: group runs of one structure (:func:`~nh_mujoco.studies.expand.batch_key`) into MuJoCo
     batches (no effect on the values). ``sources``: (source text, file name) of the study's law files
     (:func:`law_sources`): a worker runs the code the study was configured with, by its content.
+    ``robots``: the :class:`~nh_mujoco.physics.robots.RobotBundle` of the study's robot bindings
+    (:func:`~nh_mujoco.physics.robots.robot_bundles`): a worker runs the robot the study was configured
+    with, by its content, wherever the files are (or were).
     """
     for text, filename in sources:
         loading.provide(text, filename)
+    if robots:
+        from nh_mujoco.physics.robots import provide_robot
+        for bundle in robots:
+            provide_robot(bundle)
     groups: collections.OrderedDict[Any, list[Mapping[str, Any]]] = collections.OrderedDict()
     for p in payloads:
         key = batch_key(p["config"]) if batch else None

@@ -427,11 +427,13 @@ def _execute_dask(study: Study, store: ResultStore, pending: Iterable[RunSpec], 
     done = _distributed().as_completed()
 
     sources = law_sources(c["controller"] for c in study.cases)   # the workers run the study's law files
+    from nh_mujoco.physics.robots import robot_bundles
+    robots = robot_bundles(c.get("robot") for c in study.cases)    # and its robots, by content
 
     def submit() -> None:
         chunk = next(chunks, None)
         if chunk is not None:
-            fut = client.submit(execute_chunk, [r.payload(study.name) for r in chunk], batch, sources,
+            fut = client.submit(execute_chunk, [r.payload(study.name) for r in chunk], batch, sources, robots,
                                 key=f"nh-sweep-{study.name}-{token}-{next(numbers):06d}", retries=2, pure=False)
             in_flight[fut.key] = (fut, chunk)
             done.add(fut)
