@@ -77,3 +77,15 @@ def test_its_record_is_refused_as_a_replay(tmp_path, capsys):
     _, err = capsys.readouterr()
     assert rc == 2 and "this run cannot be replayed" in err and err.count("\n") == 1
     assert not (tmp_path / "again").exists()
+
+
+def test_a_comparison_of_an_instance_records_it_cannot_be_replayed(tmp_path):
+    from nh_mujoco.comparison.compare import compare
+    config = nh_mujoco.RunConfig.build("unicycle", make_controller("aicardi_stop", "unicycle"), q0=Q0,
+                                       backend="mujoco", t_final=1.0)
+    result = compare(config)
+    result.save(tmp_path / "cmp")
+    rec = json.loads((tmp_path / "cmp" / "comparison.json").read_text())
+    assert rec["config"]["runs"]["physics"]["config"]["replayable"] is False
+    with pytest.raises(errors.BadParameterError, match=r"this run cannot be replayed"):
+        nh_mujoco.load_config(tmp_path / "cmp")
