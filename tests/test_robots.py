@@ -359,3 +359,17 @@ def test_a_dask_sweep_of_the_robot_equals_the_in_process_one(tmp_path):
     b = pd.read_parquet(tmp_path / "dask" / "parts").sort_values("run_id").reset_index(drop=True)
     assert a["run_id"].tolist() == b["run_id"].tolist()
     assert a["final_error_norm"].tolist() == b["final_error_norm"].tolist()
+
+
+def test_unactuated_wheels_get_the_shipped_unicycle_servos(tmp_path):
+    xml = _edit('<motor name="left_motor" joint="left_hinge" gear="1" ctrlrange="-0.8 0.8"/>', '').replace(
+        '<motor name="right_motor" joint="right_hinge" gear="1" ctrlrange="-0.8 0.8"/>', '')
+    robot = load_robot(_bind(tmp_path, xml))
+    assert robot.actuation == "velocity"
+    assert dict(robot.actuators) == {"left_wheel": "added velocity", "right_wheel": "added velocity"}
+    model = robot_spec(robot).compile()
+    left = model.actuator("wheel_left")
+    assert left.gainprm[0] == 40.0 and list(left.forcerange) == [-5.0, 5.0]   # class drive_unicycle
+    ctrl = make_controller("aicardi_stop", "unicycle")
+    res = simulate_physics(ctrl, Q0[0], options=SimOptions(t_final=1.0, dt=0.01), physics=PhysicsOptions(robot=robot))
+    assert list(res.status) == ["not_converged"] and np.hypot(*res.q[0, -1, :2]) < np.hypot(*Q0[0, :2])
