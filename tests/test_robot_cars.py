@@ -186,7 +186,8 @@ def test_torque_motors_on_the_driven_wheels_of_a_car(tmp_path):
      r"role front_left_steer: joint 'my_steer_fl' must pass through the centre of its wheel 'my_wheel_fl'"),
     ("car_trailer", (('<body name="my_trailer">', '<body name="my_trailer" pos="-0.2 0 0">'),), None,
      r"role hitch: joint 'my_hitch' is 0.2 m from the rear-axle midpoint; the car_trailer model hitches"),
-    ("car_trailer", (), {"hitch_pitch": ""}, r"role hitch_pitch is missing from \[roles\]"),
+    ("car_trailer", (), {"hitch_pitch": ""},
+     r"role hitch: joint 'my_hitch' must be the only joint of the trailer body 'my_trailer' \(or name its pitch"),
     ("firetruck", (('<joint name="my_tiller"/>', '<joint name="my_tiller" axis="0 1 0"/>'),), None,
      r"role tiller: joint 'my_tiller' must turn about the chassis z axis"),
     ("firetruck", (), {"tiller": "my_hitch_pitch"}, r"role tiller: joint 'my_hitch_pitch' must be in a child body"),
@@ -274,3 +275,14 @@ def test_homogeneous_tv_stop_converges_on_the_kart():
     res = _run_law(load_robot(KART), 60.0)
     assert list(res.status) == ["converged"]
     assert res.metrics[0]["goal_reached_time"] < 20.0 and res.metrics[0]["final_error_norm"] < 2e-3
+
+
+def test_a_trailer_without_a_pitch_hinge_gets_one(tmp_path):
+    """The testbed adds the pitch freedom the shipped trailers have: the same model, to its bytes."""
+    full = load_robot(derive("car_trailer", tmp_path))
+    other = tmp_path / "rigid"
+    other.mkdir()
+    rigid = load_robot(derive("car_trailer", other, edits=(('<joint name="my_hitch_pitch" axis="0 1 0"/>', ''),),
+                              roles={"hitch_pitch": ""}))
+    assert rigid.added == ("hitch_pitch",) and rigid.role("hitch_pitch") is None
+    assert rigid.model_sha256 == full.model_sha256

@@ -111,7 +111,7 @@ ROLE_TABLE: dict[str, tuple[Role, ...]] = {
 """The roles of each vehicle's binding, in the order they are checked."""
 SUPPORTED = tuple(ROLE_TABLE)
 ROLES = {vehicle: tuple(r.key for r in table) for vehicle, table in ROLE_TABLE.items()}
-OPTIONAL_ROLES = ("caster",)
+OPTIONAL_ROLES = ("caster", "hitch_pitch")
 _PAIRS = (("left_wheel", "right_wheel"), ("rear_left_wheel", "rear_right_wheel"),
           ("front_left_steer", "front_right_steer"), ("trailer_left_wheel", "trailer_right_wheel"))
 _ACTUATION = {"drive": ("velocity", "torque"), "steer": ("position",), "tiller": ("position",)}
@@ -152,6 +152,8 @@ class Robot:
       flipped: the roles whose hinge axis the testbed reversed (positive = rolling forward, turned left).
       held: (actuator, how it is held) of the robot's actuators on joints in no role: ``ctrl 0`` or
         ``position <qpos0>`` (docs/robots.md).
+      added: the roles the binding leaves out that the testbed added (``hitch_pitch``: the trailer's
+        pitch hinge).
       read_from: the MJCF file actually read, where it is a copy of sent content (:func:`provide_robot`;
         ``mjcf`` stays the original path); "" for ``mjcf`` itself.
     """
@@ -170,6 +172,7 @@ class Robot:
     actuators: tuple[tuple[str, str], ...] = ()
     flipped: tuple[str, ...] = ()
     held: tuple[tuple[str, str], ...] = ()
+    added: tuple[str, ...] = ()
     read_from: str = dataclasses.field(default="", compare=False)
 
     def role(self, name: str) -> str | None:
@@ -185,7 +188,7 @@ class Robot:
                 "mjcf": Path(self.mjcf).name, "mjcf_sha256": self.mjcf_sha256, "roles": dict(self.roles),
                 "geometry": dict(self.geometry), "servo": dict(self.servo), "measured": dict(self.measured),
                 "actuation": self.actuation, "actuators": dict(self.actuators), "flipped": list(self.flipped),
-                "held": dict(self.held),
+                "held": dict(self.held), "added": list(self.added),
                 "model_sha256": self.model_sha256}
 
     def lengths(self) -> dict[str, float]:
@@ -264,7 +267,8 @@ def load_robot(path: str | Path, base_dir: str | Path | None = None) -> Robot:
     measured = _measure(model, robot)
     drive = next(k for r, k in kinds.items() if r in _drive_roles(vehicle)).replace("added ", "")
     robot = dataclasses.replace(robot, model_sha256=model_hash(model), measured=measured, actuation=drive,
-                                actuators=tuple(kinds.items()), flipped=composed.flipped, held=composed.held)
+                                actuators=tuple(kinds.items()), flipped=composed.flipped, held=composed.held,
+                                added=composed.added)
     if pinned and pinned != robot.model_sha256:
         raise _fail(file, f"the robot changed since it was pinned (model sha256 {pinned[:12]}..., now "
                           f"{robot.model_sha256[:12]}...)")
@@ -341,11 +345,12 @@ def _parse(robot: Robot) -> mujoco.MjSpec:
 @dataclasses.dataclass(frozen=True)
 class _Composed:
     """What composing found: each actuated role's actuator kind, the roles whose hinge axis was
-    reversed, the other actuators and how they are held (:class:`Robot`)."""
+    reversed, the other actuators and how they are held, the roles the testbed added (:class:`Robot`)."""
 
     kinds: dict[str, str]
     flipped: tuple[str, ...]
     held: tuple[tuple[str, str], ...]
+    added: tuple[str, ...]
 
 
 def _compose(robot: Robot) -> tuple[mujoco.MjSpec, _Composed]:
@@ -358,9 +363,13 @@ def _compose(robot: Robot) -> tuple[mujoco.MjSpec, _Composed]:
     chassis, chassis_joints = _chassis(spec, robot, fail, name)
     frame.chassis = int(alone.body(chassis.name).id)
     bound: dict[str, Any] = {"chassis": chassis}   # role -> its joint (joint roles) or body
-    flipped = []
+    flipped, added = [], []
     for role in ROLE_TABLE[robot.vehicle]:
         if role.kind in ("chassis", "caster"):
+            continue
+        if role.kind == "pitch" and robot.role(role.key) is None:
+            bound[role.key] = _add_pitch(bound["hitch"], frame, fail)
+            added.append(role.key)
             continue
         joint = _bound_joint(spec, robot, role, bound, frame, fail, name)
         if _orient(joint, role, frame, fail):
@@ -391,7 +400,7 @@ def _compose(robot: Robot) -> tuple[mujoco.MjSpec, _Composed]:
     _servo_settings(spec, robot, kinds, fail)
     _attach_floor(spec)
     spec.add_text(name=VEHICLE_TEXT, data=robot.vehicle)
-    return spec, _Composed(kinds, tuple(flipped), held)
+    return spec, _Composed(kinds, tuple(flipped), held, tuple(added))
 
 
 class _Frame:
@@ -491,6 +500,21 @@ def _tyre(joint: Any, role: Role, frame: _Frame, fail: Any) -> Any:
                                                          [0.0, 1.0, 0.0]):
         raise fail(f"role {role.key}: tyre geom {geom.name!r} must be centred on the wheel body, axes aligned")
     return geom
+
+
+def _add_pitch(hitch: Any, frame: _Frame, fail: Any) -> Any:
+    """The trailer's pitch freedom the binding does not name: a passive hinge ``hitch_pitch`` about the
+    chassis y axis through the hitch, after it (as the shipped trailers have: the trailer then rests on
+    its wheels and the hitch in a statically determinate way)."""
+    trailer = hitch.parent
+    if len(list(trailer.joints)) != 1:
+        raise fail(f"role hitch: joint {hitch.name!r} must be the only joint of the trailer body {trailer.name!r} "
+                   f"(or name its pitch hinge as role hitch_pitch)")
+    model, data = frame.model, frame.data
+    tid = int(model.body(trailer.name).id)
+    axis = data.xmat[tid].reshape(3, 3).T @ data.xmat[frame.chassis].reshape(3, 3) @ np.array([0.0, 1.0, 0.0])
+    return trailer.add_joint(name="hitch_pitch", type=mujoco.mjtJoint.mjJNT_HINGE,
+                             axis=np.round(axis, 12).tolist(), pos=list(model.joint(hitch.name).pos))
 
 
 def _orient(joint: Any, role: Role, frame: _Frame, fail: Any) -> bool:
