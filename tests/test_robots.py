@@ -1,4 +1,5 @@
-"""Bring your own robot (docs/robots.md): a TOML binding of a user's MJCF robot to the unicycle model.
+"""Bring your own robot (docs/robots.md): a TOML binding of a user's MJCF robot to the unicycle model
+(the car family: tests/test_robot_cars.py).
 
 The shipped example ``examples/robots/diffbot`` (torque actuators, other sizes and masses than
 models/unicycle) is stabilised by ``aicardi_stop`` in MuJoCo as the shipped unicycle is; the same
@@ -126,7 +127,7 @@ def test_geometry_disagreement_warns(tmp_path):
       '<velocity name="left_motor" joint="left_hinge" kv="1"/>'), None,
      r"roles left_wheel, right_wheel: both wheel actuators must be of one kind"),
     (('</actuator>', '<motor name="lamp" joint="left_hinge"/></actuator>'), None,
-     r"role left_wheel: joint 'left_hinge' needs one actuator \(velocity or motor\), has 2"),
+     r"role left_wheel: joint 'left_hinge' needs one actuator \(velocity or motor\), or none .*, has 2"),
     (('<body name="left_wheel_link" pos="0 0.19 0">', '<body name="left_wheel_link" pos="0 0.19 0" euler="0 0 1">'),
      None, r"role left_wheel: joint 'left_hinge' must spin about the chassis y axis"),
 ])
@@ -335,7 +336,7 @@ def test_the_commands_of_docs_robots_md_print_what_it_says(tmp_path, capsys, mon
     import shlex
     doc = (ROOT / "docs" / "robots.md").read_text().splitlines()
     pairs = [(line[2:], doc[i + 1]) for i, line in enumerate(doc) if line.startswith("$ nh-mujoco ")]
-    assert len(pairs) == 4
+    assert len(pairs) == 6
     (tmp_path / "examples").symlink_to(ROOT / "examples")
     monkeypatch.chdir(tmp_path)
     wall = re.compile(r"; [0-9.]+ s;")
@@ -358,3 +359,17 @@ def test_a_dask_sweep_of_the_robot_equals_the_in_process_one(tmp_path):
     b = pd.read_parquet(tmp_path / "dask" / "parts").sort_values("run_id").reset_index(drop=True)
     assert a["run_id"].tolist() == b["run_id"].tolist()
     assert a["final_error_norm"].tolist() == b["final_error_norm"].tolist()
+
+
+def test_unactuated_wheels_get_the_shipped_unicycle_servos(tmp_path):
+    xml = _edit('<motor name="left_motor" joint="left_hinge" gear="1" ctrlrange="-0.8 0.8"/>', '').replace(
+        '<motor name="right_motor" joint="right_hinge" gear="1" ctrlrange="-0.8 0.8"/>', '')
+    robot = load_robot(_bind(tmp_path, xml))
+    assert robot.actuation == "velocity"
+    assert dict(robot.actuators) == {"left_wheel": "added velocity", "right_wheel": "added velocity"}
+    model = robot_spec(robot).compile()
+    left = model.actuator("wheel_left")
+    assert left.gainprm[0] == 40.0 and list(left.forcerange) == [-5.0, 5.0]   # class drive_unicycle
+    ctrl = make_controller("aicardi_stop", "unicycle")
+    res = simulate_physics(ctrl, Q0[0], options=SimOptions(t_final=1.0, dt=0.01), physics=PhysicsOptions(robot=robot))
+    assert list(res.status) == ["not_converged"] and np.hypot(*res.q[0, -1, :2]) < np.hypot(*Q0[0, :2])
