@@ -25,6 +25,11 @@ _spec.loader.exec_module(cd)
 
 # the docs with zero untraced numbers (grows until it is every doc)
 DONE_FILES = (
+    "models/README.md",
+    "models/car/README.md",
+    "models/car_trailer/README.md",
+    "models/firetruck/README.md",
+    "models/unicycle/README.md",
     "docs/style.md",
     "docs/documentation.md",
     # whole generated files
