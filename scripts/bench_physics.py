@@ -46,7 +46,10 @@ import gc
 import os
 import platform
 import statistics
+import sys
+import textwrap
 import time
+from pathlib import Path
 from typing import Callable
 
 import mujoco
@@ -61,6 +64,10 @@ from nh_mujoco.physics import state as state_mod
 from nh_mujoco.progress import Ticker
 from nh_mujoco.servo import servos as servo_mod
 from nh_mujoco.thesis import ICS
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "scripts"))
+import check_docs  # noqa: E402  (scripts/check_docs.py: the generated-section writer)
 
 GOAL_SINGLE, GOAL_BATCH, GOAL_BATCH_CPU = 6.0, 1.10, 1.15
 T_FINAL, T_FINAL_FULL = 5.0, 10.0   # default horizon [s] (1-2 min in all), --full (2-4 min)
@@ -368,6 +375,45 @@ def print_rows(rows: list[Row]) -> None:
               f"{1e6 * c / r.periods:7.0f} / {1e6 * w / r.periods:.0f}")
 
 
+DOC = ROOT / "docs" / "physics_performance.md"
+DOC_COMMAND = "scripts/bench_physics.py --full --write-docs"
+
+
+def _range(values: list[float], fmt: str) -> str:
+    lo, hi = format(min(values), fmt), format(max(values), fmt)
+    return lo if lo == hi else f"{lo}–{hi}"
+
+
+def markdown_rows(rows: list[Row], others: float | None,
+                  command: str = "python scripts/bench_physics.py --full") -> str:
+    """The section of docs/physics_performance.md §1 this run measured: the command and the neighbours'
+    load, the table (medians), and the verdict against the goals (``--write-docs`` writes it)."""
+    load = f" (others used {others:.2f} CPUs meanwhile)" if others is not None else ""
+    out = [f"`{command}`{load}:", "",
+           "| vehicle | law | engine | N | closed s | raw s | wall ratio | CPU ratio | idle est. | goal |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        goal = f"{r.goal:g}" if r.engine == "loop" else f"{r.goal:.2f} wall, {r.cpu_goal:.2f} CPU"
+        out.append(f"| {r.case.vehicle} | {r.case.law} | {r.engine} | {r.n} | {statistics.median(r.closed):.3f} | "
+                   f"{statistics.median(r.raw):.3f} | {r.ratio:.2f} | {r.cpu_ratio:.2f} | {r.idle_estimate:.2f} | "
+                   f"{goal} |")
+    single = [r for r in rows if r.engine == "loop"]
+    batch = [r for r in rows if r.engine != "loop"]
+    verdict = "the goals are met" if not any(r.missed for r in rows) else "the goals are not met"
+    parts = [f"**Verdict: {verdict}.**"]
+    if single:
+        parts.append(f"Single runs: {_range([r.ratio for r in single], '.1f')} against ≤ {single[0].goal:g}.")
+    if batch:
+        cpu_met = [r.case.vehicle for r in batch if r.cpu_ratio <= r.cpu_goal]
+        which = ("met by no row" if not cpu_met else "met by every row" if len(cpu_met) == len(batch)
+                 else f"met by the {' and '.join(cpu_met)} row{'s' if len(cpu_met) > 1 else ''} only")
+        ns = sorted({r.n for r in batch})
+        parts.append(f"Batches of {', '.join(map(str, ns))}: {_range([r.ratio for r in batch], '.2f')} wall against "
+                     f"≤ {batch[0].goal:.2f}, CPU {_range([r.cpu_ratio for r in batch], '.2f')} against "
+                     f"≤ {batch[0].cpu_goal:.2f} ({which}).")
+    return "\n".join(out) + "\n\n" + textwrap.fill(" ".join(parts), 104, break_on_hyphens=False) + "\n"
+
+
 def print_breakdown(r: Row) -> None:
     """Per-stage times of the instrumented run. Loop engine: wall and CPU (one thread, so they agree on
     an idle machine; CPU is immune to a busy neighbour). Batch engine: wall only -- the CPU of
@@ -408,7 +454,11 @@ def main(argv=None) -> int:
     ap.add_argument("--threads", type=int, default=0, help="Batch threads (0: all CPUs)")
     ap.add_argument("--vehicles", nargs="*", default=None, help="cases to run (default: all; the first is car)")
     ap.add_argument("--no-batch", action="store_true", help="single runs only")
+    ap.add_argument("--write-docs", action="store_true",
+                    help="rewrite the measured section of docs/physics_performance.md §1 (with --full)")
     a = ap.parse_args(argv)
+    if a.write_docs and not a.full:
+        ap.error("--write-docs writes the --full measurement: add --full")
     if a.t_final is None:
         a.t_final = T_FINAL_FULL if a.full else T_FINAL
     opt = SimOptions(t_final=a.t_final, dt=a.dt)
@@ -450,6 +500,8 @@ def main(argv=None) -> int:
     for r in head:
         if r.missed:
             print_breakdown(r)
+    if a.write_docs:
+        check_docs.write_section(DOC, DOC_COMMAND, markdown_rows(rows, others))
     return 0
 
 
