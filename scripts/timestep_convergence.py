@@ -35,8 +35,10 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import re
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -46,6 +48,15 @@ from nh_mujoco.physics.runner import PhysicsOptions, simulate_physics
 from nh_mujoco.thesis import ICS
 from nh_mujoco.thesis.converging import BASELINE_LAW, Judged, baseline_ics, converged_change, judge
 from nh_mujoco.thesis.converging import HORIZON as BASELINE_HORIZON
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "scripts"))
+import check_docs  # noqa: E402  (scripts/check_docs.py: the generated-section writer)
+
+DOC = ROOT / "docs" / "physics_performance.md"
+DOC_COMMANDS = ("scripts/timestep_convergence.py --no-baselines --write-docs",
+                "scripts/timestep_convergence.py --write-docs")
+"""The two sections of docs/physics_performance.md §2 (pinned cases; converged rows) the script writes."""
 
 DT = 0.01
 RESIDUAL = ("position_error", "angle_error", "settling_time")
@@ -211,13 +222,70 @@ def format_residual_table(results: list[CaseResult]) -> str:
     return "\n".join(lines)
 
 
+def _e(x: float) -> str:
+    """1.60e-2 (two decimals, the exponent without its leading zero)."""
+    mantissa, exp = f"{x:.2e}".split("e")
+    return f"{mantissa}e{int(exp)}"
+
+
+def _short(label: str) -> str:
+    """An IC label as the doc's tables give it: "Figs 6.7/6.16/6.17, chained" -> "Figs 6.7"."""
+    return re.split(r"[,/(]", label)[0].strip()
+
+
+def markdown_table(results: list[CaseResult]) -> str:
+    """docs/physics_performance.md §2: the pinned cases' deviations per timestep and the verdict."""
+    hs = results[0].timesteps
+    head = (["case (law, IC, horizon)", "ideal"] + [f"dev {h:g}" for h in hs]
+            + [f"change {hs[i - 1]:g}→{hs[i]:g}" for i in range(1, len(hs))]
+            + [f"max\\|p{f'{hs[i]:g}'.lstrip('0')}−p{f'{hs[i - 1]:g}'.lstrip('0')}\\|" for i in range(1, len(hs))]
+            + ["status (all h)", "final error per h"])
+    out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in results:
+        status = r.status[0] if len(set(r.status)) == 1 else " / ".join(r.status)
+        out.append("| " + " | ".join(
+            [f"{r.case.vehicle} {r.case.law}, {_short(r.case.ic_label)}, {r.case.t_final:g} s", r.ideal_status]
+            + [f"{d:.4f}" for d in r.dev] + [f"{100 * r.rel_change(i):.2f} %" for i in range(1, len(hs))]
+            + [_e(e) for e in r.step_error[1:]] + [status, " / ".join(format(e, "#.3g") for e in r.final_error)])
+            + " |")
+    failed = [r for r in results if not r.passed]
+    worst = [max(100 * r.rel_change(i) for r in results) for i in range(1, len(hs))]
+    verdict = (f"**Verdict: {'PASS' if not failed else 'FAIL'}.** Halving the timestep changes dev by at most "
+               f"{worst[0]:.2f} %" + (f", and the second halving by at most {worst[1]:.2f} %" if len(worst) > 1 else "")
+               + ".")
+    return "\n".join(out) + "\n\n" + verdict + "\n"
+
+
+def markdown_residual_table(results: list[CaseResult], indent: str = "   ") -> str:
+    """docs/physics_performance.md §2, item 4: the converged rows' final-window errors and settling time per
+    timestep, the criterion per halving, and the residual verdict."""
+    rows = [r for r in results if r.converged]
+    hs = results[0].timesteps
+    out = ["| case | position error [m] | angle error [rad] | settling [s] | criterion |", "|---|---|---|---|---|"]
+    for r in rows:
+        crit = ", ".join("ok" if all(r.residual_changes(i).values()) else
+                         "FAIL " + " ".join(k for k, v in r.residual_changes(i).items() if not v)
+                         for i in range(1, len(hs)))
+        out.append(f"| {r.case.vehicle} {r.case.law}, {_short(r.case.ic_label)} | "
+                   + " | ".join(" / ".join(_e(getattr(j, k)) for j in r.judged) for k in RESIDUAL[:2])
+                   + f" | {' / '.join(f'{j.settling_time:.2f}' for j in r.judged)} | {crit} |")
+    failed = [r for r in rows if not r.residual_passed]
+    out += ["", f"**Residual verdict: {'PASS' if not failed else 'FAIL'}, {len(rows) - len(failed)}/{len(rows)}.**"]
+    return "\n".join(indent + line if line else "" for line in out) + "\n"
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--timesteps", type=float, nargs="+", default=list(TIMESTEPS),
                     help="physics timesteps, largest first (default: 0.002 0.001 0.0005)")
     ap.add_argument("--case", nargs="*", default=None, help="vehicles to run (default: all pinned cases)")
     ap.add_argument("--no-baselines", action="store_true", help="skip the converged rows (the 60 s baselines)")
+    ap.add_argument("--write-docs", action="store_true",
+                    help="rewrite the measured sections of docs/physics_performance.md §2 (default timesteps, all "
+                         "cases; with --no-baselines only the pinned cases' table)")
     a = ap.parse_args(argv)
+    if a.write_docs and (a.case is not None or a.timesteps != list(TIMESTEPS)):
+        ap.error("--write-docs writes the default measurement: all cases at the default timesteps")
     if len(a.timesteps) < 2 or sorted(a.timesteps, reverse=True) != a.timesteps:
         ap.error("give at least two timesteps, largest first")
     pool = CASES if a.no_baselines else CASES + BASELINE_CASES
@@ -245,6 +313,11 @@ def main(argv=None) -> int:
           f"changes dev by at most {100 * worst.rel_change(1):.2f} % ({worst.case.name}); "
           f"criterion < {100 * TOLERANCE:g} %"
           + ("" if not failed else f"; over it: {', '.join(r.case.name for r in failed)}"))
+    if a.write_docs:
+        pinned = [r for r in results if r.case in CASES]
+        check_docs.write_section(DOC, DOC_COMMANDS[0], markdown_table(pinned))
+        if not a.no_baselines:
+            check_docs.write_section(DOC, DOC_COMMANDS[1], markdown_residual_table(results))
     return 1 if (failed or res_failed) else 0
 
 
