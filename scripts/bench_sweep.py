@@ -32,9 +32,13 @@ import contextlib
 import os
 import sys
 import tempfile
+import textwrap
 import threading
 import time
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import check_docs  # noqa: E402  (scripts/check_docs.py: the generated-section writer)
 
 STUDY = """
 [study]
@@ -147,6 +151,36 @@ def _load() -> str:
         return "load average unknown"
 
 
+DOC = Path(__file__).resolve().parents[1] / "docs" / "physics_performance.md"
+DOC_COMMAND = "scripts/bench_sweep.py --write-docs"
+DOC_ROWS = (("sequential", "in this process, one run at a time"),
+            ("sequential batch", "in this process, one batch of {n}"),
+            ("every axis", "every axis kind (friction × payload × speed limit × gain × latency × noise seed), "
+                           "{e} runs in one batch"),
+            ("q0 only", "the same number of runs differing only in q0, one batch"),
+            ("every axis, dask", "every axis kind on 2 Dask workers ({size} runs per task)"),
+            ("q0 only, dask", "q0 only on 2 Dask workers"),
+            ("raw", "raw-stepping limit of the every-axis runs (their physics replayed by `Batch.step` on both CPUs)"))
+"""The rows of docs/physics_performance.md's sweep table: (key of the measured rates, label)."""
+
+
+def markdown_rates(rates: dict[str, float], ratios: tuple[float, float, float], *, n: int, e: int, size: int,
+                   t_final: float) -> str:
+    """The sweep section of docs/physics_performance.md: the rates [runs/s] and the ratios (every-axis /
+    q0-only in this process and on 2 workers, every-axis on 2 workers / raw) against their goals
+    (``--write-docs`` writes it)."""
+    out = [f"{n} runs of {t_final:g} s, car homogeneous_tv:", "", "| mode | rate [runs/s] |", "|---|---|"]
+    out += [f"| {label.format(n=n, e=e, size=size)} | {rates[key]:#.3g} |" for key, label in DOC_ROWS]
+    here, dask, raw = ratios
+
+    def met(x: float, goal: float) -> str:
+        return "met" if x >= goal else "not met"
+    text = (f"Every-axis rate / q0-only rate: **{here:.3f}** in this process and **{dask:.3f}** on 2 workers (goal "
+            f"≥ 0.8: {met(min(here, dask), 0.8)}). Every-axis rate on 2 workers / its raw-stepping limit: "
+            f"**{raw:.3f}** (goal ≥ 0.6: {met(raw, 0.6)}).")
+    return "\n".join(out) + "\n\n" + textwrap.fill(text, 104, break_on_hyphens=False) + "\n"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--runs", type=int, default=16, help="runs of the study (default 16)")
@@ -154,7 +188,14 @@ def main() -> None:
     ap.add_argument("--no-dask", action="store_true", help="only the in-process modes (no LocalCluster)")
     ap.add_argument("--profiler", action="store_true", help="keep Dask's default worker profiler (10 ms stack "
                                                             "sampling), which the sweep turns off")
+    ap.add_argument("--write-docs", action="store_true",
+                    help="rewrite the sweep section of docs/physics_performance.md (needs Dask)")
     args = ap.parse_args()
+    if args.write_docs and args.no_dask:
+        ap.error("--write-docs needs the Dask rows: drop --no-dask")
+    rates: dict[str, float] = {}
+    ratios = [0.0, 0.0, 0.0]
+    every_size = 0
 
     from distributed import Client, LocalCluster
 
@@ -211,6 +252,9 @@ def main() -> None:
     with recording_batches(records):
         sweep.run_sweep(every, tmp / "every-axis, recorded", progress=False, workers=0, chunk_size=64, batch=True)
     t_raw = min(replay(records) for _ in range(3))
+    ratios[0] = t_same_e / t_every
+    rates.update({"sequential": n / seq, "sequential batch": n / seq_b, "every axis": e / t_every,
+                  "q0 only": e / t_same_e, "raw": e / t_raw})
     print(f"  raw-stepping limit of the every-axis runs (their physics replayed with Batch.step on all "
           f"{os.cpu_count()} CPUs, {len(records)} batch(es)): {t_raw:.2f} s, {e / t_raw:.2f} runs/s")
     if args.no_dask:
@@ -251,9 +295,16 @@ def main() -> None:
             de = dask(f"{workers}w: every axis kind ({size_e} per task)", every, chunk_size=size_e, batch=True)
             print(f"  on {workers} workers: every-axis rate / q0-only rate = {dq / de:.3f} (goal >= 0.8); "
                   f"every-axis rate / its raw-stepping limit = {t_raw / de:.3f} (goal >= 0.6)")
+            rates.update({"every axis, dask": e / de, "q0 only, dask": e / dq})
+            every_size = size_e
+            ratios[1:] = [dq / de, t_raw / de]
         client.close()
         cluster.close()
     print(_load())
+    if args.write_docs:
+        body = markdown_rates(rates, (ratios[0], ratios[1], ratios[2]), n=n, e=e, size=every_size,
+                              t_final=args.t_final)
+        check_docs.write_section(DOC, DOC_COMMAND, body)
 
 
 if __name__ == "__main__":

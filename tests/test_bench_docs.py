@@ -101,3 +101,14 @@ def test_timestep_convergence_writes_its_sections_of_physics_performance():
     fake = _fake_timestep_results(tc, converged, residual=True)
     assert len(fake) == len(tc.BASELINE_CASES)
     assert tc.markdown_residual_table(fake) == converged
+
+
+def test_bench_sweep_writes_its_section_of_physics_performance():
+    bs = load_script("bench_sweep")
+    body = section("docs/physics_performance.md", bs.DOC_COMMAND)
+    n, t_final = re.match(r"(\d+) runs of ([\d.]+) s", body).groups()
+    rates = {key: float(cells[1]) for (key, _), cells in zip(bs.DOC_ROWS, table_rows(body), strict=True)}
+    ratios = tuple(float(x) for x in re.findall(r"\*\*([\d.]+)\*\*", body))
+    e = int(re.search(r"(\d+) runs in one batch", body).group(1))
+    size = int(re.search(r"\((\d+) runs per task\)", body).group(1))
+    assert bs.markdown_rates(rates, ratios, n=int(n), e=e, size=size, t_final=float(t_final)) == body
