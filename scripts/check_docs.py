@@ -129,11 +129,44 @@ def _key(v: float) -> float:
     return float(f"{abs(v):.12g}")
 
 
+def _literal_numbers(node: ast.AST) -> Iterator[float]:
+    try:
+        yield from _flat_numbers(ast.literal_eval(node))
+    except (ValueError, TypeError, SyntaxError, MemoryError, RecursionError):
+        return
+
+
+_CONSTANT = re.compile(r"^([A-Z][A-Z0-9_]*)(?:: [^=\n]+)? = ([^\n]+)$", re.M)
+"""A one-line module-level UPPER_CASE constant of the package (its value: a literal)."""
+
+
+def script_constants(path: Path) -> Iterator[tuple[float, str]]:
+    """The settings a script defines: numbers of its module-level UPPER_CASE constants and of its
+    ``add_argument(..., default=...)`` defaults."""
+    tree = ast.parse(path.read_text())
+    for node in tree.body:
+        if isinstance(node, (ast.Assign, ast.AnnAssign)) and node.value is not None:
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            names = [n.id for t in targets for n in ast.walk(t) if isinstance(n, ast.Name)]
+            if names and all(n.isupper() for n in names):
+                for v in _literal_numbers(node.value):
+                    yield v, f"{', '.join(names)} = ..."
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Call) and getattr(node.func, "attr", "") == "add_argument":
+            flag = next((a.value for a in node.args if isinstance(a, ast.Constant)), "?")
+            for kw in node.keywords:
+                if kw.arg == "default":
+                    for v in _literal_numbers(kw.value):
+                        yield v, f"default of {flag}"
+
+
 @functools.cache
 def code_values() -> dict[float, str]:
     """Every number the package defines, with where (first source wins): run-key defaults of every law on
     every vehicle and plant (options, gains, model parameters, physics, servo limits, MJCF parameters), the
-    thesis catalogue's initial conditions, gains and horizons, and every numeric attribute of the MJCF files."""
+    thesis catalogue's initial conditions, gains and horizons, the module-level constants of the package and
+    the settings of the scripts (module-level constants, argument defaults) and every numeric attribute of
+    the MJCF files. A number followed by % also matches its value / 100."""
     out: dict[float, str] = {}
     sys.path.insert(0, str(ROOT))
     try:
@@ -154,6 +187,17 @@ def code_values() -> dict[float, str]:
         _add(out, [fig.horizon, fig.claimed_settling], f"horizon / claimed settling of Fig. {fig.number} (catalogue)")
     _add(out, list(catalogue.HORIZON.values()) + [catalogue.DT, catalogue.VEHICLE_HORIZON],
          "thesis catalogue horizons, DT")
+    for module in sorted((ROOT / "nh_mujoco").rglob("*.py")):
+        for m in _CONSTANT.finditer(module.read_text()):
+            try:
+                literal = ast.literal_eval(m.group(2).split("  #")[0].strip())
+            except (ValueError, TypeError, SyntaxError, MemoryError, RecursionError):
+                continue
+            _add(out, literal, f"{module.relative_to(ROOT)}: {m.group(1)} = ...")
+    for script in sorted((ROOT / "scripts").glob("*.py")):
+        if script.name != "check_docs.py":
+            for value, where in script_constants(script):
+                _add(out, value, f"{script.relative_to(ROOT)}: {where}")
     for xml in sorted((ROOT / "models").rglob("*.xml")):
         for elem in ET.parse(xml).iter():
             for attr, text in elem.attrib.items():
@@ -250,6 +294,11 @@ def whole_file_source(text: str) -> str | None:
 def _block_end(lines: list[str], start: int) -> int:
     """Index of the last line of the block (paragraph, list item, table) that starts at ``start``."""
     first = lines[start]
+    if first.strip().startswith(("```", "~~~")):          # a fenced block: to its closing fence
+        for i in range(start + 1, len(lines)):
+            if lines[i].strip().startswith(first.strip()[:3]):
+                return i
+        return len(lines) - 1
     item = re.match(r"^(\s*)(?:[-*+]|\d+[.)])\s", first)
     i = start
     while i + 1 < len(lines):
@@ -420,6 +469,8 @@ def scan_text(text: str, file: str, *, values: dict[float, str] | None = None,
                 n.how, n.why = "checked", ", ".join(tests)
             elif _key(value) in values:
                 n.how, n.why = "quoted", values[_key(value)]
+            elif re.match(r"\s?%", prose[_col + len(text_):]) and _key(value / 100) in values:
+                n.how, n.why = "quoted", f"{text_} % = {value / 100:g}: {values[_key(value / 100)]}"
             numbers.append(n)
 
     # a checked region must name existing tests that read the doc or contain each of its numbers
