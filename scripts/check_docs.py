@@ -351,6 +351,11 @@ def _test_source(test: str) -> tuple[str | None, str]:
         # the test, its decorators, and the module's functions it calls (one level: `readme("car")`)
         called = {c.func.id for c in ast.walk(node) if isinstance(c, ast.Call) and isinstance(c.func, ast.Name)}
         parts = [text(node)] + [text(helpers[name]) for name in sorted(called & helpers.keys()) if name != node.name]
+        # and the module-level constants it uses (DOC = REPO / "docs" / "x.md")
+        used = {n.id for n in ast.walk(node) if isinstance(n, ast.Name)}
+        for stmt in _module_ast(path).body:
+            if isinstance(stmt, ast.Assign) and any(isinstance(t, ast.Name) and t.id in used for t in stmt.targets):
+                parts.append("\n".join(lines[stmt.lineno - 1:stmt.end_lineno]))
         return "\n".join(parts), ""
     return None, f"checked-by marker names {test!r}: no function {m.group(2)} in {m.group(1)}"
 
@@ -450,7 +455,9 @@ def scan_text(text: str, file: str, *, values: dict[float, str] | None = None,
             fence = None if fence is not None else (stripped[3:].strip().lower() or "plain")
             continue
         prose = line
-        if fence is not None and fence not in ("text", "output"):
+        if fence in ("console", "shell-session") and not line.startswith(("$ ", "> ")):
+            pass                    # a console block's output lines are read in full
+        elif fence is not None and fence not in ("text", "output"):
             # a command or input block: only its comments (what the command prints or ends in) are prose
             m = re.search(r"(?:^|\s)#\s?(.*)$", line)
             if not m:

@@ -1,0 +1,144 @@
+"""Measured numbers of the hand-written docs/*.md, recomputed (a short run or the committed results) and
+compared with the doc's text at the precision it writes them (docs/documentation.md). MuJoCo runs of more
+than a second or two are marked slow."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+from nh_mujoco import cli
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def doc(name: str) -> str:
+    """docs/<name> without its HTML comments (the checked-by markers)."""
+    return re.sub(r"\s*<!--.*?-->", "", (ROOT / "docs" / name).read_text())
+
+
+def find(text: str, pattern: str) -> tuple[str, ...]:
+    """The groups of the one match of ``pattern`` (a space matches any whitespace run)."""
+    rx = re.compile(r"\s+".join(pattern.split(" ")), re.S)
+    found = rx.findall(text)
+    assert len(found) == 1, f"expected one match of {pattern!r}, found {len(found)}"
+    return found[0] if isinstance(found[0], tuple) else (found[0],)
+
+
+def as_written(written: str, actual: float) -> bool:
+    mantissa, _, exp = written.lower().partition("e")
+    decimals = len(mantissa.split(".")[1]) if "." in mantissa else 0
+    unit = 10.0 ** (-decimals + (int(exp) if exp else 0))
+    return abs(actual - float(written)) <= 0.5 * unit * (1 + 1e-9)
+
+
+def check(written: str, actual: float, what: str) -> None:
+    assert as_written(written, actual), f"{what}: the doc says {written}, measured {actual:.6g}"
+
+
+@pytest.mark.slow
+def test_writing_a_controller_compare_paragraph(tmp_path, monkeypatch, capsys):
+    """The tutorial's compare run: the share of control periods in which the acceleration limits act, and
+    what the physics adds (its own console block is checked by test_writing_a_controller.py)."""
+    text = doc("writing_a_controller.md")
+    gap, acc_v, acc_w, physics = find(text, r"Most of the ([\d.]+) m between the ideal run and MuJoCo comes from the "
+                                            r"servo limits: .*? act in ([\d.]+) % and ([\d.]+) % of the control "
+                                            r"periods .*?the physics itself adds ([\d.]+) cm")
+    import shutil
+    shutil.copytree(ROOT / "examples", tmp_path / "examples")
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["compare", "--vehicle", "unicycle", "--controller", "examples/laws/polar_posture.py:PolarPosture",
+                     "--q0=-1,1,0.5", "--t-final", "15", "--set", "goal_tolerance=0.005", "--out", "out"]) == 0
+    capsys.readouterr()
+    comparison = json.loads((tmp_path / "out" / "comparison.json").read_text())
+    sat = comparison["metrics"]["saturation_fraction"]
+    check(acc_v, 100 * sat["acceleration"], "speed acceleration limit [% of periods]")
+    check(acc_w, 100 * sat["yaw_acceleration"], "yaw acceleration limit [% of periods]")
+    check(gap, comparison["metrics"]["physics_vs_ideal"]["max_position_deviation"], "ideal vs MuJoCo")
+    (mujoco,) = [s for s in comparison["budget"] if s["key"] == "mujoco"]
+    check(physics, 100 * mujoco["vs_previous"]["max_position_deviation"], "what MuJoCo adds [cm]")
+
+
+def _timestep_runs(vehicle: str, law: str, ic: str, t_final: float, timesteps=(0.002, 0.001, 0.0005)):
+    """scripts/timestep_convergence.py's case: the ideal run and one MuJoCo run per timestep."""
+    import importlib.util
+    import sys
+    spec = importlib.util.spec_from_file_location("timestep_convergence", ROOT / "scripts" / "timestep_convergence.py")
+    assert spec is not None and spec.loader is not None
+    tc = sys.modules.get("timestep_convergence") or importlib.util.module_from_spec(spec)
+    if "timestep_convergence" not in sys.modules:
+        sys.modules["timestep_convergence"] = tc
+        spec.loader.exec_module(tc)
+    return tc.run_case(tc.Case(vehicle, law, ic, t_final, ""), timesteps)
+
+
+def _rear_slip(run, t0: float, t1: float) -> float:
+    """Largest slip speed [m/s] of the rear (driven) wheels over t0 <= t < t1 (as test_timestep_convergence)."""
+    import numpy as np
+    window = (run.t >= t0) & (run.t < t1)
+    return float(max(np.max(run.extra[k][window]) for k in run.extra if k.startswith("slip_wheel_r")))
+
+
+def _pairs(text: str) -> list[str]:
+    return re.findall(r"[\d.]+(?:e-\d+)?", text)
+
+
+@pytest.mark.slow
+def test_timestep_findings_rolling_and_sliding():
+    """docs/physics_performance.md §2 findings 1 and 2 (and docs/mujoco_modelling.md's creep figures): the
+    car-with-trailer's rear-wheel creep over its first 1 s and the car's over 3 s at each timestep, the
+    trajectory difference at 1 s, and the slide of 1.75-2.5 s."""
+    import numpy as np
+    perf = doc("physics_performance.md")
+    modelling = doc("mujoco_modelling.md")
+    creep = find(perf, r"first 1 s creep at ([\d.]+) / ([\d.]+) / ([\d.]+) mm/s at h = 0.002 / 0.001 / 0.0005")
+    assert creep == find(modelling, r"\(measured ([\d.]+) / ([\d.]+) / ([\d.]+) mm/s at 2 / 1 / 0.5 ms\)")
+    car = find(perf, r"The car's first 3 s: ([\d.]+) → ([\d.]+) → ([\d.]+) mm/s")
+    at1 = find(perf, r"car_trailer at 1 s: ([\d.e-]+) → ([\d.e-]+) m")
+    slide = find(perf, r"the maximum slip speed \*grows\* as the timestep shrinks: ([\d.]+) / ([\d.]+) / ([\d.]+) m/s")
+    lo, hi = find(perf, r"rear wheels slide sideways at ([\d.]+)–([\d.]+) m/s")
+    # the rolling vehicles' differences and the slide's dev changes, as the generated table above gives them
+    table = {line.split("|")[1].strip().split(",")[0]: [c.strip() for c in line.strip().strip("|").split("|")]
+             for line in perf.splitlines() if line.startswith("| ") and " s | " in line}
+    for vehicle in ("unicycle", "firetruck"):
+        said = find(perf, rf"\* {vehicle}: ([\d.e-]+) → ([\d.e-]+) m;")
+        row = next(cells for name, cells in table.items() if name.startswith(vehicle + " "))
+        for written, cell in zip(said, row[7:9], strict=True):
+            check(written, float(cell), f"{vehicle} difference between timesteps")
+    row = next(cells for name, cells in table.items() if name.startswith("car_trailer "))
+    dev_lo, dev_hi = find(perf, r"dev still changes by only ([\d.]+)–([\d.]+) %")
+    check(dev_lo, float(row[5].rstrip(" %")), "dev change")
+    check(dev_hi, float(row[6].rstrip(" %")), "dev change")
+    grows = find(perf, r"grows with it, ([\d.e-]+) → ([\d.e-]+) m at 2.5 s")
+    for written, cell in zip(grows, row[7:9], strict=True):
+        check(written, float(cell), "car_trailer difference at 2.5 s")
+    r = _timestep_runs("car_trailer", "astolfi", "testbed IC 1", 2.5)
+    for written, run in zip(creep, r.runs, strict=True):
+        check(written, 1e3 * _rear_slip(run, 0.0, 1.0), "car_trailer creep [mm/s]")
+    k = int(round(1.0 / 0.01))
+    for written, (a, b) in zip(at1, ((0, 1), (1, 2)), strict=True):
+        check(written, float(np.hypot(*(r.runs[b].q[k, :2] - r.runs[a].q[k, :2]))), "difference at 1 s [m]")
+    for written, run in zip(slide, r.runs, strict=True):
+        check(written, _rear_slip(run, 1.75, 2.5), "largest slide [m/s]")
+    check(hi, max(_rear_slip(run, 1.75, 2.5) for run in r.runs), "largest slide [m/s]")
+    assert min(_rear_slip(run, 1.75, 2.5) for run in r.runs) >= float(lo)
+    r = _timestep_runs("car", "homogeneous_tv", "Figs 6.7", 3.0)
+    for written, run in zip(car, r.runs, strict=True):
+        check(written, 1e3 * _rear_slip(run, 0.0, 3.0), "car creep [mm/s]")
+
+
+def test_mujoco_modelling_ackermann_angles():
+    """docs/mujoco_modelling.md, Steering: the inner Ackermann angle the steering servo must reach at the
+    bicycle angles it names, from the car's measured geometry (test_models checks the ctrlrange covers it)."""
+    import math
+
+    from nh_mujoco.physics import geometry, load_model
+    said = re.findall(r"φ = ([\d.]+) needs ([\d.]+) rad", doc("mujoco_modelling.md"))
+    assert len(said) == 2
+    g = geometry(load_model("car"))
+    for phi, inner in said:
+        t = math.tan(float(phi))
+        check(inner, math.atan(g["l"] / (g["l"] / t - g["front_track"] / 2)), f"inner angle at phi = {phi}")
