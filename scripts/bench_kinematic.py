@@ -15,7 +15,9 @@ A progress line goes to stderr every few seconds while the sequential runs go.
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -24,6 +26,12 @@ from nh_mujoco.ideal import simulate
 from nh_mujoco.kinematics import get_model
 from nh_mujoco.kinematics.chained import get_chained
 from nh_mujoco.progress import Ticker
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import check_docs  # noqa: E402  (scripts/check_docs.py: the generated-section writer)
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+DOC_COMMAND = "scripts/bench_kinematic.py --full --write-docs"
 
 # one law per vehicle, and the chained-coordinate box the initial conditions are drawn from
 CASES = (
@@ -47,6 +55,14 @@ def initial_conditions(vehicle: str, box, n: int, rng) -> np.ndarray:
     return cf.from_chained(x, m.params())
 
 
+def markdown_summary(rows: list[tuple[str, str, float, bool]]) -> str:
+    """README.md's sentence on this benchmark: the range of (sequential / batched) per-run cost over the
+    vehicles, and whether every batch equals its single runs (``rows``: vehicle, law, ratio, same)."""
+    ratios = [r for _, _, r, _ in rows]
+    same = "bit-identical" if all(s for *_, s in rows) else "NOT bit-identical"
+    return f"batched {min(ratios):.0f}–{max(ratios):.0f}× cheaper per run than sequential, {same}.\n"
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=None,
@@ -55,7 +71,10 @@ def main(argv=None) -> int:
                     help=f"horizon [s] (default {DEFAULT['t_final']:g}, --full {FULL['t_final']:g})")
     ap.add_argument("--dt", type=float, default=0.01)
     ap.add_argument("--full", action="store_true", help="the README's long version: N = 1000 runs of 5 s")
+    ap.add_argument("--write-docs", action="store_true", help="rewrite the README's sentence (with --full)")
     a = ap.parse_args(argv)
+    if a.write_docs and not (a.full and a.n is None and a.t_final is None and a.dt == 0.01):
+        ap.error("--write-docs writes the --full measurement: --full without --n, --t-final, --dt")
     sizes = FULL if a.full else DEFAULT
     a.n = sizes["n"] if a.n is None else a.n
     a.t_final = sizes["t_final"] if a.t_final is None else a.t_final
@@ -63,6 +82,7 @@ def main(argv=None) -> int:
     rng = np.random.default_rng(0)
     print(f"N = {a.n} runs, t_final = {a.t_final:g} s, dt = {a.dt:g} s "
           f"({int(round(a.t_final / a.dt))} control periods, RK4 x4 substeps)")
+    rows = []
     print(f"{'vehicle':12s} {'law':10s} {'batch ms/run':>13s} {'sequential ms/run':>18s} {'ratio':>7s}  same?")
     for vehicle, law, box in CASES:
         q0 = initial_conditions(vehicle, box, a.n, rng)
@@ -79,6 +99,9 @@ def main(argv=None) -> int:
         t_seq = time.perf_counter() - t
         print(f"{vehicle:12s} {law:10s} {1e3 * t_batch / a.n:13.3f} {1e3 * t_seq / a.n:18.3f} "
               f"{t_seq / t_batch:7.1f}  {'bit-identical' if same else 'DIFFERENT'}")
+        rows.append((vehicle, law, t_seq / t_batch, same))
+    if a.write_docs:
+        check_docs.write_section(README, DOC_COMMAND, markdown_summary(rows))
     return 0
 
 

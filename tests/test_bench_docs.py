@@ -112,3 +112,13 @@ def test_bench_sweep_writes_its_section_of_physics_performance():
     e = int(re.search(r"(\d+) runs in one batch", body).group(1))
     size = int(re.search(r"\((\d+) runs per task\)", body).group(1))
     assert bs.markdown_rates(rates, ratios, n=int(n), e=e, size=size, t_final=float(t_final)) == body
+
+
+def test_bench_kinematic_writes_its_sentence_of_the_readme():
+    bk = load_script("bench_kinematic")
+    body = section("README.md", bk.DOC_COMMAND)
+    lo, hi = (float(x) for x in re.search(r"batched (\d+)–(\d+)×", body).groups())
+    rows = [("unicycle", "aicardi", lo, True), ("car", "astolfi", hi, True),
+            ("firetruck", "sstsmc", (lo + hi) / 2, True)]
+    assert bk.markdown_summary(rows) == body
+    assert "NOT bit-identical" in bk.markdown_summary([("car", "astolfi", lo, False)])

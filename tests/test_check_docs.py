@@ -30,7 +30,10 @@ DONE_FILES = (
     "models/car_trailer/README.md",
     "models/firetruck/README.md",
     "models/unicycle/README.md",
+    "README.md",
     "docs/style.md",
+    "docs/robots.md",
+    "docs/writing_a_controller.md",
     "docs/documentation.md",
     # whole generated files
     "docs/physics_results.md",

@@ -142,3 +142,90 @@ def test_mujoco_modelling_ackermann_angles():
     for phi, inner in said:
         t = math.tan(float(phi))
         check(inner, math.atan(g["l"] / (g["l"] / t - g["front_track"] / 2)), f"inner angle at phi = {phi}")
+
+
+def _diffbot():
+    import mujoco
+
+    from nh_mujoco.physics.robots import load_robot
+    robot = load_robot(ROOT / "examples" / "robots" / "diffbot" / "diffbot.toml")
+    model = mujoco.MjModel.from_xml_path(str(ROOT / "examples" / "robots" / "diffbot" / "diffbot.xml"))
+    return robot, model
+
+
+def test_robots_md_diffbot_sizes_and_default_gains():
+    """docs/robots.md: diffbot's wheel radius, track and mass against the shipped unicycle's, and the default
+    PI gains of its torque wheels (J, kp = 2 J / tau, ki = J / tau^2), also as the binding example's
+    commented values give them."""
+    import mujoco
+
+    from nh_mujoco.physics import geometry, load_model
+    from nh_mujoco.physics.robots import wheel_inertia
+    from nh_mujoco.servo.torque import default_gains
+    text = doc("robots.md")
+    r, track, mass, ur, utrack, umass = find(text, r"\(wheel radius ([\d.]+) m, track ([\d.]+) m, ([\d.]+) kg: not the "
+                                                   r"shipped unicycle's ([\d.]+) m, ([\d.]+) m, ([\d.]+) kg\)")
+    robot, model = _diffbot()
+    measured = dict(robot.measured)
+    check(r, measured["wheel_radius"], "diffbot wheel radius")
+    check(track, measured["track"], "diffbot track")
+    check(mass, float(mujoco.mj_getTotalmass(model)), "diffbot mass")
+    uni = load_model("unicycle")
+    g = geometry(uni)
+    check(ur, g["wheel_radius"], "unicycle wheel radius")
+    check(utrack, g["track"], "unicycle track")
+    check(umass, float(uni.body_subtreemass[uni.body("chassis").id]), "unicycle mass")
+    j_said, kp_said, ki_said = find(text, r"diffbot: `J = ([\d.]+) kg m\^2`, `kp = ([\d.]+) N m s/rad`, "
+                                          r"`ki = ([\d.]+) N m/rad`")
+    (tau,) = find(text, r"`tau = ([\d.]+) s`")
+    roles = dict(robot.roles)
+    j = wheel_inertia(model, roles["left_wheel"], 2, measured["wheel_radius"])
+    kp, ki = default_gains(j, float(tau))
+    check(j_said, j, "J")
+    check(kp_said, kp, "kp")
+    check(ki_said, ki, "ki")
+    kp_toml, ki_toml = find(text, r"# wheel_kp = ([\d.]+) .*?# wheel_ki = ([\d.]+)")
+    check(kp_toml, kp, "kp in the binding example")
+    check(ki_toml, ki, "ki in the binding example")
+
+
+@pytest.mark.slow
+def test_robots_md_what_diffbot_shows():
+    """docs/robots.md, What diffbot shows: aicardi_stop from test_robots' three initial states, on the shipped
+    unicycle and on diffbot (20 s): the final errors, the goal-reached times and how often the motors'
+    torque limit is reached."""
+    import numpy as np
+
+    from nh_mujoco.controllers import make_controller
+    from nh_mujoco.ideal import SimOptions
+    from nh_mujoco.physics.runner import PhysicsOptions, simulate_physics
+    text = doc("robots.md")
+    own_lo, own_hi, uni = find(text, r"the same final error band \(([\d.]+)-([\d.]+) mm on diffbot, ([\d.]+) mm on "
+                                     r"the unicycle\)")
+    times = find(text, r"\(([\d.]+) / ([\d.]+) / ([\d.]+) s vs ([\d.]+) / ([\d.]+) / ([\d.]+) s\)")
+    (within,) = find(text, r"goal-reached times within ([\d.]+) s of the unicycle's")
+    torque, lo, hi, periods = find(text, r"with the motors' ([\d.]+) N m reached in (\d+)-(\d+) of (\d+) control "
+                                         r"periods")
+    q0 = np.array([[-1.0, 0.5, 0.3], [0.8, -0.6, 2.0], [-0.5, -1.0, -1.0]])
+    robot, model = _diffbot()
+
+    def converge(r=None):
+        return simulate_physics(make_controller("aicardi_stop", "unicycle"), q0,
+                                options=SimOptions(t_final=20, dt=0.01), physics=PhysicsOptions(robot=r))
+    shipped, own = converge(), converge(robot)
+    assert list(shipped.status) == list(own.status) == ["converged"] * 3
+    own_err = [1e3 * m["final_error_norm"] for m in own.metrics]
+    check(own_lo, min(own_err), "diffbot's smallest final error [mm]")
+    check(own_hi, max(own_err), "diffbot's largest final error [mm]")
+    for m in shipped.metrics:
+        check(uni, 1e3 * m["final_error_norm"], "the unicycle's final error [mm]")
+    for written, m in zip(times, [*own.metrics, *shipped.metrics], strict=True):
+        check(written, m["goal_reached_time"], "goal-reached time")
+    gaps = [abs(a["goal_reached_time"] - b["goal_reached_time"]) for a, b in zip(own.metrics, shipped.metrics,
+                                                                                strict=True)]
+    assert max(gaps) <= float(within)
+    counts = [m["saturation_count"]["wheel_torque"] for m in own.metrics]
+    assert int(lo) <= min(counts) and max(counts) <= int(hi), counts
+    assert int(periods) == int(round(20 / 0.01))
+    act = model.actuator(0)
+    check(torque, float(act.gear[0] * act.ctrlrange[1]), "motor torque limit")
