@@ -226,12 +226,14 @@ EXCLUSIONS: tuple[tuple[str, re.Pattern[str]], ...] = (
      re.compile(r"(?:\b(?:[Ff]igs?\.?|[Ff]igures?|[Tt]ables?|[Tt]ab\.|[Cc]h\.|[Cc]hapters?|[Ss]ections?|[Ss]ec\.|"
                 r"[Ee]qs?\.|[Ee]quations?|[Ii]tems?|[Ss]teps?|[Ss]tages?|[Ii]ssues?|[Ll]emma|[Tt]heorem|"
                 r"[Rr]emark|[Aa]ssumption|[Dd]efinition|[Pp]roposition|[Cc]orollary|[Aa]ppendix|[Pp]p?\.|"
-                r"[Ff]ormat|IC|ICs|[Pp]hase|[Cc]ase)[\s-]*|§\s*|#)" + _NUMLIST)),
+                r"[Ff]ormat|IC|ICs|[Pp]hase|[Cc]ase|[Ee]xamples?)[\s-]*|§\s*|#)" + _NUMLIST)),
     ("version", re.compile(r"\b\d+\.\d+\.\d+\b|(?i:\b(?:python|mujoco|numpy|scipy|matplotlib|dm[-_]control|pandas|"
                            r"dask|pyarrow|nh-mujoco|version|v)\s*)\d+(?:\.\d+)*\b")),
     ("date", re.compile(r"\b\d{4}-\d{2}-\d{2}(?:T[\d:.+]+)?|\b(?:19[5-9]\d|20[0-4]\d)\b")),
     ("identifier", re.compile(r"\b\w*[A-Za-z_]\w*\d\w*\b|\b\d+[A-Za-z_]\w*[A-Za-z_]\w*\b|\b\d+D\b")),
 )
+ID_HEADERS = {"#", "item", "no.", "no", "id", "nr"}
+"""Table column headers whose cells name a row (ERRATA's "3.1") rather than measure something."""
 LIST_ORDINAL = re.compile(r"^(\s*(?:[-*+]\s+)?)(\d+)[.)]\s")
 HEADING_NUMBER = re.compile(r"^(#+\s+)(\d+(?:\.\d+)*\.?)\s")
 
@@ -431,6 +433,8 @@ def scan_text(text: str, file: str, *, values: dict[float, str] | None = None,
             while start < len(lines) and not lines[start].strip():
                 start += 1
             end = _block_end(lines, start) if start < len(lines) else c.line
+        elif line.lstrip().startswith("|"):   # inline in a table row: that row
+            start = end = c.line
         else:                       # inline: the block the marker stands in
             start = _block_start(lines, c.line)
             end = _block_end(lines, start)
@@ -449,8 +453,14 @@ def scan_text(text: str, file: str, *, values: dict[float, str] | None = None,
         return ("checked", tests) if tests else ("", [])
 
     fence: str | None = None
+    id_columns: set[int] = set()            # cells of a table column headed "#" / "item" / "no." are names
     for i, line in enumerate(lines):
         stripped = line.strip()
+        if stripped.startswith("|") and i + 1 < len(lines) and re.match(r"^\s*\|[\s:|-]*-[\s:|-]*$", lines[i + 1]):
+            header = [c.strip().lower() for c in stripped.strip("|").split("|")]
+            id_columns = {k for k, c in enumerate(header) if c in ID_HEADERS}
+        elif not stripped.startswith("|"):
+            id_columns = set()
         if stripped.startswith("```") or stripped.startswith("~~~"):
             fence = None if fence is not None else (stripped[3:].strip().lower() or "plain")
             continue
@@ -463,6 +473,15 @@ def scan_text(text: str, file: str, *, values: dict[float, str] | None = None,
             if not m:
                 continue
             prose = m.group(1)
+        if id_columns and stripped.startswith("|") and fence is None:
+            cells = prose.split("|")
+            for k in id_columns:
+                if k + 1 < len(cells):
+                    for n in NUMBER.finditer(cells[k + 1]):
+                        numbers.append(Number(file, i + 1, n.group(), math.nan, stripped[:140], "excluded",
+                                              "identifier column"))
+                    cells[k + 1] = " " * len(cells[k + 1])
+            prose = "|".join(cells)
         found, excluded = scan_line(prose)
         context = stripped[:140]
         kind, tests = region(i)

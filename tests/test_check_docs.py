@@ -210,3 +210,15 @@ def test_study_reports_count_as_generated():
             "(1080 runs, results created 2026-12-18T09:09:11+00:00); versions: ...\n")
     r = scan(text)
     assert {n.how for n in r.numbers if n.how != "excluded"} == {"generated"}
+
+
+def test_an_identifier_column_is_excluded():
+    r = scan("| # | where | result |\n|---|---|---|\n| 3.1 | (3.20) | 0.62 |\n\nAfter 3.3 s.\n")
+    assert kinds(r)["0.62"] == "untraced" and kinds(r)["3.3"] == "untraced"
+    assert [n.why for n in r.numbers if n.text == "3.1"] == ["identifier column"]
+
+
+def test_an_inline_marker_in_a_table_row_covers_that_row():
+    text = ("| a | b |\n|---|---|\n| x | 1.23 <!-- checked by: tests/test_model_docs.py::test_static_loads --> |\n"
+            "| y | 4.56 |\n")
+    assert kinds(scan(text, check_tests=False)) == {"1.23": "checked", "4.56": "untraced"}
