@@ -50,6 +50,7 @@ def test_items_6_1_and_6_2_printed_input_maps_fail():
     """The printed (6.24) and (6.31): median error of the chained rate over tests/test_chained.py's samples
     (its helper; docs/chained_forms.md gives the same medians)."""
     import test_chained as tc
+
     from nh_mujoco.kinematics.chained import car_inputs_to_chained_as_printed, unicycle_inputs_to_chained_as_printed
     for item, vehicle, printed in (("6.1", "unicycle", unicycle_inputs_to_chained_as_printed),
                                    ("6.2", "car", car_inputs_to_chained_as_printed)):
