@@ -414,6 +414,49 @@ def markdown_rows(rows: list[Row], others: float | None,
     return "\n".join(out) + "\n\n" + textwrap.fill(" ".join(parts), 104, break_on_hyphens=False) + "\n"
 
 
+BREAKDOWN_COMMAND = "scripts/bench_physics.py --full --write-docs (breakdown)"
+DOC_STAGES = (
+    ("physics (`mj_step` / `Batch.step`)", ("physics (engine.step: mj_step / Batch.step)",)),
+    ("servo (`Servo.command`)", ("servo (Servo.command)",)),
+    ("controller (`ctrl.step`)", ("controller (ctrl.step)",)),
+    ("runner loop body", (LOOP_BODY,)),
+    ("state read (`VehicleState.read`, `wheel_speeds`, `uprightness`)",
+     ("state read (VehicleState.read/wheel_speeds/uprightness)",)),
+    ("contact sensors (`WheelContacts.read`)", ("contact sensors (WheelContacts.read)",)),
+    ("singular-set check (`mark_singular`)", ("singular-set check (RunLedger.mark_singular)",)),
+    ("engine get/set/warnings", ("engine get/set/warnings (copies to/from MuJoCo)",)),
+    ("setup and result assembly, per period", ("setup (build_model, readers, servo, engine, settle)",
+                                               "result assembly (assemble_result, PhysicsLoop.outputs)")),
+)
+"""The rows of docs/physics_performance.md's "where the time goes" table: (label, the timers' stages summed)."""
+
+
+def _per_period(r: Row, cpu: bool) -> dict[str, float]:
+    """µs per period of every stage of the instrumented run (CPU or wall), the loop body as the rest."""
+    times = dict(r.timers.cpu if cpu else r.timers.wall)
+    times[LOOP_BODY] = r.instrumented_total[1 if cpu else 0] - sum(times.values())
+    return {k: 1e6 * v / r.periods for k, v in times.items()}
+
+
+def markdown_breakdown(loop: Row, batch: Row) -> str:
+    """The "where the time goes" table of docs/physics_performance.md: per stage, CPU µs per period of the
+    single run and wall µs per period of the batch, the physics row with the raw replay's."""
+    a, b = _per_period(loop, cpu=True), _per_period(batch, cpu=False)
+    raw = (1e6 * statistics.median(loop.raw_cpu) / loop.periods, 1e6 * statistics.median(batch.raw) / batch.periods)
+    rows = []
+    for label, stages in DOC_STAGES:
+        if not any(s in a or s in b for s in stages):
+            continue
+        x, y = sum(a.get(s, 0.0) for s in stages), sum(b.get(s, 0.0) for s in stages)
+        rows.append((label, x, y))
+    physics, rest = rows[0], sorted(rows[1:], key=lambda row: -row[1])
+    out = [f"| stage | N = {loop.n}, CPU µs/period | N = {batch.n}, wall µs/period |", "|---|---|---|",
+           f"| {physics[0]} | {physics[1]:.0f} (raw replay: {raw[0]:.0f}) | "
+           f"{physics[2]:.0f} (raw replay: {raw[1]:.0f}) |"]
+    out += [f"| {label} | {x:.0f} | {y:.0f} |" for label, x, y in rest]
+    return "\n".join(out) + "\n"
+
+
 def print_breakdown(r: Row) -> None:
     """Per-stage times of the instrumented run. Loop engine: wall and CPU (one thread, so they agree on
     an idle machine; CPU is immune to a busy neighbour). Batch engine: wall only -- the CPU of
@@ -502,6 +545,10 @@ def main(argv=None) -> int:
             print_breakdown(r)
     if a.write_docs:
         check_docs.write_section(DOC, DOC_COMMAND, markdown_rows(rows, others))
+        loop = next((r for r in head if r.engine == "loop"), None)
+        batch = next((r for r in head if r.engine == "batch"), None)
+        if loop is not None and batch is not None:
+            check_docs.write_section(DOC, BREAKDOWN_COMMAND, markdown_breakdown(loop, batch))
     return 0
 
 

@@ -122,3 +122,31 @@ def test_bench_kinematic_writes_its_sentence_of_the_readme():
             ("firetruck", "sstsmc", (lo + hi) / 2, True)]
     assert bk.markdown_summary(rows) == body
     assert "NOT bit-identical" in bk.markdown_summary([("car", "astolfi", lo, False)])
+
+
+def test_bench_physics_writes_its_breakdown_of_physics_performance():
+    """The table's numbers as a fake instrumented run of 10^6 periods (so seconds read as µs per period)."""
+    bp = load_script("bench_physics")
+    body = section("docs/physics_performance.md", bp.BREAKDOWN_COMMAND)
+    rows = table_rows(body)
+    (phys_a, raw_a), (phys_b, raw_b) = (map(float, re.match(r"(\d+) \(raw replay: (\d+)\)", c).groups())
+                                        for c in rows[0][1:3])
+    labels = dict(bp.DOC_STAGES)
+
+    def fake(engine: str, n: int, column: int, physics: float, raw: float):
+        times = {labels[rows[0][0]][0]: physics}
+        body_time = 0.0
+        for cells in rows[1:]:
+            value = float(cells[column])
+            stages = labels[cells[0]]
+            if stages == (bp.LOOP_BODY,):
+                body_time = value
+            else:
+                times[stages[0]] = value            # a merged row: all of it on its first stage
+        total = sum(times.values()) + body_time
+        timers = SimpleNamespace(wall=times, cpu=times)
+        return SimpleNamespace(engine=engine, n=n, periods=10 ** 6, timers=timers, instrumented_total=(total, total),
+                               raw_cpu=[raw], raw=[raw])
+    n_loop, n_batch = (int(x) for x in re.findall(r"N = (\d+),", body))
+    loop, batch = fake("loop", n_loop, 1, phys_a, raw_a), fake("batch", n_batch, 2, phys_b, raw_b)
+    assert bp.markdown_breakdown(loop, batch) == body
