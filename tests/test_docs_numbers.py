@@ -229,3 +229,51 @@ def test_robots_md_what_diffbot_shows():
     assert int(periods) == int(round(20 / 0.01))
     act = model.actuator(0)
     check(torque, float(act.gear[0] * act.ctrlrange[1]), "motor torque limit")
+
+
+@pytest.mark.slow
+def test_timestep_finding_car_residual():
+    """docs/physics_performance.md §2 finding 3: the car's final error and the number of periods in which
+    the acceleration limit acts, at four timesteps (30 s each; the smallest takes 8x the steps)."""
+    perf = doc("physics_performance.md")
+    errors = find(perf, r"It measures ([\d.]+) / ([\d.]+) / ([\d.]+) / ([\d.]+) at h = 0.002 / 0.001 / 0.0005 / "
+                        r"0.00025")
+    (about,) = find(perf, r"The acceleration limit acts ~(\d+) times along the run")
+    counts = find(perf, r"along the run \((\d+) / (\d+) / (\d+) / (\d+)\)")
+    import numpy as np
+    r = _timestep_runs("car", "homogeneous_tv", "Figs 6.7", 30.0, (0.002, 0.001, 0.0005, 0.00025))
+    assert all(s == "practical" for s in r.status)
+    for written, e in zip(errors, r.final_error, strict=True):
+        check(written, e, "final error")
+    lo, hi = find(perf, r"no trend, and (\d+)–(\d+) % per halving")
+    changes = [100 * abs(b - a) / a for a, b in zip(r.final_error, r.final_error[1:], strict=False)]
+    check(lo, min(changes), "smallest change per halving [%]")
+    check(hi, max(changes), "largest change per halving [%]")
+    x_lo, x_hi, v_max = find(perf, r"in x near the goal \(\|x\| ≈ (\d+)–(\d+) cm, \|v\| < ([\d.]+) m/s\)")
+    for run in r.runs:
+        tail = run.t >= 0.8 * run.t[-1]
+        x = np.abs(run.q[tail, 0]).max()
+        assert float(x_lo) / 100 <= x <= float(x_hi) / 100 + 0.005, x
+        assert np.abs(run.u[tail, 0]).max() < float(v_max)
+    acts = [run.metrics["saturation_count"]["acceleration"] for run in r.runs]
+    assert [int(c) for c in counts] == acts
+    assert abs(sum(acts) / len(acts) - int(about)) <= 10
+
+
+def test_physics_performance_why_the_goals_are_out_of_reach():
+    """The arithmetic of "Why the goals are out of reach" from the generated tables above it: the raw car
+    period, the goal's budget (6x), physics + controller in the loop, what remains, and what the servo,
+    state read and checks take today."""
+    perf = doc("physics_performance.md")
+    raw, budget = find(perf, r"The raw physics of a car period is (\d+) µs, so the goal allows (\d+) µs per")
+    phys, ctl, both, left = find(perf, r"The physics inside the loop takes (\d+) µs .*? the controller alone (\d+) µs: "
+                                       r"(\d+) µs before any servo, state read or check. The remaining (\d+)")
+    (today,) = find(perf, r"which take (\d+) µs today")
+    rows = {line.split("|")[1].strip(): line.split("|")[2].strip() for line in perf.splitlines()
+            if line.startswith("| ") and "µs/period" not in line and line.count("|") == 4}
+    assert rows["physics (`mj_step` / `Batch.step`)"] == f"{phys} (raw replay: {raw})"
+    assert rows["controller (`ctrl.step`)"] == ctl
+    assert int(budget) == 6 * int(raw) and int(both) == int(phys) + int(ctl) and int(left) == int(budget) - int(both)
+    rest = ("servo (`Servo.command`)", "runner loop body", "state read (`VehicleState.read`, `wheel_speeds`, "
+            "`uprightness`)", "singular-set check (`mark_singular`)", "engine get/set/warnings")
+    assert int(today) == sum(int(rows[k]) for k in rest)
