@@ -277,3 +277,69 @@ def test_physics_performance_why_the_goals_are_out_of_reach():
     rest = ("servo (`Servo.command`)", "runner loop body", "state read (`VehicleState.read`, `wheel_speeds`, "
             "`uprightness`)", "singular-set check (`mark_singular`)", "engine get/set/warnings")
     assert int(today) == sum(int(rows[k]) for k in rest)
+
+
+def test_chained_forms_how_the_maps_are_checked():
+    """docs/chained_forms.md, "How the maps are checked": the geometries and samples are those of
+    tests/test_chained.py, and the worst cases of its table hold (a "<=" figure as a bound on what the
+    same samples give, the printed maps' medians and maxima as written)."""
+    import numpy as np
+    import test_chained as tc
+
+    from nh_mujoco.kinematics import get_model
+    from nh_mujoco.kinematics.chained import (
+        car_inputs_to_chained_as_printed,
+        get_chained,
+        unicycle_inputs_to_chained_as_printed,
+    )
+    text = doc("chained_forms.md")
+    geoms = find(text, r"\(car l = ([\d.]+); car_trailer \(l, d\) = \(([\d.]+), ([\d.]+)\), \(([\d.]+), ([\d.]+)\); "
+                       r"firetruck \(l0, l1\) = \(([\d.]+), ([\d.]+)\), \(([\d.]+), ([\d.]+)\)\)")
+    listed = [x for v in ("car", "car_trailer", "firetruck") for g in tc.GEOMETRY[v] for x in g.values()]
+    assert [float(x) for x in geoms] == listed
+    n, inside = find(text, r"at (\d+) seeded random states well inside the valid region \(every validity "
+                           r"cosine > ([\d.]+),")
+    assert (int(n), float(inside)) == (tc.N_SAMPLES, tc.INSIDE)
+    a_abs, rate, a_bound, a_seen = find(text, r"abs. error <= ([\de.-]+) \(car_trailer, where the rates reach "
+                                              r"([\de]+)\); the test bounds `abs err / max\(1, abs value\)` by "
+                                              r"([\de.-]+), observed <= ([\de.-]+)")
+    (fd_bound,) = find(text, r"6th-order central difference \| `test_complex_step_agrees_with_sixth_order_difference` "
+                             r"\| < ([\de.-]+) scaled")
+    b_abs, b_scaled = find(text, r"`test_state_maps_are_inverse` \| <= ([\de.-]+) abs; <= ([\de.-]+) scaled")
+    (c_abs,) = find(text, r"`test_input_maps_are_inverse` \| <= ([\de.-]+) abs")
+    worst = {"a": 0.0, "a_scaled": 0.0, "rate": 0.0, "b": 0.0, "b_scaled": 0.0, "c": 0.0, "rate_vehicle": ""}
+    for vehicle, geom in tc.CASES:
+        model, cf = get_model(vehicle), get_chained(vehicle)
+        p = model.params(**geom)
+        q, u = tc._sample(vehicle, seed=1)
+        lhs = tc._chained_rate(cf, model, q, u, p)
+        rhs = cf.rhs(cf.to_chained(q, p), cf.inputs_to_chained(q, u, p))
+        worst["a"] = max(worst["a"], float(np.abs(lhs - rhs).max()))
+        worst["a_scaled"] = max(worst["a_scaled"], float(tc._scaled_err(lhs, rhs).max()))
+        if np.abs(lhs).max() > worst["rate"]:
+            worst["rate"], worst["rate_vehicle"] = float(np.abs(lhs).max()), vehicle
+        q, _ = tc._sample(vehicle, seed=3)
+        worst["b"] = max(worst["b"], float(np.abs(cf.from_chained(cf.to_chained(q, p), p) - q).max()))
+        x = np.random.default_rng(4).uniform(-3.0, 3.0, size=(20 * tc.N_SAMPLES, model.n))
+        x = x[tc._valid(vehicle, cf.from_chained(x, p), tc.INSIDE)][:tc.N_SAMPLES]
+        back = cf.to_chained(cf.from_chained(x, p), p)
+        worst["b_scaled"] = max(worst["b_scaled"], float(tc._scaled_err(back, x).max()))
+        q, u = tc._sample(vehicle, seed=5)
+        u_back = cf.inputs_from_chained(q, cf.inputs_to_chained(q, u, p), p)
+        worst["c"] = max(worst["c"], float(np.abs(u_back - u).max()))
+    assert worst["a"] <= float(a_abs) and worst["a_scaled"] <= float(a_seen) <= float(a_bound)
+    assert worst["rate_vehicle"] == "car_trailer" and as_written(rate, worst["rate"])
+    assert worst["b"] <= float(b_abs) and worst["b_scaled"] <= float(b_scaled) and worst["c"] <= float(c_abs)
+    for vehicle in tc.CHAINED:                          # the derivative tool: complex step against the 6th order
+        model, cf = get_model(vehicle), get_chained(vehicle)
+        p = model.params()
+        q, u = tc._sample(vehicle, seed=2, n=200)
+        fd = tc._chained_rate_fd6(cf, model, q, u, p, h=1e-3 / (1.0 + np.abs(model.f(q, u, p)).max()))
+        assert tc._scaled_err(fd, tc._chained_rate(cf, model, q, u, p)).max() < float(fd_bound), vehicle
+    printed = find(text, r"unicycle: median error ([\d.]+), max (\d+); car: median ([\d.]+), max (\d+)")
+    for (median, top), (vehicle, f) in zip((printed[:2], printed[2:]),
+                                           (("unicycle", unicycle_inputs_to_chained_as_printed),
+                                            ("car", car_inputs_to_chained_as_printed)), strict=True):
+        err = tc._printed_error(vehicle, f)
+        check(median, float(np.median(err)), f"{vehicle}: median error of the printed map")
+        check(top, float(err.max()), f"{vehicle}: largest error of the printed map")
