@@ -343,3 +343,53 @@ def test_chained_forms_how_the_maps_are_checked():
         err = tc._printed_error(vehicle, f)
         check(median, float(np.median(err)), f"{vehicle}: median error of the printed map")
         check(top, float(err.max()), f"{vehicle}: largest error of the printed map")
+
+
+@pytest.mark.slow
+def test_mujoco_modelling_penetration():
+    """docs/mujoco_modelling.md, "Non-physical contact stops a run": the deepest wheel over 10 s of each
+    vehicle's benchmark law (scripts/bench_physics.py's cases) at each solref, read where the runner reads
+    it (WheelContacts.penetration), and how soon the softest contacts stop the run."""
+    import numpy as np
+
+    from nh_mujoco.controllers import make_controller
+    from nh_mujoco.ideal import SimOptions
+    from nh_mujoco.physics import state
+    from nh_mujoco.physics.runner import PENETRATION_LIMIT, PhysicsOptions, simulate_physics
+    from nh_mujoco.thesis import ICS
+    text = doc("mujoco_modelling.md")
+    ranges = re.findall(r"([\d.]+)–([\d.]+) mm (?:into the floor )?at (?:the models'\s+`solref` )?\(([\d.]+), 1\)",
+                        text)
+    assert [r[2] for r in ranges] == ["0.005", "0.02", "0.1"], ranges
+    (limit_mm,) = find(text, r"`PENETRATION_LIMIT` = (\d+) mm")
+    soft, softer, within = find(text, r"at \(([\d.]+), 1\) and \(([\d.]+), 1\) \(accepted by the runner\s+alone\) a "
+                                      r"wheel passes 10 mm within ([\d.]+) s")
+    assert float(limit_mm) == 1e3 * PENETRATION_LIMIT
+    cases = (("car", "homogeneous_tv", "Figs 6.7"), ("unicycle", "aicardi", "Fig. 5.4"),
+             ("car_trailer", "sstsmc", "testbed IC 1"), ("firetruck", "astolfi", "Fig. 6.12"))
+    depths: list[float] = []
+    original = state.WheelContacts.penetration
+
+    def recording(self, sensordata):
+        depth = original(self, sensordata)
+        depths.append(float(np.max(depth)))
+        return depth
+
+    def deepest(vehicle, law, ic, solref):
+        q0 = next(c for c in ICS if c.vehicle == vehicle and c.label.startswith(ic)).physical()
+        depths.clear()
+        r = simulate_physics(make_controller(law, vehicle), q0, options=SimOptions(t_final=10, dt=0.01),
+                             physics=PhysicsOptions(model_overrides={"solref": solref})).run(0)
+        return 1e3 * max(depths), r
+    state.WheelContacts.penetration = recording
+    try:
+        for lo, hi, timeconst in ranges:
+            deep = [deepest(*case, (float(timeconst), 1.0))[0] for case in cases]
+            check(lo, min(deep), f"shallowest deepest wheel at solref {timeconst}")
+            check(hi, max(deep), f"deepest wheel at solref {timeconst}")
+        for timeconst in (soft, softer):
+            for case in cases:
+                _, r = deepest(*case, (float(timeconst), 1.0))
+                assert r.status == "diverged" and r.t[-1] <= float(within), (case, timeconst, r.t[-1])
+    finally:
+        state.WheelContacts.penetration = original
