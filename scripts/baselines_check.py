@@ -28,7 +28,9 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
+import textwrap
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -46,6 +48,12 @@ BASELINES: dict[str, str] = dict(converging.BASELINE_LAW)
 TOL = converging.TOL
 BOX_POS = 1.5
 BOX_ANGLE = 0.5
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import check_docs  # noqa: E402  (scripts/check_docs.py: the generated-section writer)
+
+DOC = Path(__file__).resolve().parents[1] / "docs" / "baselines.md"
+DOC_COMMAND = "scripts/baselines_check.py --write-docs"
 
 
 def sample_box(vehicle: str, n: int, seed: int) -> np.ndarray:
@@ -108,6 +116,29 @@ def fmt(x: float) -> str:
     return "—" if not np.isfinite(x) else f"{x:.3g}"
 
 
+def _e1(x: float) -> str:
+    """2.8e-3 (one decimal, the exponent without its leading zero)."""
+    mantissa, exp = f"{x:.1e}".split("e")
+    return f"{mantissa}e{int(exp)}"
+
+
+def markdown_final_window(cases: dict[str, list[Any]]) -> str:
+    """docs/baselines.md: the largest final-window errors and the settling range of the converged runs per
+    vehicle (``cases``: every run of the vehicle, both timesteps; ``verdict``, ``pos_err``, ``ang_err``,
+    ``settling`` as :func:`judge` gives them)."""
+    ok = {v: [c for c in cs if c.verdict == "converged"] for v, cs in cases.items()}
+    errors = []
+    for v in cases:
+        worst = max(c.pos_err for c in ok[v])
+        errors.append(f"{v} <= {_e1(worst)}" + (" (the tolerance)" if v == "unicycle" else " m"))
+    chained = [c.ang_err for v in cases if v != "unicycle" for c in ok[v]]
+    settle = [f"{v} {min(c.settling for c in ok[v]):.0f}-{max(c.settling for c in ok[v]):.0f} s" for v in cases]
+    text = (f"Final-window errors of the converged runs (seed 0, both timesteps): {'; '.join(errors)}; every angle "
+            f"<= {_e1(max(chained))} rad on the chained vehicles (the hold centres the steering). Settling: "
+            f"{', '.join(settle)}.")
+    return textwrap.fill(text, 104, break_on_hyphens=False) + "\n"
+
+
 def main(argv: Any = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="10 s horizon, 3 samples, timestep 0.002 only")
@@ -116,7 +147,12 @@ def main(argv: Any = None) -> int:
     ap.add_argument("--horizon", type=float, default=60.0)
     ap.add_argument("--vehicles", nargs="*", default=list(BASELINES))
     ap.add_argument("--timesteps", nargs="*", type=float, default=[0.002, 0.001])
+    ap.add_argument("--write-docs", action="store_true", help="rewrite the final-window section of docs/baselines.md")
     a = ap.parse_args(argv)
+    if a.write_docs and (a.quick or a.samples != 20 or a.seed != 0 or a.horizon != 60.0
+                         or a.vehicles != list(BASELINES) or a.timesteps != [0.002, 0.001]):
+        ap.error("--write-docs writes the default measurement: no other option")
+    every: dict[str, list[Any]] = {v: [] for v in a.vehicles}
     if a.quick:
         a.samples, a.horizon, a.timesteps = 3, 10.0, [0.002]
     print(f"Horizon {a.horizon:g} s, dt 0.01 s, friction 1, default servo limits; final window: last 20 %; "
@@ -130,6 +166,7 @@ def main(argv: Any = None) -> int:
         for ts in a.timesteps:
             t0 = time.time()
             cases = run_vehicle(vehicle, ts, a.horizon, a.samples, a.seed)
+            every[vehicle] += [c for c in cases if not c.refused]
             for c in cases:
                 q0 = "[" + ", ".join(f"{v:.3g}" for v in c.q0) + "]"
                 if c.refused:
@@ -150,6 +187,8 @@ def main(argv: Any = None) -> int:
     for vehicle, ts, n_ok, n_box, n_ref, th_ok, th_live, th_all, wall in summary:
         print(f"| {vehicle} | {BASELINES[vehicle]} | {ts:g} | {n_ok}/{n_box} ({n_ok / max(n_box, 1):.0%}) | {n_ref} "
               f"| {th_ok}/{th_live} (of {th_all}) | {wall:.0f} |")
+    if a.write_docs:
+        check_docs.write_section(DOC, DOC_COMMAND, markdown_final_window(every))
     return 0
 
 

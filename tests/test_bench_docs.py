@@ -150,3 +150,21 @@ def test_bench_physics_writes_its_breakdown_of_physics_performance():
     n_loop, n_batch = (int(x) for x in re.findall(r"N = (\d+),", body))
     loop, batch = fake("loop", n_loop, 1, phys_a, raw_a), fake("batch", n_batch, 2, phys_b, raw_b)
     assert bp.markdown_breakdown(loop, batch) == body
+
+
+def test_baselines_check_writes_its_section_of_baselines():
+    """Fake converged runs that carry the section's extremes: the writer gives the section back."""
+    bc = load_script("baselines_check")
+    body = section("docs/baselines.md", bc.DOC_COMMAND)
+    flat = " ".join(body.split())
+    errs = dict(re.findall(r"(\w+) <= ([\d.]+e-\d+)(?: \(the tolerance\)| m)", flat))
+    (angle,) = re.findall(r"every angle <= ([\d.]+e-\d+) rad", flat)
+    settle = {v: (float(a), float(b)) for v, a, b in re.findall(r"(\w+) (\d+)-(\d+) s", flat)}
+    assert list(errs) == list(settle) == list(bc.BASELINES)
+    fake = {}
+    for v in bc.BASELINES:
+        ang = float(angle) if v == "car" else 0.0
+        fake[v] = [SimpleNamespace(verdict="converged", pos_err=float(errs[v]), ang_err=ang, settling=settle[v][0]),
+                   SimpleNamespace(verdict="converged", pos_err=0.0, ang_err=0.0, settling=settle[v][1]),
+                   SimpleNamespace(verdict="not_converged", pos_err=1.0, ang_err=1.0, settling=99.0)]
+    assert bc.markdown_final_window(fake) == body

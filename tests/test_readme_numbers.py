@@ -77,6 +77,7 @@ def test_the_baselines_paragraph_against_docs_physics_results():
         check(e, err, f"final-window position error of {case}")
 
 
+@pytest.mark.slow
 def test_the_running_examples():
     """## Running: aicardi converged from t = 6.9 s; the firetruck's SSTSMC within 0.052 (practical); AISMC
     singular at t = 0.09 s. ### Python API: sstsmc on the car, practical 0.0431 8.85."""
