@@ -20,13 +20,16 @@ from nh_mujoco.physics.runner import PhysicsOptions, simulate_physics
 from nh_mujoco.thesis.catalogue import ic_by_label
 
 
-def main() -> None:
+def measure() -> dict:
+    """The runs and the quantities main() prints: {"mj", "ideal", "ctrl", "t", "w" (20-60 s), "x", "y", "th",
+    "ph", "slope", "offset", "dph", "dth", "lat", "lon"} (docs/baselines.md's diagnosis;
+    tests/test_docs_numbers.py checks the doc against them)."""
     q0 = ic_by_label("car", "Figs 6.7/6.16/6.17, chained").physical()
     opt = SimOptions(t_final=60.0, dt=0.01)
     ctrl = make_controller("homogeneous_tv", "car")
     mj = simulate_physics(ctrl, q0, options=opt, physics=PhysicsOptions(threads=1))
     ideal = simulate(make_controller("homogeneous_tv", "car"), q0, options=opt)
-    m, t, dt = ctrl.model, mj.t, opt.dt
+    m, t = ctrl.model, mj.t
     q, u = mj.q[0], mj.u[0]
     w = t >= 20.0
     x, y, th, ph = (m.get(q, n) for n in ("x", "y", "theta", "phi"))
@@ -36,6 +39,16 @@ def main() -> None:
     slope, offset = np.polyfit(u[w, 0], vx[w], 1)
     dph = ph - mj.extra["phi_command"][0]
     dth = np.gradient(th, t) - u[:, 0] * np.tan(ph) / ctrl.model_params.l
+    return {"mj": mj, "ideal": ideal, "ctrl": ctrl, "t": t, "w": w, "x": x, "y": y, "th": th, "ph": ph, "slope": slope,
+            "offset": offset, "dph": dph, "dth": dth, "lat": lat, "lon": lon}
+
+
+def main() -> None:
+    r = measure()
+    mj, ideal, ctrl, t, w = r["mj"], r["ideal"], r["ctrl"], r["t"], r["w"]
+    x, y, th, ph, slope, offset = r["x"], r["y"], r["th"], r["ph"], r["slope"], r["offset"]
+    dph, dth, lat, lon = r["dph"], r["dth"], r["lat"], r["lon"]
+    m, q, dt = ctrl.model, mj.q[0], 0.01
     print(f"MuJoCo status {mj.status[0]}, final |q| {np.linalg.norm(m.state_error(q[-1])):.3g}; "
           f"ideal {ideal.status[0]}, {np.linalg.norm(m.state_error(ideal.q[0, -1])):.3g}")
     print("over 20-60 s:")

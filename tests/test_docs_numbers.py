@@ -393,3 +393,85 @@ def test_mujoco_modelling_penetration():
                 assert r.status == "diverged" and r.t[-1] <= float(within), (case, timeconst, r.t[-1])
     finally:
         state.WheelContacts.penetration = original
+
+
+@pytest.mark.slow
+def test_baselines_physics_floor_of_the_car():
+    """docs/baselines.md, "The physics floor of the car's homogeneous_tv": scripts/baselines_floor.py's runs
+    (MuJoCo and ideal, 60 s) and the quantities it prints, against the intro, the table and the paragraph
+    after it; the exciting term's arithmetic from the law's default gains."""
+    import importlib.util
+    import sys
+
+    import numpy as np
+
+    from nh_mujoco.controllers.baselines_chained import homogeneous_norm
+    spec = importlib.util.spec_from_file_location("baselines_floor", ROOT / "scripts" / "baselines_floor.py")
+    assert spec is not None and spec.loader is not None
+    bf = importlib.util.module_from_spec(spec)
+    sys.modules["baselines_floor"] = bf
+    spec.loader.exec_module(bf)
+    text = doc("baselines.md")
+    r = bf.measure()
+    w, ctrl = r["w"], r["ctrl"]
+
+    def terms(q):
+        c = ctrl.chained(q)
+        return c, homogeneous_norm([c[:, 0], c[:, 1], c[:, 2], c[:, 3]], [1, 1, 2, 3])
+    c, rho = terms(r["mj"].q[0])
+    ci, rho_i = terms(r["ideal"].q[0])
+    at = {s: int(round(s / 0.01)) for s in (10, 20, 30, 40, 50, 60)}
+    lo, hi, ideal_end = find(text, r"the error stays at ([\d.]+)-([\d.]+) from\s+20 s to 60 s while the ideal run "
+                                   r"decays to ([\de.-]+)\.")
+    window = [rho[at[s]] for s in (20, 30, 40, 50, 60)]
+    check(lo, min(window), "smallest error 20-60 s")
+    check(hi, max(window), "largest error 20-60 s")
+    check(ideal_end, rho_i[at[60]], "ideal error at 60 s")
+    slope, offset = find(text, r"slope ([\d.]+), offset ([\de.-]+) m/s")
+    check(slope, r["slope"], "speed slope")
+    check(offset, r["offset"], "speed offset")
+    mean, std, top = find(text, r"phi − phi_command: mean ([\de.-]+), std ([\de.-]+), max ([\de.-]+) rad")
+    dph = r["dph"][w]
+    check(mean, dph.mean(), "steering mean")
+    check(std, dph.std(), "steering std")
+    check(top, np.abs(dph).max(), "steering max")
+    dth_rms, th_rms = find(text, r"theta' − v tan\(phi\)/l: rms ([\de.-]+) rad/s \(theta' rms ([\de.-]+)\)")
+    check(dth_rms, np.sqrt(np.mean(r["dth"][w] ** 2)), "heading-rate residual rms")
+    check(th_rms, np.sqrt(np.mean(np.gradient(r["th"], r["t"])[w] ** 2)), "heading rate rms")
+    lat_rms, ratio, lat_max = find(text, r"lateral body velocity rms ([\de.-]+) m/s \(([\de.-]+) of the longitudinal "
+                                         r"speed's rms\), max ([\de.-]+) m/s")
+    lat, lon = r["lat"][w], r["lon"][w]
+    check(lat_rms, np.sqrt(np.mean(lat ** 2)), "lateral rms")
+    check(ratio, np.sqrt(np.mean(lat ** 2)) / np.sqrt(np.mean(lon ** 2)), "lateral / longitudinal")
+    check(lat_max, np.abs(lat).max(), "lateral max")
+    (rate,) = find(text, r"rho falls at ([\d.]+) /s")
+    check(rate, np.log(rho_i[at[10]] / rho_i[at[60]]) / 50, "ideal decay rate 10-60 s")
+    x40, y40, th40, ph40 = find(text, r"at 40 s x = ([\d.]+) m, \|y\| = ([\de.-]+) m, theta = ([\de.-]+), "
+                                      r"phi = ([\de.-]+) \(over")
+    k = at[40]
+    check(x40, abs(c[k, 0]), "x at 40 s")
+    check(y40, abs(c[k, 3]), "y at 40 s")
+    check(th40, abs(c[k, 2]), "tan theta at 40 s")
+    check(ph40, abs(c[k, 1]), "x2 (phi) at 40 s")
+    xr, ymax, thmax, phmax = find(text, r"20-60 s: x in ±([\d.]+), \|y\| <= ([\de.-]+), \|theta\| <= ([\de.-]+), "
+                                        r"\|phi\| <= ([\de.-]+)\)")
+    check(xr, max(abs(r["x"][w].min()), r["x"][w].max()), "x range")
+    check(ymax, np.abs(r["y"][w]).max(), "largest |y|")
+    check(thmax, np.abs(r["th"][w]).max(), "largest |theta|")
+    check(phmax, np.abs(r["ph"][w]).max(), "largest |phi|")
+    y_lo, y_hi, t_lo, t_hi, ideal_y = find(text, r"counts as \|y\|\^\(1/3\) = ([\d.]+)-([\d.]+) and "
+                                                 r"\|tan theta\|\^\(1/2\)\s+= ([\d.]+)-([\d.]+) over 20-60 s \(the "
+                                                 r"ideal run's \|y\|\^\(1/3\) at 40 s: ([\de.-]+)\)")
+    ys = [abs(c[at[s], 3]) ** (1 / 3) for s in (20, 30, 40, 50, 60)]
+    ts = [abs(c[at[s], 2]) ** 0.5 for s in (20, 30, 40, 50, 60)]
+    check(y_lo, min(ys), "|y|^(1/3) low")
+    check(y_hi, max(ys), "|y|^(1/3) high")
+    check(t_lo, min(ts), "|tan theta|^(1/2) low")
+    check(t_hi, max(ts), "|tan theta|^(1/2) high")
+    check(ideal_y, abs(ci[k, 3]) ** (1 / 3), "the ideal run's |y|^(1/3) at 40 s")
+    g = ctrl.gains
+    rho_t, asks, amp, formula = find(text, r"with rho~ ~ ([\d.]+) asks ([\d.]+) m/s, so x oscillates by ±([\d.]+) m "
+                                           r"\(k_h rho~ / sqrt\(k1\^2 \+ omega\^2\) = ([\d.]+)\)")
+    check(asks, g.k_h * float(rho_t), "k_h rho~")
+    check(formula, g.k_h * float(rho_t) / np.sqrt(g.k1 ** 2 + g.omega ** 2), "forced amplitude")
+    assert amp == xr
