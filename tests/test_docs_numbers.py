@@ -475,3 +475,51 @@ def test_baselines_physics_floor_of_the_car():
     check(asks, g.k_h * float(rho_t), "k_h rho~")
     check(formula, g.k_h * float(rho_t) / np.sqrt(g.k1 ** 2 + g.omega ** 2), "forced amplitude")
     assert amp == xr
+
+
+def test_chained_forms_firetruck_initial_conditions_and_notes():
+    """docs/chained_forms.md: the two printed firetruck ICs of §6.4.3.3 in physical angles, their hitch angles
+    and margins; the medians of the printed unicycle / car maps in their sections; the conditioning
+    figures (x2 of the car_trailer ~1e5 at cosines of 0.2; the reverse input check's ~2e-8 absolute)."""
+    import numpy as np
+    import test_chained as tc
+
+    from nh_mujoco.kinematics import get_model
+    from nh_mujoco.kinematics.chained import (
+        car_inputs_to_chained_as_printed,
+        get_chained,
+        unicycle_inputs_to_chained_as_printed,
+    )
+    from nh_mujoco.thesis.catalogue import ic_by_label
+    text = doc("chained_forms.md")
+    m = re.search(r"\(theta0, phi0, theta1, phi1\) = \(([^)]*)\) deg and \(([^)]*)\) deg,\s+hitch angles ([-\d.]+) and "
+                  r"([-\d.]+) deg, margins ([\d.]+) and ([\d.]+)\.", text)
+    assert m, "the firetruck ICs' sentence"
+    model, cf = get_model("firetruck"), get_chained("firetruck")
+    for k, label in enumerate(("Fig. 6.12, chained", "Fig. 6.14, chained")):
+        q = ic_by_label("firetruck", label).physical()
+        angles = [float(np.degrees(model.get(q[None], s)[0])) for s in ("theta0", "phi0", "theta1", "phi1")]
+        for written, a in zip(m.group(1 + k).split(", "), angles, strict=True):
+            check(written, a, f"{label}: angle [deg]")
+        check(m.group(3 + k), angles[2] - angles[0], f"{label}: hitch angle [deg]")
+        check(m.group(5 + k), float(cf.singular.margin(q[None], model.params())[0]), f"{label}: margin")
+    (uni,) = find(text, r"shows its\s+error \(median ([\d.]+) over the samples\)")
+    (car,) = find(text, r"shows it fails \(median\s+error ([\d.]+)\)")
+    uni_err = tc._printed_error("unicycle", unicycle_inputs_to_chained_as_printed)
+    check(uni, float(np.median(uni_err)), "unicycle median")
+    check(car, float(np.median(tc._printed_error("car", car_inputs_to_chained_as_printed))), "car median")
+    fire = find(text, r"verified by \(a\) with \(l0, l1\) = \(([\d.]+), ([\d.]+)\) and \(([\d.]+), ([\d.]+)\)\.")
+    assert [float(x) for x in fire] == [x for g in tc.GEOMETRY["firetruck"] for x in g.values()]
+    (car_l,) = find(text, r"The general-l form is verified for l = 1 and l = ([\d.]+)\.")
+    assert float(car_l) == tc.GEOMETRY["car"][1]["l"]
+    (big,) = find(text, r"x2 carries 1 / \(cos\^4 theta1 cos\^3 alpha\) ~ ([\de]+) at cosines of 0.2")
+    (floor,) = find(text, r"rounding alone leaves ~([\de.-]+) absolute")
+    model, cf = get_model("car_trailer"), get_chained("car_trailer")
+    worst_v = 0.0
+    for geom in tc.GEOMETRY["car_trailer"]:
+        p = model.params(**geom)
+        q, u = tc._sample("car_trailer", seed=5)
+        v = np.random.default_rng(6).uniform(-2.0, 2.0, size=u.shape)
+        worst_v = max(worst_v, float(np.abs(cf.inputs_to_chained(q, cf.inputs_from_chained(q, v, p), p) - v).max()))
+    assert abs(np.log10(1 / 0.2 ** 7) - np.log10(float(big))) <= 0.5             # "~": the order of magnitude
+    assert abs(np.log10(worst_v) - np.log10(float(floor))) <= 0.5, worst_v
