@@ -92,7 +92,7 @@ VALUES = {cd._key(0.15): "models/common/defaults.xml: <geom size>"}
 
 
 def scan(text: str, **kw):
-    return cd.scan_text(text, "docs/synthetic.md", values=VALUES, **kw)
+    return cd.scan_text(text, "notes/synthetic.md", values=VALUES, **kw)
 
 
 def kinds(report) -> dict[str, str]:
@@ -188,7 +188,7 @@ def test_checked_by_a_missing_test_is_a_mismatch():
 
 def test_checked_by_a_test_that_ignores_the_doc_is_a_mismatch():
     """tests/test_model_docs.py::test_tiller_wheel_exclude reads models/firetruck/README.md, not
-    docs/synthetic.md, and does not contain 9.87."""
+    notes/synthetic.md, and does not contain 9.87."""
     marker = "<!-- checked by: tests/test_model_docs.py::test_tiller_wheel_exclude -->\n"
     r = scan(marker + "9.87 m\n")
     assert any("neither reads the doc nor contains the number" in msg for _, _, msg in r.errors)
