@@ -523,3 +523,24 @@ def test_chained_forms_firetruck_initial_conditions_and_notes():
         worst_v = max(worst_v, float(np.abs(cf.inputs_to_chained(q, cf.inputs_from_chained(q, v, p), p) - v).max()))
     assert abs(np.log10(1 / 0.2 ** 7) - np.log10(float(big))) <= 0.5             # "~": the order of magnitude
     assert abs(np.log10(worst_v) - np.log10(float(floor))) <= 0.5, worst_v
+
+
+def test_baselines_firetruck_ic_and_the_cars_residual():
+    """docs/baselines.md: Fig. 6.14's chained IC needs the tiller beyond its ctrlrange (the physical phi1 of
+    the catalogue's IC, against the compiled servo); the car's homogeneous_tv residual in MuJoCo at the
+    defaults (the golden pin of the main job)."""
+    import json
+
+    from nh_mujoco.kinematics import get_model
+    from nh_mujoco.physics import load_model
+    from nh_mujoco.thesis.catalogue import ic_by_label
+    text = doc("baselines.md")
+    tiller, ctrl = find(text, r"Fig. 6.14: needs the tiller at ([-\d.]+) rad, beyond its servo's ctrlrange ([\d.]+)")
+    q = ic_by_label("firetruck", "Fig. 6.14, chained").physical()
+    phi1 = float(get_model("firetruck").get(q[None], "phi1")[0])
+    check(tiller, phi1, "Fig. 6.14's tiller angle")
+    limit = float(load_model("firetruck").actuator("tiller").ctrlrange[1])
+    assert float(ctrl) == limit and abs(phi1) > limit
+    (residual,) = find(text, r"the defaults \(car, ([\d.]+)\), its residual")
+    pin = json.loads((ROOT / "tests" / "golden" / "car__homogeneous_tv__t30.json").read_text())["metrics"]
+    check(residual, pin["final_error_norm.mujoco"], "the car's final error in MuJoCo")
