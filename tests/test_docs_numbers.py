@@ -544,3 +544,48 @@ def test_baselines_firetruck_ic_and_the_cars_residual():
     (residual,) = find(text, r"the defaults \(car, ([\d.]+)\), its residual")
     pin = json.loads((ROOT / "tests" / "golden" / "car__homogeneous_tv__t30.json").read_text())["metrics"]
     check(residual, pin["final_error_norm.mujoco"], "the car's final error in MuJoCo")
+
+
+@pytest.mark.slow
+def test_baselines_vehicles_stand_still_during_the_hold():
+    """docs/baselines.md: from 1 s after the hold began (the unicycle's inputs all zero from then on, the
+    chained vehicles' speed zero) to 60 s, how far each vehicle moves and how much its headings / hitch
+    angles change; the first 4 box ICs of scripts/baselines_check.py (seed 0), timestep 0.002."""
+    import importlib.util
+    import sys
+
+    import numpy as np
+
+    from nh_mujoco.controllers import make_controller
+    from nh_mujoco.ideal.sim import SimOptions
+    from nh_mujoco.physics.runner import PhysicsOptions, simulate_physics
+    spec = importlib.util.spec_from_file_location("baselines_check", ROOT / "scripts" / "baselines_check.py")
+    assert spec is not None and spec.loader is not None
+    bc = sys.modules.get("baselines_check") or importlib.util.module_from_spec(spec)
+    if "baselines_check" not in sys.modules:
+        sys.modules["baselines_check"] = bc
+        spec.loader.exec_module(bc)
+    text = doc("baselines.md")
+    (uni,) = find(text, r"the position moves by\s+([\de.-]+) m \(unicycle\)")
+    ranges = dict((v, (a, b)) for a, b, v in re.findall(r"([\de.-]+) to ([\de.-]+) m\s+\((car|car_trailer|firetruck)\)",
+                                                        text))
+    (angle_bound, first) = find(text, r"the headings / hitch angles by at most ([\de.-]+) rad \(first (\d) box "
+                                      r"ICs each")
+    worst_angle = 0.0
+    for vehicle, law in bc.BASELINES.items():
+        q0 = bc.sample_box(vehicle, 20, 0)[:int(first)]
+        res = simulate_physics(make_controller(law, vehicle), q0, options=SimOptions(t_final=60, dt=0.01),
+                               physics=PhysicsOptions(timestep=0.002, threads=1))
+        model = make_controller(law, vehicle).model
+        angles = [model.index(n) for n in model.angle_states]
+        moves = []
+        for i in range(len(q0)):
+            r = res.run(i)
+            active = np.any(r.u != 0, axis=1) if vehicle == "unicycle" else r.u[:, 0] != 0
+            k = int(np.nonzero(active)[0][-1]) + 1 + int(round(1.0 / 0.01))
+            moves.append(float(np.hypot(*(r.q[k:, :2] - r.q[k, :2]).T).max()))
+            worst_angle = max(worst_angle, float(np.abs(r.q[k:, angles] - r.q[k, angles]).max()))
+        lo, hi = (uni, uni) if vehicle == "unicycle" else ranges[vehicle]
+        check(lo, min(moves), f"{vehicle}: smallest move during the hold [m]")
+        check(hi, max(moves), f"{vehicle}: largest move during the hold [m]")
+    assert worst_angle <= float(angle_bound), worst_angle
