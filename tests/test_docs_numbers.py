@@ -589,3 +589,30 @@ def test_baselines_vehicles_stand_still_during_the_hold():
         check(lo, min(moves), f"{vehicle}: smallest move during the hold [m]")
         check(hi, max(moves), f"{vehicle}: largest move during the hold [m]")
     assert worst_angle <= float(angle_bound), worst_angle
+
+
+def test_baselines_hold_rules_and_the_unicycles_box_ic():
+    """docs/baselines.md: the hold's entry speed and release band from the chained baselines' default gains,
+    and the unicycle's box IC #10 (scripts/baselines_check.py's sample, seed 0)."""
+    import importlib.util
+    import math
+    import sys
+
+    from nh_mujoco.controllers import make_controller
+    text = doc("baselines.md")
+    decel, tol, speed = find(text, r"`v\^2 / \(2 \* (\d) m/s\^2\) <= ([\de.-]+)` \(\|v\| <= ([\d.]+) m/s\)")
+    (release,) = find(text, r"exceeds 2x its tolerance \(([\de.-]+),\s+still inside 0.01\)")
+    for vehicle in ("car", "car_trailer", "firetruck"):
+        g = make_controller("homogeneous_tv_stop", vehicle).gains
+        assert (g.deceleration, g.goal_tolerance, g.release_factor) == (float(decel), float(tol), 2.0), vehicle
+        check(speed, math.sqrt(2 * g.deceleration * g.goal_tolerance), "entry speed")
+        check(release, g.release_factor * g.goal_tolerance, "release band")
+    spec = importlib.util.spec_from_file_location("baselines_check", ROOT / "scripts" / "baselines_check.py")
+    assert spec is not None and spec.loader is not None
+    bc = sys.modules.get("baselines_check") or importlib.util.module_from_spec(spec)
+    if "baselines_check" not in sys.modules:
+        sys.modules["baselines_check"] = bc
+        spec.loader.exec_module(bc)
+    (ic,) = re.findall(r"from box IC #10 \(([^)]*)\) at timestep 0.001", text)
+    for written, value in zip(ic.replace("−", "-").split(", "), bc.sample_box("unicycle", 20, 0)[10], strict=True):
+        check(written, float(value), "box IC #10")
