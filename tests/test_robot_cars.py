@@ -286,3 +286,40 @@ def test_a_trailer_without_a_pitch_hinge_gets_one(tmp_path):
                               roles={"hitch_pitch": ""}))
     assert rigid.added == ("hitch_pitch",) and rigid.role("hitch_pitch") is None
     assert rigid.model_sha256 == full.model_sha256
+
+
+def _doc_passage() -> str:
+    text = (ROOT / "docs" / "robots.md").read_text()
+    return " ".join(text.split("## What the car robots show", 1)[1].split("## Not yet", 1)[0].split())
+
+
+def _sig2(x: float) -> float:
+    return float(f"{x:.1e}")
+
+
+@pytest.mark.slow
+def test_the_car_robot_numbers_of_docs_robots_md(tmp_path):
+    """docs/robots.md "What the car robots show": every number recomputed (the 60 s runs, the 3 s torque
+    car, the 2 s car with held actuators) and compared with the text."""
+    doc = _doc_passage()
+    for sub in (*CARS, "torque", "held"):
+        (tmp_path / sub).mkdir()
+    times = re.search(r"at the same time \(([\d.]+) / ([\d.]+) / ([\d.]+) s over 60 s", doc)
+    apart = re.search(r"trajectories at most ([\d.e-]+) / ([\d.e-]+) / ([\d.e-]+) \(m, rad\) apart", doc)
+    assert times and apart, "the passage's sentence on the 60 s runs changed: update this test"
+    for i, vehicle in enumerate(CARS):
+        a, b = _run(vehicle, 60.0), _run(vehicle, 60.0, load_robot(derive(vehicle, tmp_path / vehicle)))
+        reached = (a.metrics[0]["goal_reached_time"], b.metrics[0]["goal_reached_time"])
+        assert round(reached[0], 2) == round(reached[1], 2) == float(times.group(i + 1)), (vehicle, reached)
+        assert _sig2(_apart(a, b)) == float(apart.group(i + 1)), (vehicle, _apart(a, b))
+    torque = re.search(r"at most ([\d.]+) from the shipped car's path over 3 s", doc)
+    held = re.search(r"\(held\) within (\d[\d.]*e-\d+)", doc)
+    assert torque and held and "agrees within 1e-6" in doc
+    edits = tuple((f'<general name="my_wheel_r{s}" class="drive" joint="my_wheel_r{s}"/>',
+                   f'<motor name="my_wheel_r{s}" joint="my_wheel_r{s}" gear="1" ctrlrange="-12 12"/>') for s in "lr")
+    motors = _run("car", 3.0, load_robot(derive("car", tmp_path / "torque", edits=edits)))
+    assert round(_apart(motors, _run("car", 3.0)), 3) == float(torque.group(1))
+    acts = ('</actuator>', '<position name="pan_servo" joint="pan" kp="5" kv="0.5"/>'
+                           '<motor name="reel_motor" joint="spin" gear="1" ctrlrange="-1 1"/></actuator>')
+    mast = _run("car", 2.0, load_robot(derive("car", tmp_path / "held", edits=(MAST, acts))))
+    assert _sig2(_apart(mast, _run("car", 2.0))) == float(held.group(1))
