@@ -292,8 +292,9 @@ def test_straight_drive(vehicle):
 def test_car_steering_sign_and_curvature(l):
     """Ackermann angles and electronic differential for bicycle angle phi = 0.3 (positive = left):
     the heading rate is v tan(phi) / l within 1 %, with l set through load_spec and the servo inputs
-    computed from the measured geometry. (Equal rear-wheel speeds instead scrub the rigid rear axle:
-    2.6 % understeer at l = 1, measured.)"""
+    computed from the measured geometry. (Equal rear-wheel speeds instead scrub the rigid rear axle: the
+    yaw rate falls 2.6 % below v tan(phi) / l at l = 1, the path radius grows only 0.3 %, the rest is
+    ground speed lost to scrub; models/car/README.md.)"""
     model = load_model("car", l=l)
     data = mujoco.MjData(model)
     phi, v = 0.3, 0.5

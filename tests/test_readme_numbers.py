@@ -79,10 +79,10 @@ def test_the_baselines_paragraph_against_docs_physics_results():
 
 @pytest.mark.slow
 def test_the_running_examples():
-    """## Running: aicardi converged from t = 6.9 s; the firetruck's SSTSMC within 0.052 (practical); AISMC
+    """## Running: aicardi converged from t = 6.9 s; the firetruck's SSTSMC within 0.051 (practical); AISMC
     singular at t = 0.09 s. ### Python API: sstsmc on the car, practical 0.0431 8.85."""
-    (t_conv,) = find(r"The first converges \(\|q − q\*\| ≤ 0.01 from t = ([\d.]+) s")
-    (ball,) = find(r"the firetruck settles within ([\d.]+) of the goal \(`practical`\)")
+    (t_conv,) = find(r"The first converges \(position error ≤ 0.01 m and heading error ≤ 0.01 rad from t = ([\d.]+) s")
+    (ball,) = find(r"the firetruck settles within ([\d.]+) \(m and rad\) of the goal \(`practical`\)")
     (t_sing,) = find(r"stopping at t = ([\d.]+) s in its own singular set")
     final, switch = find(r"# practical ([\d.]+) ([\d.]+)")
     r = nh_mujoco.simulate("unicycle", "aicardi", q0=[-1, 1, 2], t_final=30, dt=0.01)
