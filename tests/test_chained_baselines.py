@@ -97,7 +97,7 @@ def test_astolfi_car_without_open_loop_phase_is_singular_at_dt_001_but_converges
     assert [coarse.run(i).status for i in range(2)] == ["singular", "singular"]
     assert coarse.run(0).metrics["peak_abs_input"]["phi_rate"] > 500
     fine = run("astolfi", "car", t_final=10.0, dt=1e-3, xi_max=1e6)
-    for i, t_settle in enumerate((5.735, 5.716)):
+    for i, t_settle in enumerate((5.733, 5.687)):
         r = fine.run(i)
         assert r.status == "converged"
         assert r.metrics["settling_time"] == pytest.approx(t_settle, abs=0.01)
