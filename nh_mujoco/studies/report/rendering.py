@@ -25,6 +25,9 @@ from nh_mujoco.studies.report.analysis import SUCCESS, VERDICTS, Analysis, Bound
 RESULTS_COPY_LIMIT = 8_000_000
 """The rows are copied into the report (``results.parquet``) when the part files total less [bytes]
 (8 MB: the 10,000 rows of studies/robustness_10k.toml are 3.3 MB, and they replay by run-id)."""
+SHORT_COMPARISON = 0.1
+"""A run whose MuJoCo and ideal runs both exist over less than this fraction of its horizon is counted as a
+short comparison: its deviation says little."""
 
 
 # --- plots -------------------------------------------------------------------------------------------------
@@ -319,8 +322,20 @@ def _md_head(an: Analysis, commands: Sequence[str]) -> list[str]:
                     f"{len(an.cases)} case(s), axes: {', '.join(f'`{a}`' for a in an.axes) or 'none'}. "
                     f"Success = `converged` or `practical`; a level *works* when at least "
                     f"{an.threshold:.0%} of its runs succeed. Deviation = the MuJoCo run against the ideal sampled "
-                    f"run of the same law at the same dt (reference point, over the time both last)."
+                    f"run of the same law at the same dt (reference point, over the time both last: the Cases "
+                    f"table gives that span, *compared until*)."
                     + "".join(f" Note: {x}." for x in notes), ""]
+
+
+def compared_span(d: pd.DataFrame) -> str:
+    """The span over which a case's deviations were measured: the median ``compared_until`` and how many runs
+    were compared over less than :data:`SHORT_COMPARISON` of their horizon (``30 (2 of 160 < 10 %)``)."""
+    if "compared_until" not in d.columns or not len(d):
+        return "—"
+    until = pd.to_numeric(d["compared_until"], errors="coerce")
+    short = int((until < SHORT_COMPARISON * pd.to_numeric(d["t_final"], errors="coerce")).sum()) \
+        if "t_final" in d.columns else 0
+    return f"{_med(until)} ({short} of {len(d)} < {SHORT_COMPARISON:.0%})"
 
 
 def _md_cases(an: Analysis) -> list[str]:
@@ -328,8 +343,9 @@ def _md_cases(an: Analysis) -> list[str]:
     df = an.df
     lines = ["## Cases", "",
              "| case | vehicle | law | runs | " + " | ".join(VERDICTS) + " | error | success | median final ‖q−q*‖ | "
-             "median max position dev. [m] | median saturation (any limit) | median max slip [m/s] |",
-             "|---|---|---|---|" + "---|" * len(VERDICTS) + "---|---|---|---|---|---|"]
+             "median max position dev. [m] | compared until: median [s] (runs < "
+             f"{SHORT_COMPARISON:.0%} of the horizon) | median saturation (any limit) | median max slip [m/s] |",
+             "|---|---|---|---|" + "---|" * len(VERDICTS) + "---|---|---|---|---|---|---|"]
     for case in an.cases:
         d = df[df["case"] == case]
         counts = d["status"].value_counts()
@@ -340,7 +356,8 @@ def _md_cases(an: Analysis) -> list[str]:
                for col in ("final_error_norm", "max_position_deviation", "saturation_any", "slip_max")}
         lines.append(f"| {case} | {d['vehicle'].iloc[0]} | {d['controller'].iloc[0]} | {len(d)} | " + " | ".join(cells)
                      + f" | {int(counts.get('error', 0))} | {k}/{m} | {med['final_error_norm']} | "
-                     f"{med['max_position_deviation']} | {med['saturation_any']} | {med['slip_max']} |")
+                     f"{med['max_position_deviation']} | {compared_span(d.loc[verdict])} | {med['saturation_any']} | "
+                     f"{med['slip_max']} |")
     lines.append("")
     return lines
 
