@@ -192,7 +192,13 @@ SHORT_FRACTION = 0.1
 """A deviation compared over less than this fraction of the horizon is marked as such."""
 
 
-def agreed_digits(a: float, b: float, most: int = 3) -> int:
+MOST_DIGITS = 3
+"""The most significant digits a final error is printed with."""
+SPREAD_DIGITS = 2
+"""Digits of a final error printed with its range over both timesteps (when not even its first digit survives)."""
+
+
+def agreed_digits(a: float, b: float, most: int = MOST_DIGITS) -> int:
     """The most significant digits (<= ``most``) of ``a`` within half a unit of which ``b`` lies (0: none)."""
     if a == 0 or not (math.isfinite(a) and math.isfinite(b)):
         return most if a == b else 0
@@ -211,7 +217,8 @@ def converged_number(a: float | None, b: float | None) -> str:
     n = agreed_digits(a, b)
     if n:
         return format(a, f".{n}g")
-    return f"{a:.2g} ({min(a, b):.2g}–{max(a, b):.2g})"
+    d = f".{SPREAD_DIGITS}g"
+    return f"{a:{d}} ({min(a, b):{d}}–{max(a, b):{d}})"
 
 
 def metric_cell(res: dict, key: str) -> str:
@@ -529,7 +536,8 @@ def summary(results: Results) -> str:
         "Every number below is measured from the rows above (scripts/physics_table.py formats it from them).",
         "",
         "- **At the package defaults every vehicle has a law that converges: its baseline** (first section; "
-        "`aicardi_stop`, `homogeneous_tv_stop`, derived in docs/baselines.md, rows marked `[60 s]`). Of the other "
+        "`aicardi_stop`, `homogeneous_tv_stop`, derived in docs/baselines.md, rows marked "
+        f"`[{CONVERGING_HORIZON:g} s]`). Of the other "
         "laws at the defaults, the ones that reach practical or better in MuJoCo are: "
         + (", ".join(sorted({f"{r['case'].vehicle} `{r['case'].law}`" for r in results if "phys" in r
                              and r["case"].kind == "default" and not r["case"].converging
@@ -766,10 +774,10 @@ def main_table_text(t_final: float, dt: float) -> str:
         "**Digits.** The final errors of MuJoCo runs move by up to tens of per cent when the physics timestep is "
         f"halved (docs/physics_performance.md). Every row whose MuJoCo status is {' or '.join(DIGITS_CHECKED)} is run "
         f"again at timestep {FINE_TIMESTEP:g} s, and its *final ‖q−q*‖* and *final-window max* are printed to the "
-        f"significant digits (at most 3) within half a unit of which the {FINE_TIMESTEP:g} s value lies; when not "
-        f"even the first digit survives, the {po.timestep:g} s value to 2 digits with the range over both timesteps "
-        "in parentheses, `0.025 (0.015–0.025)`. Other rows (not converging: the digits do not carry a verdict) are "
-        "printed to 3 digits at one timestep.",
+        f"significant digits (at most {MOST_DIGITS}) within half a unit of which the {FINE_TIMESTEP:g} s value lies; "
+        f"when not even the first digit survives, the {po.timestep:g} s value to {SPREAD_DIGITS} digits with the "
+        f"range over both timesteps in parentheses, e.g. `{converged_number(0.025, 0.015)}`. Other rows (not "
+        f"converging: the digits do not carry a verdict) are printed to {MOST_DIGITS} digits at one timestep.",
         "",
         "Rows marked `[remedy: …]` use a gain of the package that is off by default; `[servo: …]` non-default servo "
         "limits (a diagnosis, not a proposal to change the defaults).",
