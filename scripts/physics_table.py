@@ -216,8 +216,8 @@ def converged_number(a: float | None, b: float | None) -> str:
         return _fmt(a)
     n = agreed_digits(a, b)
     if n:
-        return format(a, f".{n}g")
-    d = f".{SPREAD_DIGITS}g"
+        return format(a, f"#.{n}g").rstrip(".")
+    d = f"#.{SPREAD_DIGITS}g"
     return f"{a:{d}} ({min(a, b):{d}}–{max(a, b):{d}})"
 
 
@@ -508,8 +508,8 @@ def notes(results: Results) -> dict[tuple[str, str, str], str]:
 
 
 def final_of(results: Results, vehicle: str, law: str, kind: str) -> str:
-    """The final errors of a group's MuJoCo rows, in table order: ``a, b``."""
-    return ", ".join(_fmt(r["phys"].metrics["final_error_norm"], ".2g") for r in group(results, vehicle, law, kind))
+    """The final errors of a group's MuJoCo rows as their cells print them, in table order: ``a, b``."""
+    return ", ".join(metric_cell(r, "final_error_norm") for r in group(results, vehicle, law, kind))
 
 
 def ic_needs(results: Results, vehicle: str, ic_label_start: str, state: str) -> float:
@@ -550,7 +550,7 @@ def summary(results: Results) -> str:
         f"With `goal_tolerance = heading_tolerance = {g_tol.goal_tolerance:g}` (hysteresis, release at "
         f"{g_tol.release_factor:g}x) it holds v = omega = 0 inside the tolerance and ends "
         + "/".join(sorted({r["phys"].status for r in rem})) + f" from all {len(rem)} thesis ICs (final error "
-        f"{spread([r['phys'].metrics['final_error_norm'] for r in rem])}, the price of the tolerance: the ideal "
+        f"{', '.join(metric_cell(r, 'final_error_norm') for r in rem)}, the price of the tolerance: the ideal "
         f"published law reaches {spread([r['ideal'].metrics['final_error_norm'] for r in aic], '.0e')}).",
         "- **Car, car_trailer, firetruck: SSTSMC with a boundary layer in step 4** (gain `boundary_layer` of the "
         "package, default 0 = the printed relay): step 4's relay `v1 = -k_return sign(x1)` behind the acceleration "
@@ -562,12 +562,12 @@ def summary(results: Results) -> str:
                     if group(results, v, "sstsmc", "remedy")) + ".",
         f"- **Astolfi at {FAST_STEERING:g} rad/s of steering rate** ({FAST_STEERING / lim.steer_rate:g}x the default): "
         + ("still " if fast_bad else "") + "; ".join(
-            f"{v} " + ", ".join(f"{r['phys'].status} {r['phys'].metrics['final_error_norm']:.3g}"
-                                f" (final-window max {r['phys'].metrics['final_window_max_error']:.3g})"
+            f"{v} " + ", ".join(f"{r['phys'].status} {metric_cell(r, 'final_error_norm')}"
+                                f" (final-window max {metric_cell(r, 'final_window_max_error')})"
                                 for r in group(results, v, "astolfi", "servo"))
             for v in ("car", "car_trailer", "firetruck") if group(results, v, "astolfi", "servo"))
         + ". The ideal runs need |phi| up to "
-        f"{spread([peak(r['ideal'], steering_name(r['ideal'])) for r in finished(slow)], '.3g')} rad, beyond the "
+        f"{spread([peak(r['ideal'], steering_name(r['ideal'])) for r in finished(slow)], '.3g')} rad against the "
         f"steering range {lim.steer_range:g}, so the rate is not the only limit; and the model's steering position "
         "servo "
         f"does not follow {FAST_STEERING:g} rad/s (max |phi - phi_command| "
@@ -633,7 +633,7 @@ def coverage(results: list[dict]) -> list[str]:
             c = r["case"]
             if c.vehicle == v and "phys" in r and r["phys"].status in ("converged", "practical"):
                 hits.setdefault(c.kind, []).append(
-                    f"{c.law} from {c.ic.label} ({r['phys'].status}, {_fmt(r['phys'].metrics['final_error_norm'])})")
+                    f"{c.law} from {c.ic.label} ({r['phys'].status}, {metric_cell(r, 'final_error_norm')})")
         parts = [f"{kind}: " + "; ".join(h) for kind, h in hits.items()] or ["none"]
         lines.append(f"- **{v}** — " + " — ".join(parts))
     return lines

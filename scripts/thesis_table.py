@@ -52,12 +52,12 @@ def sensitivity_section(rows: list[SensitivityRow]) -> list[str]:
         "(the horizon, or where it went singular or diverged).",
         "",
     ]
-    keys = list(dict.fromkeys((r.vehicle, r.ic, r.parameter) for r in rows))
+    keys = list(dict.fromkeys((r.vehicle, r.law, r.ic, r.parameter) for r in rows))
     dep = [k for k in keys if depends(rows, *k)]
     lines.append("Verdicts that change over the range: " + ("; ".join(
-        f"{ic} ({v}), `{par}`: " + ", ".join(f"{r.value:g} {r.status}" for r in rows
-                                             if (r.vehicle, r.ic, r.parameter) == (v, ic, par))
-        for v, ic, par in dep) or "none") + ".")
+        f"{law} {ic} ({v}), `{par}`: " + ", ".join(f"{r.value:g} {r.status}" for r in rows
+                                                   if (r.vehicle, r.law, r.ic, r.parameter) == (v, law, ic, par))
+        for v, law, ic, par in dep) or "none") + ".")
     turned = [r for r in rows if CLAIMS.get((r.law, r.ic)) and r.status == "converged" and not r.is_default]
     lines += ["", "Claims of the truth table that would hold (`converged`) at another value of the range: " + (
         "; ".join(f"{r.ic} ({r.vehicle}) at `{r.parameter}` = {r.value:g}" for r in turned) or "none") + "."]
@@ -73,7 +73,7 @@ def sensitivity_section(rows: list[SensitivityRow]) -> list[str]:
 def dependence(rows: list[SensitivityRow], vehicle: str, law: str, ic: str) -> str:
     """For a main-table row: the assumed values its status depends on (over the sensitivity section's range)."""
     pars = [p for p in dict.fromkeys(r.parameter for r in rows if (r.vehicle, r.law, r.ic) == (vehicle, law, ic))
-            if depends(rows, vehicle, ic, p)]
+            if depends(rows, vehicle, law, ic, p)]
     if not pars:
         return ""
     return ("the status depends on the assumed " + ", ".join(f"`{p}`" for p in pars)

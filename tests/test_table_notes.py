@@ -94,8 +94,7 @@ def test_remedy_summary_numbers_are_the_rows():
     for vehicle in ("car", "car_trailer", "firetruck"):
         finals = [r[5] for r in rows if r[0] == vehicle]
         assert finals, vehicle
-        for f in finals:
-            assert f.split(" ")[0][:4] in bullet, (vehicle, f, bullet)
+        assert f"{vehicle} practical ({', '.join(finals)})" in bullet, (vehicle, finals, bullet)
 
 
 # --- compared span ---------------------------------------------------------------------------------------
@@ -138,6 +137,8 @@ def test_agreed_digits(a, b, n):
 def test_converged_number_gives_the_spread_when_no_digit_survives():
     assert PT.converged_number(0.025, 0.015) == "0.025 (0.015–0.025)"
     assert PT.converged_number(0.0246, 0.0248) == "0.025"
+    assert PT.converged_number(0.0399, 0.031) == "0.040 (0.031–0.040)"     # trailing zeros are digits too
+    assert PT.converged_number(0.00140, 0.001401) == "0.00140"
     assert PT.converged_number(None, 0.1) == "—"
 
 

@@ -1,9 +1,10 @@
 """Verdicts that rest on a value the thesis does not give: the default assumed, and the verdict over a range of it.
 
-Chapter 6 gives no ``rho``, ``switch_tol`` or ``k_return`` for SSTSMC (docs/ERRATA.md 6.6, 6.12): the package
-assumes defaults (``nh-mujoco list``).  :data:`ASSUMED` names each such value with the small range it is tried
-over; :func:`sensitivity_rows` runs every truth-table case of the law (ideal model, the table's settings) at each
-value, the default included, so that docs/thesis_results.md can say which verdicts depend on the assumption.
+Chapter 6 gives no ``rho``, ``switch_tol`` or ``k_return`` for SSTSMC (docs/ERRATA.md 6.6, 6.12), and the
+baselines' gains are not the thesis's: the package assumes defaults (``nh-mujoco list``).  :data:`ASSUMED`
+names each such value with the small range it is tried over; :func:`sensitivity_rows` runs every truth-table
+case of the law (ideal model, the table's settings) at each value, the default included, so that
+docs/thesis_results.md can say which verdicts depend on the assumption.
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any, Iterator
 
-from nh_mujoco.controllers.sstsmc import SSTSMC
+from nh_mujoco.controllers import make_controller
 from nh_mujoco.thesis.catalogue import ThesisIC, cases
 from nh_mujoco.thesis.runs import run_side
 
@@ -27,15 +28,19 @@ class Assumed:
 
     def default(self, vehicle: str) -> float:
         """The package's default for ``vehicle`` (read from the law's gains, never typed here)."""
-        return float(getattr(SSTSMC[vehicle].Gains(), self.parameter))
+        return float(getattr(make_controller(self.law, vehicle).gains, self.parameter))
 
 
 ASSUMED: tuple[Assumed, ...] = (
     Assumed("sstsmc", "rho", (2.0, 3.0, 4.0, 6.0), "ERRATA 6.12: not given in chapter 6"),
     Assumed("sstsmc", "k_return", (0.5, 1.0, 2.0, 4.0), "ERRATA 6.6: not given"),
     Assumed("sstsmc", "switch_tol", (1e-4, 1e-3, 1e-2), "ERRATA 6.6: not given"),
+    Assumed("aicardi", "k", (1.5, 3.0, 6.0), "baseline: the heading gain, not from the thesis"),
+    Assumed("astolfi", "k", (0.5, 1.0, 2.0), "baseline: the x1 gain, not from the thesis"),
+    Assumed("homogeneous_tv", "k_h", (2.5, 5.0, 10.0), "baseline designed here: the chain gain"),
 )
-"""The values of chapter 6 the truth table assumes, each with the range its verdicts are shown over."""
+"""The values the truth table assumes (chapter 6's SSTSMC gains, and one gain of each baseline), each with the
+range its verdicts are shown over."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -86,6 +91,7 @@ def sensitivity_rows(t_final: float = 30.0, assumed: tuple[Assumed, ...] = ASSUM
     return rows
 
 
-def depends(rows: list[SensitivityRow], vehicle: str, ic: str, parameter: str) -> bool:
+def depends(rows: list[SensitivityRow], vehicle: str, law: str, ic: str, parameter: str) -> bool:
     """Whether the status of one case changes over the values of ``parameter``."""
-    return len({r.status for r in rows if (r.vehicle, r.ic, r.parameter) == (vehicle, ic, parameter)}) > 1
+    key = (vehicle, law, ic, parameter)
+    return len({r.status for r in rows if (r.vehicle, r.law, r.ic, r.parameter) == key}) > 1
