@@ -145,7 +145,7 @@ def test_converged_number_gives_the_spread_when_no_digit_survives():
 def test_tables_name_the_versions_that_made_them():
     import mujoco
     import numpy
-    for path in (PHYSICS, THESIS):
+    for path in (PHYSICS, THESIS, ROOT / "reports" / "thesis" / "README.md"):
         head = path.read_text().split("\n\n", 2)[1]
         assert f"MuJoCo {mujoco.__version__}, numpy {numpy.__version__}" in head, path
 

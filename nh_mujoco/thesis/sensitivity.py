@@ -36,7 +36,7 @@ ASSUMED: tuple[Assumed, ...] = (
     Assumed("sstsmc", "k_return", (0.5, 1.0, 2.0, 4.0), "ERRATA 6.6: not given"),
     Assumed("sstsmc", "switch_tol", (1e-4, 1e-3, 1e-2), "ERRATA 6.6: not given"),
     Assumed("aicardi", "k", (1.5, 3.0, 6.0), "baseline: the heading gain, not from the thesis"),
-    Assumed("astolfi", "k", (0.5, 1.0, 2.0), "baseline: the x1 gain, not from the thesis"),
+    Assumed("astolfi", "k", (0.5, 1.0, 1.5), "baseline: the x1 gain, not from the thesis (k = 2 is a pole)"),
     Assumed("homogeneous_tv", "k_h", (2.5, 5.0, 10.0), "baseline designed here: the chain gain"),
 )
 """The values the truth table assumes (chapter 6's SSTSMC gains, and one gain of each baseline), each with the
