@@ -9,7 +9,12 @@ kinematic model (``nh_mujoco.ideal.simulate``) and on MuJoCo through the servo l
 Per row: both verdicts, the final error norm, the largest position deviation from the ideal run at
 equal times, ``max_k |p_mujoco(t_k) - p_ideal(t_k)|`` (the measure of tests/test_physics_runner.py),
 the *path gap* (largest distance from a MuJoCo position to the ideal path, which ignores timing),
-the fraction of control periods each servo limit acted, and the largest wheel slip speed.
+the fraction of control periods each servo limit acted, and the largest wheel slip speed.  Every deviation
+carries the span over which both runs exist (*compared until*), marked when it is under
+:data:`SHORT_FRACTION` of the horizon; rows that end ``practical`` or ``converged`` are run again at
+:data:`FINE_TIMESTEP` and their final errors printed to the digits both timesteps share
+(:func:`converged_number`); every number of the mechanism notes and the summary is formatted from the
+rows (:data:`NOTE_TEXT`, :func:`summary`), and the header names the MuJoCo and numpy versions.
 
 Then three groups that are not the defaults, each marked as such in the table:
 

@@ -105,6 +105,17 @@ def test_deviation_cell_marks_a_short_comparison():
     assert PT.deviation_cell(dict(res, compared_until=30.0)) == "0.00988"
 
 
+def test_run_case_compares_over_the_time_both_runs_exist():
+    """car_trailer, Astolfi, testbed IC 2: the ideal run is singular after one period, so the deviation covers
+    0.01 s however long the MuJoCo run lasts (0.5 s here, to stay cheap)."""
+    case = next(c for c in PT.default_cases() if (c.vehicle, c.law) == ("car_trailer", "astolfi")
+                and c.ic.label.startswith("testbed IC 2"))
+    res = PT.run_case(case, t_final=0.5)
+    assert res["ideal"].status == "singular" and res["phys"].t_stop == pytest.approx(0.5)
+    assert res["compared_until"] == pytest.approx(res["ideal"].t_stop) == pytest.approx(0.01)
+    assert PT.deviation_cell(res).endswith("(0.01 s of 0.5 s: < 10 %)")
+
+
 def test_physics_table_says_how_long_each_deviation_was_compared():
     """Every MuJoCo row has a 'compared until' cell; the car_trailer Astolfi rows from testbed IC 2 (ideal
     singular at 0.01 s) carry the short-comparison mark."""
