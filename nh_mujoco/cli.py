@@ -72,7 +72,7 @@ def _add_run_arguments(r: argparse.ArgumentParser, *, backend: bool) -> None:
     r.add_argument("--t-final", help="horizon [s] (default 20)")
     r.add_argument("--dt", help="control period [s] (default 0.01)")
     r.add_argument("--substeps", help="RK4 plant steps per control period (default 4)")
-    r.add_argument("--tol", help="convergence tolerance on |q - q*| (default 0.01)")
+    r.add_argument("--tol", help="bound on the position error [m] and each angle error [rad] (default 0.01)")
     if backend:
         r.add_argument("--mode", help="sampled (default) or continuous (smooth laws)")
         r.add_argument("--backend", help="kinematic (ideal model, default) or mujoco (physics)")
@@ -355,7 +355,7 @@ def _cmd_list(a) -> int:
         params = ", ".join(f"{k}={val}" for k, val in v["parameters"].items()) or "-"
         print(f"  {name:12s} states ({', '.join(v['states'])}) inputs ({', '.join(v['inputs'])}) "
               f"params {params}{'  [chained form]' if v['chained_form'] else ''}")
-    print("  your own robot: --robot ROBOT.toml binds an MJCF robot to the unicycle (docs/robots.md)")
+    print("  your own robot: --robot ROBOT.toml binds an MJCF robot to a vehicle (docs/robots.md)")
     print("controllers:")
     for name, per in cat["controllers"].items():
         print(f"  {name}: {', '.join(per)}")

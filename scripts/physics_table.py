@@ -42,7 +42,7 @@ from nh_mujoco import errors
 from nh_mujoco.controllers import make_controller
 from nh_mujoco.controllers.base import Controller
 from nh_mujoco.controllers.sstsmc import SSTSMC
-from nh_mujoco.ideal import SimOptions, simulate
+from nh_mujoco.ideal import SimOptions, simulate, verdict_rule
 from nh_mujoco.kinematics.base import wrap_angle
 from nh_mujoco.physics.runner import PhysicsOptions, simulate_physics
 from nh_mujoco.runs import versions
@@ -760,15 +760,14 @@ def limits_text(lim: ServoLimits) -> str:
 
 def main_table_text(t_final: float, dt: float) -> str:
     """The header paragraphs of the main table: settings, measures, the precision rule, the compared span."""
-    po, so = PhysicsOptions(), SimOptions()
+    po = PhysicsOptions()
     friction = "the model's ground friction" if po.friction is None else f"ground friction {po.friction:g}"
     return "\n".join([
         f"Horizon {t_final:g} s, control period dt = {dt:g} s (rows marked `[{CONVERGING_HORIZON:g} s]`: a "
         f"{CONVERGING_HORIZON:g} s horizon, the baselines of the first section); MuJoCo timestep {po.timestep:g} s "
         f"({po.integrator}), {friction}, no noise, no latency; the servo layer at the default `ServoLimits` "
         f"({limits_text(ServoLimits())}) unless the law column says otherwise. Verdicts as docs/thesis_results.md "
-        f"(`converged` within tol = {so.tol:g} over the final window, `practical` within {so.practical_radius:g} "
-        "there; `nh_mujoco.ideal.classify`). ICs from `nh_mujoco/thesis/catalogue.py`; the car_trailer's only thesis "
+        f"({verdict_rule()}). ICs from `nh_mujoco/thesis/catalogue.py`; the car_trailer's only thesis "
         "IC (Fig. 5.8) lies outside every chained-form domain, so its rows use the two testbed ICs (not in the "
         "thesis). max ‖Δp(t)‖: largest distance between the MuJoCo and the ideal (x, y) at equal times, over the "
         "time both runs exist (*compared until*: a run that stops early, singular or diverged, ends the comparison); "

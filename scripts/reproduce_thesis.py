@@ -26,7 +26,7 @@ import time
 from pathlib import Path
 
 from nh_mujoco import errors
-from nh_mujoco.ideal import SimOptions
+from nh_mujoco.ideal import SimOptions, verdict_rule
 from nh_mujoco.physics.runner import PhysicsOptions
 from nh_mujoco.runs import to_plain, versions
 from nh_mujoco.runs.files import commit_out, prepare_out, to_jsonable
@@ -160,11 +160,8 @@ def versions_text(vers: dict[str, str]) -> str:
 
 def statuses_text() -> str:
     """The status definitions, with the thresholds of ``SimOptions`` formatted, not typed."""
-    so = SimOptions()
-    return (f"Statuses as docs/thesis_results.md (`nh_mujoco.ideal.classify`): `converged` within tol = {so.tol:g} "
-            "(angles wrapped) from the settling time on, over at least the final window; `practical` = within "
-            f"{so.practical_radius:g} over the final window; `singular` = entered the singular set of a map the law "
-            f"uses; `diverged` = beyond {so.blowup:g}.")
+    return (f"Statuses as docs/thesis_results.md: {verdict_rule()}; `singular` = entered the singular set of a map "
+            f"the law uses; `diverged` = beyond {SimOptions().blowup:g}.")
 
 
 def render_readme(rows: list[dict], captions: dict[str, str], config: dict, summ: dict,

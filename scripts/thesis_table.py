@@ -16,7 +16,7 @@ import sys
 import time
 from pathlib import Path
 
-from nh_mujoco.ideal import SimOptions
+from nh_mujoco.ideal import SimOptions, verdict_rule
 from nh_mujoco.runs import versions
 from nh_mujoco.thesis import BASELINES, CLAIMS, HORIZON, agrees, cases, mechanism, run_case
 from nh_mujoco.thesis.sensitivity import ASSUMED, SensitivityRow, depends, sensitivity_rows
@@ -104,10 +104,8 @@ def main(argv=None) -> int:
         f"kinematic model, sampled-data loop: control period dt = {a.dt:g} s (zero-order hold), plant by RK4 "
         f"({so.substeps} substeps); vehicle horizon "
         f"{a.t_final:g} s (plants: {', '.join(f'{k} {v:g} s' for k, v in HORIZON.items())}). "
-        f"Status (`nh_mujoco.ideal.classify`): `converged` within tol = {so.tol:g} (angles wrapped) from the "
-        "settling time on, over at least the final window; `practical` = not converged but within "
-        f"{so.practical_radius:g} over the final window; `singular` = the state entered the singular set of a map "
-        f"the law uses (or started in it); `diverged` = non-finite or beyond {so.blowup:g}. Thesis ICs are "
+        f"Status: {verdict_rule()}; `singular` = the state entered the singular set of a map the law uses (or "
+        f"started in it); `diverged` = non-finite or beyond {so.blowup:g}. Thesis ICs are "
         "converted from the form the thesis prints them in (its own state order, or chained coordinates) by "
         "`nh_mujoco/thesis/catalogue.py`. Gains are the thesis's (with docs/ERRATA.md applied); defaults the "
         "thesis does not give are listed in `nh-mujoco list`, and the verdicts' dependence on them is the last "
