@@ -58,8 +58,11 @@ def sensitivity_section(rows: list[SensitivityRow]) -> list[str]:
         f"{law} {ic} ({v}), `{par}`: " + ", ".join(f"{r.value:g} {r.status}" for r in rows
                                                    if (r.vehicle, r.law, r.ic, r.parameter) == (v, law, ic, par))
         for v, law, ic, par in dep) or "none") + ".")
-    turned = [r for r in rows if CLAIMS.get((r.law, r.ic)) and r.status == "converged" and not r.is_default]
-    lines += ["", "Claims of the truth table that would hold (`converged`) at another value of the range: " + (
+    fails = {(r.vehicle, r.law, r.ic) for r in rows if r.is_default and r.status != "converged"}
+    turned = [r for r in rows if CLAIMS.get((r.law, r.ic)) and r.status == "converged" and not r.is_default
+              and (r.vehicle, r.law, r.ic) in fails]
+    lines += ["", "Claims of the truth table that fail at the default but would hold (`converged`) at another value "
+              "of the range: " + (
         "; ".join(f"{r.ic} ({r.vehicle}) at `{r.parameter}` = {r.value:g}" for r in turned) or "none") + "."]
     lines += ["", "| vehicle | law | IC | parameter | value | status | final ‖q−q*‖ | stopped at [s] |",
               "|---|---|---|---|---|---|---|---|"]
