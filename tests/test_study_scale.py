@@ -408,4 +408,4 @@ def test_the_shipped_10k_study_counts_ten_thousand_runs_without_expanding():
     study = spec.load_study(path, check=False)
     assert study.n_runs == 10_000 and time.perf_counter() - t0 < 5.0
     first = next(iter(study.iter_runs()))
-    assert first.config["params"]["t_final"] == 20.0 and "payload" in first.config["params"]
+    assert first.config["params"]["t_final"] == 40.0 and "payload" in first.config["params"]
