@@ -381,6 +381,21 @@ def test_resume_after_a_partial_sweep_gives_the_same_rows(tiny_ref, tmp_path):
         sweep.run_sweep(other, out, workers=0, resume=True, progress=False)
 
 
+def test_each_session_records_its_wall_time_and_the_report_sums_them(tiny_ref, tmp_path):
+    from nh_mujoco.studies.report.files import write_report
+    study, out = tiny_ref["study"], tmp_path / "w"
+    first = sweep.run_sweep(study, out, workers=0, max_runs=1, progress=False)
+    second = sweep.run_sweep(study, out, workers=0, resume=True, progress=False)
+    sessions = store.ResultStore(out).read_study()["sessions"]
+    assert [s["runs_written"] for s in sessions] == [1, 3] and not any(s["interrupted"] for s in sessions)
+    assert [s["elapsed_s"] for s in sessions] == [round(first.elapsed, 1), round(second.elapsed, 1)]
+    write_report(out, tmp_path / "rep")
+    summary = json.loads((tmp_path / "rep" / "summary.json").read_text())
+    assert summary["sweep_wall_time_s"] == pytest.approx(sessions[0]["elapsed_s"] + sessions[1]["elapsed_s"])
+    wall = f"swept in {summary['sweep_wall_time_s']:.0f} s of wall time (2 session(s), workers 0)"
+    assert wall in (tmp_path / "rep" / "report.md").read_text()
+
+
 def test_resume_after_killing_the_sweep_process(tiny_ref, tmp_path):
     out = tmp_path / "killed"
     cmd = [sys.executable, "-m", "nh_mujoco.studies", "sweep", str(tiny_ref["path"]), "--out", str(out),

@@ -335,7 +335,23 @@ def _sweep(study: Study, store: ResultStore, t_start: float, *, workers: int | N
                   file=sys.stderr)
     summary.statuses = dict(summary.statuses)
     summary.elapsed = time.perf_counter() - t_start
+    _record_session_end(store, summary)
     return summary
+
+
+def _record_session_end(store: ResultStore, summary: SweepSummary) -> None:
+    """This session's wall time [s] and the runs it wrote, in the study record's last session (what the
+    report states as the study's wall time); a study record that cannot be written is left as it was."""
+    record = store.read_study()
+    if not record or not record.get("sessions"):
+        return
+    record["sessions"][-1].update({"elapsed_s": round(summary.elapsed, 1), "runs_written": summary.written,
+                                   "interrupted": bool(summary.interrupted)})
+    try:
+        store.write_study(record)
+    except OSError as exc:
+        print(f"nh-mujoco: warning: the session's wall time was not recorded in {str(store.root)!r}: {exc}",
+              file=sys.stderr)
 
 
 def _bar(study: Study, summary: SweepSummary, progress: bool) -> Progress:

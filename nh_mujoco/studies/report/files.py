@@ -25,6 +25,7 @@ from nh_mujoco.studies.report.rendering import (
     plot_vs_axis,
     results_note,
     safe_name,
+    sweep_wall_time,
 )
 from nh_mujoco.studies.store import ResultStore
 
@@ -126,4 +127,5 @@ def _summary(an: Analysis, commands: Sequence[str], missing: int, files: list[st
             "boundaries": [b.record() for b in an.boundaries],
             "conditional_boundaries": [b.record() for b in an.conditional],
             "logistic_fits": [f.record() for f in an.fits],
+            "sweep_wall_time_s": sweep_wall_time(an.study),
             "files": files}

@@ -7,7 +7,7 @@ from __future__ import annotations
 import json
 import re
 import textwrap
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -284,11 +284,30 @@ def markdown(an: Analysis, *, commands: Sequence[str], images: Sequence[tuple[st
     st = an.study
     vers = st.get("versions", {})
     lines += ["## Provenance", "",
-              f"Study file `{st.get('path')}` ({st.get('n_runs')} runs, results created {st.get('created', '?')}); "
+              f"Study file `{st.get('path')}` ({st.get('n_runs')} runs, results created {st.get('created', '?')}"
+              f"{_md_wall_time(st)}); "
               f"versions: " + ", ".join(f"{k} {v}" for k, v in vers.items()) + ". Every row of the results holds its "
               "full config (`config_json`, hashed into `run_id`; `resolved_json` with every default). "
               + results_note, ""]
     return "\n".join(lines)
+
+
+def _md_wall_time(study: Mapping[str, Any]) -> str:
+    """``, swept in N s of wall time (workers ...)`` from the sessions that recorded it, else ""."""
+    wall = sweep_wall_time(study)
+    if wall is None:
+        return ""
+    workers = sorted({str(s["workers"]) if s.get("workers") is not None else str(s.get("scheduler") or "default")
+                      for s in study.get("sessions", [])})
+    return f", swept in {wall:.0f} s of wall time ({len(study['sessions'])} session(s), workers {', '.join(workers)})"
+
+
+def sweep_wall_time(study: Mapping[str, Any]) -> float | None:
+    """The study's sweep wall time [s]: the sum over its sessions, when every session recorded it."""
+    sessions = study.get("sessions") or []
+    if not sessions or any("elapsed_s" not in s for s in sessions):
+        return None
+    return float(sum(s["elapsed_s"] for s in sessions))
 
 
 def _md_head(an: Analysis, commands: Sequence[str]) -> list[str]:
