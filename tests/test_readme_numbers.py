@@ -153,68 +153,13 @@ def test_the_astolfi_video_example():
     check(stop, float(np.hypot(*run.q[-1, :2])), "final distance from the goal")
 
 
-def _summary(study: str) -> dict:
-    import json
-    return json.loads((ROOT / "reports" / "studies" / study / "summary.json").read_text())
-
-
-def _headline(study: str, case: str, axis: str, condition: str = "") -> str:
-    s = _summary(study)
-    (b,) = [b for b in s["boundaries"] + s.get("conditional_boundaries", [])
-            if b["case"] == case and b["axis"] == axis and (b.get("condition") or "") == condition]
-    return b["headline"]
-
-
-def _works(headline: str, axis: str, op: str, works: str, fails: str) -> None:
-    assert headline.startswith(f"**works for {axis} {op} {works}**") and f"fails at {fails} (" in headline, headline
-
-
 def test_the_studies_paragraph_against_the_committed_reports():
-    """### Dynamic-robustness studies: run counts and boundaries from reports/studies/*/summary.json (and
-    results.parquet for what never converges), the wall times from studies/README.md's table of the
-    shipped studies (where they were measured)."""
-    big, horizon = find(r"among them ([\d,]+) runs of (\d+) s \(`studies/robustness_10k.toml`")
-    assert int(big.replace(",", "")) == _summary("robustness_10k")["n_runs"]
-    import tomllib
-    study = tomllib.loads((ROOT / "studies" / "robustness_10k.toml").read_text())
-    assert float(horizon) == float(study["base"]["t_final"])
-    w, f = find(r"the unicycle's Aicardi law works for ground friction ≥ ([\d.]+) and fails at ([\d.]+), a resolved")
-    _works(_headline("robustness_10k", "unicycle_aicardi", "friction"), "friction", "≥", w, f)
-    import pandas as pd
-    rows = pd.read_parquet(ROOT / "reports" / "studies" / "robustness_10k" / "results.parquet",
-                           columns=["case", "status"])
-    for case in ("car_homogeneous_tv", "car_trailer_sstsmc_bl"):
-        assert not (rows[rows.case == case].status == "converged").any(), case   # "never converge"
-    smaller = ("friction", "latency_noise_unicycle", "ic_montecarlo_car", "servo_limits_car")
-    lo, hi, per_level, t_lo, t_hi = find(r"The four smaller studies \((\d+)–(\d+) runs, ≥ (\d+) per level; "
-                                         r"(\d+)–(\d+) s each on 2 cores\)")
-    runs = [_summary(s)["n_runs"] for s in smaller]
-    assert (int(lo), int(hi)) == (min(runs), max(runs))
-    for s in smaller:
-        for b in _summary(s)["boundaries"]:
-            if not b["axis"].startswith("q0"):
-                assert min(r["n"] for r in b["rates"]) >= int(per_level), (s, b["axis"])
-    table = (ROOT / "studies" / "README.md").read_text().split("## The shipped studies", 1)[1]
-    walls = [int(m) for m in re.findall(r"\| (\d+) s \|\n", table)]
-    assert len(walls) == len(smaller) and (int(t_lo), int(t_hi)) == (min(walls), max(walls))
-    w, f = find(r"the car's `homogeneous_tv` works for friction ≥ ([\d.]+) and fails at ([\d.]+), the")
-    _works(_headline("friction", "car_homogeneous_tv", "friction"), "friction", "≥", w, f)
-    w, f = find(r"the firetruck's SSTSMC works for ≥ ([\d.]+) and fails at ([\d.]+), while")
-    _works(_headline("friction", "firetruck_sstsmc_bl", "friction"), "friction", "≥", w, f)
-    for case, (a, b) in (("car_trailer_sstsmc_bl", find(r"while the car_trailer's \(([\d.]+) vs ([\d.]+)\)")),
-                         ("unicycle_aicardi", find(r"and the unicycle's \(([\d.]+) vs ([\d.]+)\) are not resolved"))):
-        h = _headline("friction", case, "friction")
-        assert h.startswith("**boundary not resolved**") and f"overlap at {a} (" in h and f"vs {b} (" in h, h
-    fails, works = find(r"the unicycle's Aicardi law fails at sensor noise ([\de.-]+) \(works up to ([\de.-]+)\)")
-    _works(_headline("latency_noise_unicycle", "unicycle_aicardi", "noise.theta"), "noise.theta", "≤",
-           f"{float(works):g}", f"{float(fails):g}")
-    fails, works = find(r"without noise, at (\d+) periods of latency \(works up to (\d+)\)")
-    _works(_headline("latency_noise_unicycle", "unicycle_aicardi", "latency", "noise.theta = 0"), "latency", "≤",
-           works, fails)
-    s67, s69 = find(r"the car works for a speed limit ≥ ([\d.]+) m/s around Fig. 6.7's initial state and ≥ ([\d.]+) "
-                    r"m/s around Fig. 6.9's")
-    assert _headline("servo_limits_car", "fig6.7", "speed").startswith(f"**works for speed ≥ {s67}**")
-    assert _headline("servo_limits_car", "fig6.9", "speed").startswith(f"**works for speed ≥ {s69}**")
-    s = _summary("ic_montecarlo_car")
-    resolved = {b["axis"] for b in s["boundaries"] + s.get("conditional_boundaries", []) if b["resolved"]}
-    assert resolved == {"q0_chained.x4"}          # x4 = y: "only the y boundaries are resolved"
+    """### Dynamic-robustness studies: the paragraph states no measured number of its own; the per-study
+    lines below it are the generated section of scripts/studies_findings.py, checked against the committed
+    reports by tests/test_studies_findings.py."""
+    text = readme()
+    start = text.index("A study is a TOML file (format:")
+    paragraph = text[start:text.index("success count and main boundary:", start)]
+    assert "95 % Wilson interval" in paragraph
+    numbers = re.findall(r"(?<![\w.`])\d+(?:\.\d+)?(?![\w.])", paragraph.replace("95 %", "").replace("50 % point", ""))
+    assert numbers == [], numbers
