@@ -74,3 +74,30 @@ def test_items_6_10_and_6_12_the_car_sstsmc_runs():
     for rho, written in zip(rhos[0][:3], rhos[0][3:], strict=True):
         r = nh_mujoco.simulate("car", "sstsmc", q0_chained=q0, t_final=30, dt=0.01, overrides={"rho": float(rho)})
         check(written, r.metrics["final_error_norm"], f"final error at rho = {rho}")
+
+
+@pytest.mark.parametrize("vehicle", ("unicycle", "car", "car_trailer"))
+def test_item_5_11_the_nominal_chain_settles(vehicle):
+    """Item 5.11: aismc on the nominal chain (5.6) (F = 0, as tests/test_aismc.py's
+    test_law_does_stabilise_the_nominal_chain) from the thesis IC, Euler at dt = 1e-3, 20 s: the time from
+    which ‖q‖ <= 0.01 for good (the sample after the last one above 0.01)."""
+    import test_aismc as ta
+    (times,) = re.findall(r"‖q‖ ≤ 0.01 from ([\d.]+) / ([\d.]+) / ([\d.]+) s on, at dt = 1e-3", errata_row("5.11"))
+    written = dict(zip(("unicycle", "car", "car_trailer"), times, strict=True))[vehicle]
+    dt, n = 1e-3, 20000
+    c = ta.ctrl(vehicle)
+    q = c.from_thesis(np.array(ta.THESIS_IC[vehicle]))[None].copy()
+    c.reset(q, dt)
+    idx = [c.model.index(nm) for nm in c.chain]
+    norm = np.zeros(n + 1)
+    norm[0] = np.linalg.norm(q)
+    for k in range(n):
+        v = c.new_input(k * dt, q, c.xi)
+        c.xi = c.update(k * dt, q, c.xi, None, dt)
+        X = q[:, idx]
+        q[:, idx[:-1]] = X[:, :-1] + dt * X[:, 1:]
+        q[:, idx[-1]] = X[:, -1] + dt * v
+        norm[k + 1] = np.linalg.norm(q)
+    last_above = int(np.nonzero(norm > 0.01)[0][-1])
+    assert last_above < n - 1000, "not settled a second before the end"
+    check(written, (last_above + 1) * dt, f"{vehicle}: settling on the nominal chain")
