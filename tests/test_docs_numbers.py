@@ -616,3 +616,42 @@ def test_baselines_hold_rules_and_the_unicycles_box_ic():
     (ic,) = re.findall(r"from box IC #10 \(([^)]*)\) at timestep 0.001", text)
     for written, value in zip(ic.replace("−", "-").split(", "), bc.sample_box("unicycle", 20, 0)[10], strict=True):
         check(written, float(value), "box IC #10")
+
+
+def test_chained_forms_firetruck_hitch_flagged():
+    """docs/chained_forms.md, the firetruck's valid region: a hitch angle (theta1 - theta0) of +-95 deg is
+    flagged by the chained form's singular set, one of +-85 deg is not (every other angle 0.3 rad)."""
+    import numpy as np
+
+    from nh_mujoco.kinematics import get_model
+    from nh_mujoco.kinematics.chained import get_chained
+    (hitch,) = find(doc("chained_forms.md"), r"and a hitch angle of (\d+) deg is flagged")
+    model, cf = get_model("firetruck"), get_chained("firetruck")
+    p = model.params()
+    for deg, flagged in ((float(hitch), True), (180.0 - float(hitch), False)):
+        for sign in (1, -1):
+            q = np.full(model.n, 0.3)
+            q[model.index("theta1")] = 0.3 + sign * np.deg2rad(deg)
+            assert bool(cf.singular.inside(q, p).all()) == flagged, (deg, sign)
+
+
+def test_chained_forms_astolfi_x1_at_60_s():
+    """docs/chained_forms.md, the car_trailer's x1 = x + 2 d sin^2(theta1 / 2): Astolfi's ideal run from the
+    testbed IC at dt = 0.01 converges and ends at 60 s with x1 of the written size, the largest chained
+    coordinate."""
+    import numpy as np
+
+    from nh_mujoco.controllers import make_controller
+    from nh_mujoco.ideal.sim import SimOptions, simulate
+    from nh_mujoco.kinematics import get_model
+    from nh_mujoco.kinematics.chained import get_chained
+    ic, dt, x1, horizon = find(doc("chained_forms.md"),
+                               r"Astolfi's run from the testbed IC \(([^)]*)\) at dt = ([\d.]+) "
+                               r"saw .*? x1 decays cleanly to ~([\de.-]+) at (\d+) s")
+    q0 = np.array([[float(v) for v in ic.split(", ")]])
+    r = simulate(make_controller("astolfi", "car_trailer"), q0, options=SimOptions(t_final=float(horizon),
+                                                                                   dt=float(dt)))
+    assert r.status[0] == "converged"
+    x = get_chained("car_trailer").to_chained(r.q[0, -1:], get_model("car_trailer").params())[0]
+    assert np.abs(x).max() == abs(x[0])
+    check(x1, abs(float(x[0])), "x1 at 60 s")
