@@ -655,3 +655,44 @@ def test_chained_forms_astolfi_x1_at_60_s():
     x = get_chained("car_trailer").to_chained(r.q[0, -1:], get_model("car_trailer").params())[0]
     assert np.abs(x).max() == abs(x[0])
     check(x1, abs(float(x[0])), "x1 at 60 s")
+
+
+def test_mujoco_modelling_cylinder_tyres_scrub():
+    """docs/mujoco_modelling.md, Wheels: the car (models/car, through mujoco.MjSpec) with its four ellipsoid
+    tyres swapped for cylinders of the same radius and half-width (axis along the wheel's spin axis y),
+    driven in a steady turn as tests/test_models.py::test_car_steering_sign_and_curvature (Ackermann
+    angles, electronic differential, heading rate over 1.5-3 s): the shortfall of the heading rate against
+    v tan(phi) / l, smallest and largest over the written phi; the ellipsoid tyres give the Ackermann value."""
+    import math
+
+    import mujoco
+    import numpy as np
+    import test_models as tm
+
+    from nh_mujoco.physics import load_model, load_spec
+    text = doc("mujoco_modelling.md")
+    speed, lo, hi, phi0, phi1, worst = find(text, r"a steady turn at ([\d.]+) m/s falls (\d+)–(\d+) % short of "
+                                                  r"v tan φ / L at φ = ([\d.]+) … ([\d.]+) \(the most at ([\d.]+)\)")
+    spec = load_spec("car")
+    for name in ("wheel_rl", "wheel_rr", "wheel_fl", "wheel_fr"):
+        g = spec.geom(name)
+        assert g.type == mujoco.mjtGeom.mjGEOM_ELLIPSOID
+        g.type, g.size = mujoco.mjtGeom.mjGEOM_CYLINDER, [g.size[0], g.size[1], 0.0]
+        g.quat = [math.cos(math.pi / 4), math.sin(math.pi / 4), 0.0, 0.0]     # cylinder axis z -> y
+    cylinder = spec.compile()
+    v, l = float(speed), float(tm.geometry(load_model("car"))["l"])
+    phis = np.round(np.arange(float(phi0), float(phi1) + 1e-9, 0.1), 10)
+
+    def ratio(model, phi: float) -> float:
+        data = mujoco.MjData(model)
+        wheels, steer = tm.turning_ctrl(model, "car", v, phi)
+        yaw = np.unwrap(tm.run(model, data, lambda t: wheels * tm.ramp(t) + steer, 3.0,
+                               lambda d: tm.heading(d, "chassis")))
+        k = int(1.5 / model.opt.timestep)
+        return float((yaw[-1] - yaw[k - 1]) / ((len(yaw) - k) * model.opt.timestep) / (v * math.tan(phi) / l))
+    short = {float(phi): 100 * (1 - ratio(cylinder, float(phi))) for phi in phis}
+    check(lo, min(short.values()), "smallest shortfall [%]")
+    check(hi, max(short.values()), "largest shortfall [%]")
+    assert max(short, key=lambda k: short[k]) == float(worst)
+    ellipsoid = load_model("car")
+    assert all(abs(ratio(ellipsoid, float(phi)) - 1) < 1e-3 for phi in phis)
