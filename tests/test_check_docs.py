@@ -35,6 +35,11 @@ DONE_FILES = (
     "docs/robots.md",
     "docs/writing_a_controller.md",
     "docs/documentation.md",
+    "docs/baselines.md",
+    "docs/physics_performance.md",
+    "docs/chained_forms.md",
+    "docs/ERRATA.md",
+    "docs/mujoco_modelling.md",
     # whole generated files
     "docs/physics_results.md",
     "docs/thesis_results.md",
