@@ -108,14 +108,19 @@ def test_path_trials_ideal_and_mujoco():
     assert make_controller("homogeneous_tv_stop", "car_trailer").gains.path == PATHS["(lambda+3)^4"]
 
 
-def test_unbounded_laws_speeds():
-    """The largest speed the unbounded laws ask in the ideal model: the car's homogeneous_tv from Fig. 6.9,
-    Aicardi's law from the unicycle's three thesis ICs (60 s, dt 0.01)."""
-    opt = SimOptions(t_final=60, dt=0.01)
+def test_unbounded_car_speed():
+    """The largest speed the unbounded car law (homogeneous_tv) asks from Fig. 6.9 in the ideal model (60 s,
+    dt 0.01)."""
     (car,) = find(r"the unbounded car law asks ([\d.]+) m/s from Fig. 6.9 in the ideal model")
     (q,) = [ic.physical() for ic in ICS if ic.vehicle == "car" and ic.label == "Fig. 6.9, chained"]
-    r = simulate(make_controller("homogeneous_tv", "car"), np.array([q]), options=opt)
+    r = simulate(make_controller("homogeneous_tv", "car"), np.array([q]), options=SimOptions(t_final=60, dt=0.01))
     check(car, float(np.abs(r.u[0, :, 0]).max()), "car: largest |v|")
+
+
+def test_unbounded_aicardi_speed():
+    """The largest speed Aicardi's published law asks from the unicycle's three thesis ICs in the ideal model
+    (60 s, dt 0.01)."""
+    opt = SimOptions(t_final=60, dt=0.01)
     (uni,) = find(r"the published law's speed \(up to ([\d.]+) m/s asked from the thesis ICs")
     _, q0 = ics("unicycle")
     r = simulate(make_controller("aicardi", "unicycle"), q0[:3], options=opt)
