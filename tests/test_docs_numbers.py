@@ -767,3 +767,44 @@ def test_physics_performance_batch_budget():
     assert physics[2].endswith(f"(raw replay: {raw})")
     check(budget, 0.1 * float(raw), "the budget [µs]")
     assert int(outside) == sum(int(r[2]) for r in rows if not r[0].startswith("physics"))
+
+
+def test_physics_performance_machine_load():
+    """docs/physics_performance.md, the machine: the CPU other processes used during the benchmark, as its
+    generated section says."""
+    text = (ROOT / "docs" / "physics_performance.md").read_text()
+    (load,) = find(text, r"from `/proc/stat`: ([\d.]+) of the 2 CPUs\)")
+    (generated,) = find(text, r"`python scripts/bench_physics.py --full` \(others used ([\d.]+) CPUs meanwhile\):")
+    assert load == generated
+
+
+def test_physics_performance_car_trailer_singular():
+    """docs/physics_performance.md, the choice of the car_trailer case: astolfi from testbed IC 1 in MuJoCo
+    stops singular at the written times at h = 0.002 / 0.001 / 0.0005, where cos(theta1) crosses 0 with the
+    steering at its range limit (cos(phi) and the hitch's cosine still well away from 0)."""
+    import numpy as np
+
+    from nh_mujoco.controllers import make_controller
+    from nh_mujoco.ideal.sim import SimOptions
+    from nh_mujoco.kinematics import get_model
+    from nh_mujoco.physics.runner import PhysicsOptions, simulate_physics
+    from nh_mujoco.servo import ServoLimits
+    from nh_mujoco.thesis.catalogue import ICS
+    times = find(doc("physics_performance.md"),
+                 r"At ([\d.]+) / ([\d.]+) / ([\d.]+) s \(h = ([\d.]+) / ([\d.]+) / ([\d.]+)\), with the steering "
+                 r"saturated at its range limit, the trailer's heading reaches cos θ1 = 0")
+    (q0,) = [ic.physical() for ic in ICS if ic.label.startswith("testbed IC 1")]
+    m = get_model("car_trailer")
+    limit = ServoLimits().steer_range
+    for written, h in zip(times[:3], times[3:], strict=True):
+        r = simulate_physics(make_controller("astolfi", "car_trailer"), np.array([q0]),
+                             options=SimOptions(t_final=5, dt=0.01),
+                             physics=PhysicsOptions(timestep=float(h), threads=1))
+        assert r.status[0] == "singular" and "'chained'" in r.stop_reason[0]
+        j = int(r.stop_index[0])
+        check(written, float(r.t[j]), f"stop at h = {h}")
+        q = r.q[0, j]
+        theta, phi, theta1 = (q[m.index(n)] for n in ("theta", "phi", "theta1"))
+        assert np.cos(r.q[0, j - 1, m.index("theta1")]) > 0 >= np.cos(theta1)
+        assert np.cos(phi) > 0.5 and np.cos(theta - theta1) > 0.3
+        assert abs(abs(phi) - limit) < 0.01, (phi, limit)
