@@ -154,3 +154,44 @@ def test_aicardi_without_the_turn():
     check(position, pos, "box IC #10: final-window position error")
     check(e_low, float(np.hypot(res.q[10, -1, 0], res.q[10, -1, 1])), "box IC #10: final e")
     assert math.isfinite(pos)
+
+
+def table_row(vehicle: str) -> list[str]:
+    """The cells of the verdict table's row of ``vehicle`` (docs/baselines.md, the first table)."""
+    for line in DOC.read_text().splitlines():
+        cells = [c.strip() for c in re.sub(r"<!--.*?-->", "", line).strip().strip("|").split("|")]
+        if line.startswith("|") and cells[0] == vehicle:
+            return cells
+    raise AssertionError(f"no row {vehicle}")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("timestep", (0.002, 0.001))
+@pytest.mark.parametrize("vehicle", ("unicycle", "car", "car_trailer", "firetruck"))
+def test_verdict_table(vehicle, timestep):
+    """The verdict table: scripts/baselines_check.py's run of the vehicle at one timestep (60 s, the thesis /
+    testbed ICs and the 20 box ICs of seed 0): box ICs converged, realisable thesis ICs converged, and the
+    thesis ICs refused are those the last column names."""
+    bc = baselines_check()
+    cells = table_row(vehicle)
+    assert cells[1] == f"`{bc.BASELINES[vehicle]}`"
+    box_written = cells[2] if timestep == 0.002 else cells[3]
+    cases = bc.run_vehicle(vehicle, timestep, 60.0, 20, 0)
+    box = [c for c in cases if c.label.startswith("box")]
+    thesis = [c for c in cases if not c.label.startswith("box")]
+    assert box_written == f"{sum(c.verdict == 'converged' for c in box)}/{len(box)}"
+    live = [c for c in thesis if not c.refused]
+    assert cells[4].split(" ")[0] == f"{sum(c.verdict == 'converged' for c in live)}/{len(live)}"
+    refused = sorted(re.findall(r"^Figs?\. [\d.]+", c.label)[0] for c in thesis if c.refused)
+    named = sorted(re.findall(r"(?:^|\), |; )(Figs?\. [\d.]+):", cells[5]))
+    assert refused == named, (refused, cells[5])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("vehicle", ("unicycle", "car", "car_trailer", "firetruck"))
+def test_second_sample(vehicle):
+    """docs/baselines.md, the second sample: the 20 box ICs of seed 1 at timestep 0.002 (60 s) all converge."""
+    seed, ts, ok, total = find(r"The same with a second sample \(`--seed (\d)`, timestep ([\d.]+)\): (\d+)/(\d+) "
+                               r"for every vehicle")
+    cases = baselines_check().run_vehicle(vehicle, float(ts), 60.0, int(total), int(seed), thesis=False)
+    assert len(cases) == int(total) and sum(c.verdict == "converged" for c in cases) == int(ok)
