@@ -616,3 +616,195 @@ def test_baselines_hold_rules_and_the_unicycles_box_ic():
     (ic,) = re.findall(r"from box IC #10 \(([^)]*)\) at timestep 0.001", text)
     for written, value in zip(ic.replace("−", "-").split(", "), bc.sample_box("unicycle", 20, 0)[10], strict=True):
         check(written, float(value), "box IC #10")
+
+
+def test_chained_forms_firetruck_hitch_flagged():
+    """docs/chained_forms.md, the firetruck's valid region: a hitch angle (theta1 - theta0) of +-95 deg is
+    flagged by the chained form's singular set, one of +-85 deg is not (every other angle 0.3 rad)."""
+    import numpy as np
+
+    from nh_mujoco.kinematics import get_model
+    from nh_mujoco.kinematics.chained import get_chained
+    (hitch,) = find(doc("chained_forms.md"), r"and a hitch angle of (\d+) deg is flagged")
+    model, cf = get_model("firetruck"), get_chained("firetruck")
+    p = model.params()
+    for deg, flagged in ((float(hitch), True), (180.0 - float(hitch), False)):
+        for sign in (1, -1):
+            q = np.full(model.n, 0.3)
+            q[model.index("theta1")] = 0.3 + sign * np.deg2rad(deg)
+            assert bool(cf.singular.inside(q, p).all()) == flagged, (deg, sign)
+
+
+def test_chained_forms_astolfi_x1_at_60_s():
+    """docs/chained_forms.md, the car_trailer's x1 = x + 2 d sin^2(theta1 / 2): Astolfi's ideal run from the
+    testbed IC at dt = 0.01 converges and ends at 60 s with x1 of the written size, the largest chained
+    coordinate."""
+    import numpy as np
+
+    from nh_mujoco.controllers import make_controller
+    from nh_mujoco.ideal.sim import SimOptions, simulate
+    from nh_mujoco.kinematics import get_model
+    from nh_mujoco.kinematics.chained import get_chained
+    ic, dt, x1, horizon = find(doc("chained_forms.md"),
+                               r"Astolfi's run from the testbed IC \(([^)]*)\) at dt = ([\d.]+) "
+                               r"saw .*? x1 decays cleanly to ~([\de.-]+) at (\d+) s")
+    q0 = np.array([[float(v) for v in ic.split(", ")]])
+    r = simulate(make_controller("astolfi", "car_trailer"), q0, options=SimOptions(t_final=float(horizon),
+                                                                                   dt=float(dt)))
+    assert r.status[0] == "converged"
+    x = get_chained("car_trailer").to_chained(r.q[0, -1:], get_model("car_trailer").params())[0]
+    assert np.abs(x).max() == abs(x[0])
+    check(x1, abs(float(x[0])), "x1 at 60 s")
+
+
+def test_mujoco_modelling_cylinder_tyres_scrub():
+    """docs/mujoco_modelling.md, Wheels: the car (models/car, through mujoco.MjSpec) with its four ellipsoid
+    tyres swapped for cylinders of the same radius and half-width (axis along the wheel's spin axis y),
+    driven in a steady turn as tests/test_models.py::test_car_steering_sign_and_curvature (Ackermann
+    angles, electronic differential, heading rate over 1.5-3 s): the shortfall of the heading rate against
+    v tan(phi) / l, smallest and largest over the written phi; the ellipsoid tyres give the Ackermann value."""
+    import math
+
+    import mujoco
+    import numpy as np
+    import test_models as tm
+
+    from nh_mujoco.physics import load_model, load_spec
+    text = doc("mujoco_modelling.md")
+    speed, lo, hi, phi0, phi1, worst = find(text, r"a steady turn at ([\d.]+) m/s falls (\d+)–(\d+) % short of "
+                                                  r"v tan φ / L at φ = ([\d.]+) … ([\d.]+) \(the most at ([\d.]+)\)")
+    spec = load_spec("car")
+    for name in ("wheel_rl", "wheel_rr", "wheel_fl", "wheel_fr"):
+        g = spec.geom(name)
+        assert g.type == mujoco.mjtGeom.mjGEOM_ELLIPSOID
+        g.type, g.size = mujoco.mjtGeom.mjGEOM_CYLINDER, [g.size[0], g.size[1], 0.0]
+        g.quat = [math.cos(math.pi / 4), math.sin(math.pi / 4), 0.0, 0.0]     # cylinder axis z -> y
+    cylinder = spec.compile()
+    v, l = float(speed), float(tm.geometry(load_model("car"))["l"])
+    phis = np.round(np.arange(float(phi0), float(phi1) + 1e-9, 0.1), 10)
+
+    def ratio(model, phi: float) -> float:
+        data = mujoco.MjData(model)
+        wheels, steer = tm.turning_ctrl(model, "car", v, phi)
+        yaw = np.unwrap(tm.run(model, data, lambda t: wheels * tm.ramp(t) + steer, 3.0,
+                               lambda d: tm.heading(d, "chassis")))
+        k = int(1.5 / model.opt.timestep)
+        return float((yaw[-1] - yaw[k - 1]) / ((len(yaw) - k) * model.opt.timestep) / (v * math.tan(phi) / l))
+    short = {float(phi): 100 * (1 - ratio(cylinder, float(phi))) for phi in phis}
+    check(lo, min(short.values()), "smallest shortfall [%]")
+    check(hi, max(short.values()), "largest shortfall [%]")
+    assert max(short, key=lambda k: short[k]) == float(worst)
+    ellipsoid = load_model("car")
+    assert all(abs(ratio(ellipsoid, float(phi)) - 1) < 1e-3 for phi in phis)
+
+
+def test_physics_performance_test_counts():
+    """docs/physics_performance.md, the commands: tests/test_timestep_convergence.py's default and slow test
+    counts (pytest's collection), scripts/bench_physics.py's settings (--full: N = 64, 10 s, 3 repeats;
+    default 5 s) and scripts/timestep_convergence.py's timesteps."""
+    import subprocess
+    import sys
+    text = doc("physics_performance.md")
+    n, t_full, repeats, t_default = find(text, r"# all four vehicles, N = (\d+), (\d+) s, (\d+) repeats \(the numbers "
+                                              r"below\)\n.*?# the same at (\d+) s \(the default\)")
+    timesteps = find(text, r"# timesteps ([\d.]+), ([\d.]+), ([\d.]+)\n")
+    default, slow = find(text, r"-q +# (\d+) tests \(the default suite\)\n.*?-m slow +# (\d+) more \(the slow ones\)")
+    for marks, written in (("not slow", default), ("slow", slow)):
+        out = subprocess.run([sys.executable, "-m", "pytest", "--collect-only", "-q", "-p", "no:cacheprovider",
+                              "-m", marks, "tests/test_timestep_convergence.py"], cwd=ROOT, capture_output=True,
+                             text=True, check=True).stdout
+        (collected,) = re.findall(r"(\d+)/\d+ tests collected", out)
+        assert collected == written, (marks, collected)
+    bench = (ROOT / "scripts" / "bench_physics.py").read_text()
+    assert f"T_FINAL, T_FINAL_FULL = {float(t_default)}, {float(t_full)}" in bench
+    assert f'"--n", type=int, nargs="+", default=[{n}]' in bench
+    assert f'"--repeats", type=int, default={repeats})' in bench
+    tc = (ROOT / "scripts" / "timestep_convergence.py").read_text()
+    assert f"TIMESTEPS = ({', '.join(timesteps)})" in tc
+
+
+def _generated_rows(text: str, command: str) -> list[list[str]]:
+    """The table rows (cells) of the generated section of ``command``."""
+    rx = rf"<!-- generated by: python {re.escape(command)} -->\n(.*?)<!-- end generated -->"
+    (body,) = re.findall(rx, text, re.S)
+    return [[c.strip() for c in line.strip().strip("|").split("|")] for line in body.splitlines()
+            if line.strip().startswith("|") and not line.strip().startswith("|---")]
+
+
+def test_physics_performance_converged_rows_changes():
+    """docs/physics_performance.md, finding 4: the largest change of the final-window position error between
+    successive timesteps, its row and its share of the 0.002 value, and the largest change of the settling
+    time, from the generated table of the converged rows."""
+    text = (ROOT / "docs" / "physics_performance.md").read_text()
+    moved, where, share, settle = find(re.sub(r"\s*<!--.*?-->", "", text),
+                                       r"which moves by up to ([\de.-]+) m between timesteps \(([\w ]+), (\d+) % of "
+                                       r"its value at 0.002\); .*? moves by at most ([\d.]+) s \(the table above\)")
+    rows = _generated_rows(text, "scripts/timestep_convergence.py --write-docs")[1:]
+    worst = max(((max(abs(b - a) for a, b in zip(p, p[1:], strict=False)), r[0], p) for r in rows
+                 for p in [[float(x) for x in r[1].split(" / ")]]), key=lambda w: w[0])
+    check(moved, worst[0], "largest move of the position error")
+    vehicle, ic = where.split(" ", 1)
+    assert worst[1].startswith(vehicle + " ") and worst[1].endswith(ic), worst[1]
+    check(share, 100 * worst[0] / worst[2][0], "share of the 0.002 value [%]")
+    settling = max(max(abs(b - a) for a, b in zip(s, s[1:], strict=False))
+                   for r in rows for s in [[float(x) for x in r[3].split(" / ")]])
+    check(settle, settling, "largest move of the settling time")
+
+
+def test_physics_performance_batch_budget():
+    """docs/physics_performance.md, "Batch of 64": the raw replay's wall time per period of the car batch
+    (the generated table: raw s over 1000 periods, and the breakdown), the budget 0.1 x that for the goal
+    1.10, and what the breakdown's N = 64 column gives outside the physics."""
+    text = (ROOT / "docs" / "physics_performance.md").read_text()
+    raw, budget, outside = find(re.sub(r"\s*<!--.*?-->", "", text),
+                                r"1.10 needs P ≤ 0.1 × (\d+) µs = (\d+) µs per period for 64 rows .*? the breakdown's "
+                                r"N = 64 column without the physics sums to (\d+) µs")
+    (car,) = [r for r in _generated_rows(text, "scripts/bench_physics.py --full --write-docs")
+              if r[:4] == ["car", "homogeneous_tv", "batch", "64"]]
+    check(raw, 1e6 * float(car[5]) / 1000, "raw wall per period [µs]")
+    rows = _generated_rows(text, "scripts/bench_physics.py --full --write-docs (breakdown)")[1:]
+    (physics,) = [r for r in rows if r[0].startswith("physics")]
+    assert physics[2].endswith(f"(raw replay: {raw})")
+    check(budget, 0.1 * float(raw), "the budget [µs]")
+    assert int(outside) == sum(int(r[2]) for r in rows if not r[0].startswith("physics"))
+
+
+def test_physics_performance_machine_load():
+    """docs/physics_performance.md, the machine: the CPU other processes used during the benchmark, as its
+    generated section says."""
+    text = (ROOT / "docs" / "physics_performance.md").read_text()
+    (load,) = find(text, r"from `/proc/stat`: ([\d.]+) of the 2 CPUs\)")
+    (generated,) = find(text, r"`python scripts/bench_physics.py --full` \(others used ([\d.]+) CPUs meanwhile\):")
+    assert load == generated
+
+
+def test_physics_performance_car_trailer_singular():
+    """docs/physics_performance.md, the choice of the car_trailer case: astolfi from testbed IC 1 in MuJoCo
+    stops singular at the written times at h = 0.002 / 0.001 / 0.0005, where cos(theta1) crosses 0 with the
+    steering at its range limit (cos(phi) and the hitch's cosine still well away from 0)."""
+    import numpy as np
+
+    from nh_mujoco.controllers import make_controller
+    from nh_mujoco.ideal.sim import SimOptions
+    from nh_mujoco.kinematics import get_model
+    from nh_mujoco.physics.runner import PhysicsOptions, simulate_physics
+    from nh_mujoco.servo import ServoLimits
+    from nh_mujoco.thesis.catalogue import ICS
+    times = find(doc("physics_performance.md"),
+                 r"At ([\d.]+) / ([\d.]+) / ([\d.]+) s \(h = ([\d.]+) / ([\d.]+) / ([\d.]+)\), with the steering "
+                 r"saturated at its range limit, the trailer's heading reaches cos θ1 = 0")
+    (q0,) = [ic.physical() for ic in ICS if ic.label.startswith("testbed IC 1")]
+    m = get_model("car_trailer")
+    limit = ServoLimits().steer_range
+    for written, h in zip(times[:3], times[3:], strict=True):
+        r = simulate_physics(make_controller("astolfi", "car_trailer"), np.array([q0]),
+                             options=SimOptions(t_final=5, dt=0.01),
+                             physics=PhysicsOptions(timestep=float(h), threads=1))
+        assert r.status[0] == "singular" and "'chained'" in r.stop_reason[0]
+        j = int(r.stop_index[0])
+        check(written, float(r.t[j]), f"stop at h = {h}")
+        q = r.q[0, j]
+        theta, phi, theta1 = (q[m.index(n)] for n in ("theta", "phi", "theta1"))
+        assert np.cos(r.q[0, j - 1, m.index("theta1")]) > 0 >= np.cos(theta1)
+        assert np.cos(phi) > 0.5 and np.cos(theta - theta1) > 0.3
+        assert abs(abs(phi) - limit) < 0.01, (phi, limit)
