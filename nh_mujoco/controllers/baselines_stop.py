@@ -239,11 +239,8 @@ class CarHomogeneousTvStopGains(HomogeneousTvStopGains):
 class CarTrailerHomogeneousTvStopGains(HomogeneousTvStopGains):
     """Car with trailer (chain x2..x5): path (lambda + 3)^4 = (12, 54, 108, 81), steering entry 0.03 rad.
 
-    The path was chosen on the ideal model (dt = 0.01, the testbed ICs and 20 box ICs, 60 s): with
-    (lambda + 2)^4 only 2 of 22 runs reach the hold by 60 s (the rest practical, 0.02-0.04);
-    (lambda + 3)^4: all 22, hold at 22.7-22.8 s; (lambda + 4)^4: all 22 at 13-16 s, but in MuJoCo it asks
-    reversals beyond the 2 m/s^2 acceleration limit (74 % of the periods limited) and never settles
-    (docs/baselines.md)."""
+    Why this path and not (lambda + 2)^4 or (lambda + 4)^4: docs/baselines.md (the trials re-measured,
+    ideal and MuJoCo, by tests/test_baselines_numbers.py)."""
 
     owner: ClassVar[str] = "controller homogeneous_tv_stop on car_trailer"
     chain_lengths: ClassVar[tuple[int, ...]] = (4,)
