@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from doc_numbers import check_written
 
 from nh_mujoco.controllers import make_controller
 from nh_mujoco.ideal.sim import SimOptions, simulate
@@ -34,15 +35,8 @@ def find(pattern: str) -> tuple[str, ...]:
     return found[0] if isinstance(found[0], tuple) else (found[0],)
 
 
-def as_written(written: str, actual: float) -> bool:
-    mantissa, _, exp = written.lower().partition("e")
-    decimals = len(mantissa.split(".")[1]) if "." in mantissa else 0
-    unit = 10.0 ** (-decimals + (int(exp) if exp else 0))
-    return abs(actual - float(written)) <= 0.5 * unit * (1 + 1e-9)
-
-
 def check(written: str, actual: float, what: str) -> None:
-    assert as_written(written, actual), f"{what}: docs/baselines.md says {written}, measured {actual:.6g}"
+    check_written(written, actual, what, "docs/baselines.md")
 
 
 def baselines_check():

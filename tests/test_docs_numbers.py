@@ -9,6 +9,7 @@ import re
 from pathlib import Path
 
 import pytest
+from doc_numbers import as_written, check_written, find_one
 
 from nh_mujoco import cli
 
@@ -20,23 +21,11 @@ def doc(name: str) -> str:
     return re.sub(r"\s*<!--.*?-->", "", (ROOT / "docs" / name).read_text())
 
 
-def find(text: str, pattern: str) -> tuple[str, ...]:
-    """The groups of the one match of ``pattern`` (a space matches any whitespace run)."""
-    rx = re.compile(r"\s+".join(pattern.split(" ")), re.S)
-    found = rx.findall(text)
-    assert len(found) == 1, f"expected one match of {pattern!r}, found {len(found)}"
-    return found[0] if isinstance(found[0], tuple) else (found[0],)
-
-
-def as_written(written: str, actual: float) -> bool:
-    mantissa, _, exp = written.lower().partition("e")
-    decimals = len(mantissa.split(".")[1]) if "." in mantissa else 0
-    unit = 10.0 ** (-decimals + (int(exp) if exp else 0))
-    return abs(actual - float(written)) <= 0.5 * unit * (1 + 1e-9)
+find = find_one
 
 
 def check(written: str, actual: float, what: str) -> None:
-    assert as_written(written, actual), f"{what}: the doc says {written}, measured {actual:.6g}"
+    check_written(written, actual, what, "the doc")
 
 
 @pytest.mark.slow

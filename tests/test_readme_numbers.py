@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from doc_numbers import check_written, find_one
 
 import nh_mujoco
 from nh_mujoco import RunConfig
@@ -23,22 +24,11 @@ def readme() -> str:
 
 def find(pattern: str, text: str | None = None) -> tuple[str, ...]:
     """The groups of the one match of ``pattern`` in the README (a space matches any whitespace run)."""
-    rx = re.compile(r"\s+".join(pattern.split(" ")), re.S)
-    found = rx.findall(readme() if text is None else text)
-    assert len(found) == 1, f"expected one match of {pattern!r}, found {len(found)}"
-    return found[0] if isinstance(found[0], tuple) else (found[0],)
-
-
-def as_written(written: str, actual: float) -> bool:
-    """``actual`` rounds to ``written`` (1.0e-3, 0.052, 6.9, 7e10: half a unit of the last digit shown)."""
-    mantissa, _, exp = written.lower().partition("e")
-    decimals = len(mantissa.split(".")[1]) if "." in mantissa else 0
-    unit = 10.0 ** (-decimals + (int(exp) if exp else 0))
-    return abs(actual - float(written)) <= 0.5 * unit * (1 + 1e-9)
+    return find_one(readme() if text is None else text, pattern)
 
 
 def check(written: str, actual: float, what: str) -> None:
-    assert as_written(written, actual), f"{what}: README.md says {written}, measured {actual:.6g}"
+    check_written(written, actual, what, "README.md")
 
 
 def test_the_main_job_numbers_from_its_golden_pin():
