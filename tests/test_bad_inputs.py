@@ -794,6 +794,7 @@ def test_a_failed_sweep_removes_only_what_it_created(tmp_path, saved):
     assert not out.exists()
 
 
+@pytest.mark.slow   # default suite within 5 minutes; CI runs it in the slow stage
 def test_ctrl_c_on_the_process_group_prints_one_line(tmp_path, saved):
     """(c) SIGINT to the process group of a running `sweep` (Dask workers included): one line, exit 130."""
     study = _text(tmp_path, "slow.toml", study_text(grid="latency = [0, 1, 2, 3, 4, 5, 6, 7]")

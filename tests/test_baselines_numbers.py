@@ -102,6 +102,7 @@ def test_path_trials_ideal_and_mujoco():
     assert make_controller("homogeneous_tv_stop", "car_trailer").gains.path == PATHS["(lambda+3)^4"]
 
 
+@pytest.mark.slow   # default suite within 5 minutes; CI runs it in the slow stage
 def test_unbounded_car_speed():
     """The largest speed the unbounded car law (homogeneous_tv) asks from Fig. 6.9 in the ideal model (60 s,
     dt 0.01)."""
@@ -111,6 +112,7 @@ def test_unbounded_car_speed():
     check(car, float(np.abs(r.u[0, :, 0]).max()), "car: largest |v|")
 
 
+@pytest.mark.slow   # default suite within 5 minutes; CI runs it in the slow stage
 def test_unbounded_aicardi_speed():
     """The largest speed Aicardi's published law asks from the unicycle's three thesis ICs in the ideal model
     (60 s, dt 0.01)."""

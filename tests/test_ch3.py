@@ -72,6 +72,7 @@ def test_smc_holds_sigma_in_a_sampling_boundary_layer():
     assert np.max(du) > 2.0 * ctrl.gains.Gamma - 0.1
 
 
+@pytest.mark.slow   # default suite within 5 minutes; CI runs it in the slow stage
 def test_smc_boundary_layer_shrinks_with_the_sampling_period():
     # The "practical" verdict is a sampling effect: at dt = 1e-3 the layer is 10x thinner.
     _, res = _run("smc", dt=0.001)

@@ -624,6 +624,7 @@ def test_chained_forms_firetruck_hitch_flagged():
             assert bool(cf.singular.inside(q, p).all()) == flagged, (deg, sign)
 
 
+@pytest.mark.slow   # default suite within 5 minutes; CI runs it in the slow stage
 def test_chained_forms_astolfi_x1_at_60_s():
     """docs/chained_forms.md, the car_trailer's x1 = x + 2 d sin^2(theta1 / 2): Astolfi's ideal run from the
     testbed IC at dt = 0.01 converges and ends at 60 s with x1 of the written size, the largest chained
@@ -687,6 +688,7 @@ def test_mujoco_modelling_cylinder_tyres_scrub():
     assert all(abs(ratio(ellipsoid, float(phi)) - 1) < 1e-3 for phi in phis)
 
 
+@pytest.mark.slow   # default suite within 5 minutes; CI runs it in the slow stage
 def test_physics_performance_test_counts():
     """docs/physics_performance.md, the commands: tests/test_timestep_convergence.py's default and slow test
     counts (pytest's collection), scripts/bench_physics.py's settings (--full: N = 64, 10 s, 3 repeats;

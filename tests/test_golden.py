@@ -41,7 +41,12 @@ def load(case) -> dict:
     return json.loads(path.read_text())
 
 
-@pytest.mark.parametrize("case", [pytest.param(c, id=c.name, marks=[pytest.mark.slow] if c.slow else [])
+SLOW_15S = ("unicycle__astolfi__t15", "car__astolfi__t15")
+"""15 s cases that run with the slow suite (each vehicle keeps one case in the default suite)."""
+
+
+@pytest.mark.parametrize("case", [pytest.param(c, id=c.name,
+                                               marks=[pytest.mark.slow] if c.slow or c.name in SLOW_15S else [])
                                   for c in CASES])
 def test_comparison_metrics_match_golden(case):
     golden = load(case)

@@ -113,7 +113,7 @@ def test_car_homogeneous_tv_is_practical_in_mujoco():
     # by ~k^2 / (2a) = 0.25 m; 40 % of periods at the acceleration limit
     pytest.param("car_trailer", "testbed IC 2", 0.224, 1.3, marks=pytest.mark.slow),
     # measured: ideal practical 0.0511; MuJoCo not_converged 0.204 (final-window max 0.255)
-    ("firetruck", "Fig. 6.12", 0.204, 0.6),
+    pytest.param("firetruck", "Fig. 6.12", 0.204, 0.6, marks=pytest.mark.slow),   # default suite: the car's
 ])
 def test_default_sstsmc_relay_is_a_limit_cycle_in_mujoco(vehicle, label, final, dev_max):
     """Finding: at the defaults no law of the package is practical on these vehicles; SSTSMC comes
@@ -134,7 +134,7 @@ def test_default_sstsmc_relay_is_a_limit_cycle_in_mujoco(vehicle, label, final, 
     pytest.param("car_trailer", "testbed IC 2", 0.0429, 1.3, marks=pytest.mark.slow),
     # measured: practical 0.0445 (ideal: practical 0.0511), deviation 0.543 m. (Fig. 6.14's q0 needs the
     # tiller at -1.283 rad, beyond its servo's ctrlrange 1.25: it cannot be realised in MuJoCo.)
-    ("firetruck", "Fig. 6.12", 0.0445, 0.6),
+    pytest.param("firetruck", "Fig. 6.12", 0.0445, 0.6, marks=pytest.mark.slow),   # default suite: the car's
 ])
 def test_sstsmc_with_a_boundary_layer_is_practical_in_mujoco(vehicle, label, final, dev_max):
     """The remedy (gain boundary_layer, off by default; see the module docstring): step 4

@@ -68,6 +68,7 @@ def test_the_replay_commands_run_and_replay_bit_for_bit(tmp_path, monkeypatch, c
     assert a != (tmp_path / "runs/car_slow/trajectory.csv").read_bytes()
 
 
+@pytest.mark.slow   # default suite within 5 minutes; CI runs it in the slow stage
 def test_the_python_api_example_ends_as_its_comments_say(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     import nh_mujoco

@@ -274,6 +274,7 @@ def _as_format_1(rec: dict) -> dict:
     return old
 
 
+@pytest.mark.slow   # default suite within 5 minutes; CI runs it in the slow stage
 def test_format_1_comparison_directory_still_reads_and_renders(tmp_path):
     """A comparison directory of format 1 (before the stages were named) is read, reported and
     rendered as its format-2 twin; another format is refused with a message."""

@@ -210,6 +210,7 @@ def test_compare_runs_on_the_robot(tmp_path, capsys):
 # --- studies ---------------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow   # default suite within 5 minutes; CI runs it in the slow stage
 def test_the_diffbot_study_sweeps_the_robot(tmp_path, capsys):
     import json
 

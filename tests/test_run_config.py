@@ -191,6 +191,7 @@ def test_config_refuses_run_flags_and_missing_records(tmp_path, capsys):
     assert rc == 2 and "--controller" in err and "required" in err and not (tmp_path / "x").exists()
 
 
+@pytest.mark.slow   # default suite within 5 minutes; CI runs it in the slow stage
 def test_compare_config_replays_a_comparison(tmp_path, capsys):
     first = tmp_path / "c1"
     assert cli(capsys, "compare", "--vehicle", "car", "--controller", "homogeneous_tv",
