@@ -92,10 +92,13 @@ def findings_markdown(all_summaries: dict[str, dict[str, Any]]) -> str:
 
 
 def _main_boundary(summary: dict[str, Any], case: str) -> str:
-    """`` (works for friction ≥ 0.15, resolved)``: the bold part of the case's first swept axis's headline."""
+    """`` (works for friction ≥ 0.15, resolved)``: the case's first swept axis's headline, shortened."""
     for b in summary["boundaries"]:
-        if b["case"] == case and _swept(b["axis"]) and b["headline"].startswith("**"):
-            bold = b["headline"].split("**")[1]
+        if b["case"] == case and _swept(b["axis"]) and b["headline"]:
+            head = b["headline"]
+            if not head.startswith("**"):                 # e.g. fails over the whole swept range 0.2 … 1
+                return f" (`{b['axis']}`: {head.split(' (')[0]})"
+            bold = head.split("**")[1]
             if b["axis"] not in bold:
                 bold = f"`{b['axis']}`: {bold}"
             return f" ({bold})" if "not resolved" in bold else f" ({bold}, {'' if b['resolved'] else 'not '}resolved)"

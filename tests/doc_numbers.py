@@ -3,7 +3,13 @@ passage's numbers are recomputed and compared as written)."""
 
 from __future__ import annotations
 
+import importlib.util
 import re
+import sys
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def find_one(text: str, pattern: str) -> tuple[str, ...]:
@@ -25,3 +31,18 @@ def as_written(written: str, actual: float) -> bool:
 
 def check_written(written: str, actual: float, what: str, doc: str) -> None:
     assert as_written(written, actual), f"{what}: {doc} says {written}, measured {actual:.6g}"
+
+
+def script(name: str) -> Any:
+    """``scripts/<name>.py`` as a module, loaded once per process (scripts/ on the path: they import
+    check_docs)."""
+    if name not in sys.modules:
+        scripts = str(ROOT / "scripts")
+        if scripts not in sys.path:
+            sys.path.insert(0, scripts)
+        spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
+        assert spec is not None and spec.loader is not None
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+    return sys.modules[name]

@@ -4,15 +4,13 @@ recomputed and compared with the doc's text at the precision it writes them (doc
 
 from __future__ import annotations
 
-import importlib.util
 import math
 import re
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
-from doc_numbers import check_written
+from doc_numbers import check_written, script
 
 from nh_mujoco.controllers import make_controller
 from nh_mujoco.ideal.sim import SimOptions, simulate
@@ -40,13 +38,7 @@ def check(written: str, actual: float, what: str) -> None:
 
 
 def baselines_check():
-    spec = importlib.util.spec_from_file_location("baselines_check", ROOT / "scripts" / "baselines_check.py")
-    assert spec is not None and spec.loader is not None
-    if "baselines_check" not in sys.modules:
-        module = importlib.util.module_from_spec(spec)
-        sys.modules["baselines_check"] = module
-        spec.loader.exec_module(module)
-    return sys.modules["baselines_check"]
+    return script("baselines_check")
 
 
 def ics(vehicle: str) -> tuple[list[str], np.ndarray]:

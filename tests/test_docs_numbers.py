@@ -9,7 +9,7 @@ import re
 from pathlib import Path
 
 import pytest
-from doc_numbers import as_written, check_written, find_one
+from doc_numbers import as_written, check_written, find_one, script
 
 from nh_mujoco import cli
 
@@ -53,14 +53,7 @@ def test_writing_a_controller_compare_paragraph(tmp_path, monkeypatch, capsys):
 
 def _timestep_runs(vehicle: str, law: str, ic: str, t_final: float, timesteps=(0.002, 0.001, 0.0005)):
     """scripts/timestep_convergence.py's case: the ideal run and one MuJoCo run per timestep."""
-    import importlib.util
-    import sys
-    spec = importlib.util.spec_from_file_location("timestep_convergence", ROOT / "scripts" / "timestep_convergence.py")
-    assert spec is not None and spec.loader is not None
-    tc = sys.modules.get("timestep_convergence") or importlib.util.module_from_spec(spec)
-    if "timestep_convergence" not in sys.modules:
-        sys.modules["timestep_convergence"] = tc
-        spec.loader.exec_module(tc)
+    tc = script("timestep_convergence")
     return tc.run_case(tc.Case(vehicle, law, ic, t_final, ""), timesteps)
 
 
@@ -389,17 +382,11 @@ def test_baselines_physics_floor_of_the_car():
     """docs/baselines.md, "The physics floor of the car's homogeneous_tv": scripts/baselines_floor.py's runs
     (MuJoCo and ideal, 60 s) and the quantities it prints, against the intro, the table and the paragraph
     after it; the exciting term's arithmetic from the law's default gains."""
-    import importlib.util
-    import sys
 
     import numpy as np
 
     from nh_mujoco.controllers.baselines_chained import homogeneous_norm
-    spec = importlib.util.spec_from_file_location("baselines_floor", ROOT / "scripts" / "baselines_floor.py")
-    assert spec is not None and spec.loader is not None
-    bf = importlib.util.module_from_spec(spec)
-    sys.modules["baselines_floor"] = bf
-    spec.loader.exec_module(bf)
+    bf = script("baselines_floor")
     text = doc("baselines.md")
     r = bf.measure()
     w, ctrl = r["w"], r["ctrl"]
@@ -540,20 +527,13 @@ def test_baselines_vehicles_stand_still_during_the_hold():
     """docs/baselines.md: from 1 s after the hold began (the unicycle's inputs all zero from then on, the
     chained vehicles' speed zero) to 60 s, how far each vehicle moves and how much its headings / hitch
     angles change; the first 4 box ICs of scripts/baselines_check.py (seed 0), timestep 0.002."""
-    import importlib.util
-    import sys
 
     import numpy as np
 
     from nh_mujoco.controllers import make_controller
     from nh_mujoco.ideal.sim import SimOptions
     from nh_mujoco.physics.runner import PhysicsOptions, simulate_physics
-    spec = importlib.util.spec_from_file_location("baselines_check", ROOT / "scripts" / "baselines_check.py")
-    assert spec is not None and spec.loader is not None
-    bc = sys.modules.get("baselines_check") or importlib.util.module_from_spec(spec)
-    if "baselines_check" not in sys.modules:
-        sys.modules["baselines_check"] = bc
-        spec.loader.exec_module(bc)
+    bc = script("baselines_check")
     text = doc("baselines.md")
     (uni,) = find(text, r"the position moves by\s+([\de.-]+) m \(unicycle\)")
     ranges = dict((v, (a, b)) for a, b, v in re.findall(r"([\de.-]+) to ([\de.-]+) m\s+\((car|car_trailer|firetruck)\)",
@@ -583,9 +563,7 @@ def test_baselines_vehicles_stand_still_during_the_hold():
 def test_baselines_hold_rules_and_the_unicycles_box_ic():
     """docs/baselines.md: the hold's entry speed and release band from the chained baselines' default gains,
     and the unicycle's box IC #10 (scripts/baselines_check.py's sample, seed 0)."""
-    import importlib.util
     import math
-    import sys
 
     from nh_mujoco.controllers import make_controller
     text = doc("baselines.md")
@@ -596,12 +574,7 @@ def test_baselines_hold_rules_and_the_unicycles_box_ic():
         assert (g.deceleration, g.goal_tolerance, g.release_factor) == (float(decel), float(tol), 2.0), vehicle
         check(speed, math.sqrt(2 * g.deceleration * g.goal_tolerance), "entry speed")
         check(release, g.release_factor * g.goal_tolerance, "release band")
-    spec = importlib.util.spec_from_file_location("baselines_check", ROOT / "scripts" / "baselines_check.py")
-    assert spec is not None and spec.loader is not None
-    bc = sys.modules.get("baselines_check") or importlib.util.module_from_spec(spec)
-    if "baselines_check" not in sys.modules:
-        sys.modules["baselines_check"] = bc
-        spec.loader.exec_module(bc)
+    bc = script("baselines_check")
     (ic,) = re.findall(r"from box IC #10 \(([^)]*)\) at timestep 0.001", text)
     for written, value in zip(ic.replace("−", "-").split(", "), bc.sample_box("unicycle", 20, 0)[10], strict=True):
         check(written, float(value), "box IC #10")

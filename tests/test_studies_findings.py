@@ -1,20 +1,16 @@
 """scripts/studies_findings.py: the sections of studies/README.md and README.md are what it writes from the
 committed reports (reports/studies/*/summary.json), and what it writes says what the summaries say."""
 
-import importlib.util
 import json
-import sys
 from pathlib import Path
+
+from doc_numbers import script
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def _script():
-    sys.path.insert(0, str(ROOT / "scripts"))
-    spec = importlib.util.spec_from_file_location("studies_findings", ROOT / "scripts" / "studies_findings.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return script("studies_findings")
 
 
 def test_both_sections_are_what_the_script_writes_from_the_committed_reports():
