@@ -354,10 +354,15 @@ def verdict_error(model: Model, err_vec: np.ndarray) -> tuple[np.ndarray, dict[s
     return np.max(np.stack(list(parts.values()), axis=0), axis=0), parts
 
 
+_PART_WORDS = {"position": ("position error [m]", "position [m]"),
+               "angle": ("every angle error [rad]", "angle [rad]"),
+               "state": ("|q - q*|", "|q - q*|")}
+"""Each part of the verdict error in words: (what is bounded, the short name)."""
+
+
 def verdict_terms(model: Model) -> str:
     """What the verdict bounds, in words: e.g. ``position error [m] and every angle error [rad]``."""
-    words = {"position": "position error [m]", "angle": "every angle error [rad]", "state": "|q - q*|"}
-    return " and ".join(words[p] for p in model.error_part_names)
+    return " and ".join(_PART_WORDS[p][0] for p in model.error_part_names)
 
 
 def verdict_rule(opt: SimOptions | None = None) -> str:
@@ -379,8 +384,7 @@ def _reason(model: Model, status: str, opt: SimOptions, settle: float, wmax: flo
     if status == "practical":
         return (f"{terms} <= {wmax:.3g} over the final window "
                 f"(tol={opt.tol:g}, practical_radius={opt.practical_radius:g})")
-    short = {"position": "position [m]", "angle": "angle [rad]", "state": "|q - q*|"}
-    parts = [short[p] for p in model.error_part_names]
+    parts = [_PART_WORDS[p][1] for p in model.error_part_names]
     largest = parts[0] if len(parts) == 1 else f"largest error ({' or '.join(parts)})"
     return f"{largest} = {final:.3g} at the end; max {wmax:.3g} over the final window"
 
