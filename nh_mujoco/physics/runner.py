@@ -43,6 +43,7 @@ from nh_mujoco import errors
 from nh_mujoco.controllers.base import Controller
 from nh_mujoco.ideal.ledger import RunLedger
 from nh_mujoco.ideal.sim import BatchResult, SimOptions, assemble_result, check_not_singular, check_q0, singular_sets_of
+from nh_mujoco.physics.kernels import FAULTS, after_period, fault_codes
 from nh_mujoco.physics.models import LAYOUTS, load_spec, parameter_names
 from nh_mujoco.physics.record import StateRecorder
 from nh_mujoco.physics.robots import Robot, robot_spec, wrap_servo
@@ -600,6 +601,9 @@ class PhysicsLoop:
             self.chunks = recorder.chunks(self.nstep, phy.timestep)
         ctrl.reset(q, opt.dt)
         self.upright_min = math.cos(math.radians(TIP_LIMIT_DEG))
+        self.codes = fault_codes(N)   # each run's fault in the last period (physics.kernels.FAULTS)
+        self.fault_checks = (self.reader.quat_address, float(opt.blowup), self.upright_min,
+                             self.contacts.depth_columns, PENETRATION_LIMIT, self.contacts.hull_columns)
         self.ctrl_mj = np.zeros((N, model.nu))
         self.qvel = engine.get("qvel")
 
@@ -673,69 +677,53 @@ class PhysicsLoop:
         row ``k + 1`` (stopped runs repeat their last valid state) and the period's records."""
         ledger, t, engine = self.ledger, self.t, self.engine
         q = self.q
-        q_next = self.reader.read(qpos, previous=q)
         warn = engine.warnings()
         sensors = engine.get("sensordata")
-        if errs or not self._valid_period(warn, qpos, qvel, q_next, sensors):
-            self._stop_diverged(k, errs, warn, qpos, qvel, q_next, sensors)
+        q_next = np.empty_like(q)
+        faults = after_period(qpos, qvel, sensors, warn, self.warn0, q, self.reader.kernel_args, self.fault_checks,
+                              self.contacts.columns, q_next, self.codes, self.contact_rec[k])
+        if errs or faults:
+            self._stop_diverged(k, errs, warn, sensors)
         still = ledger.active.copy()   # the runs whose step is valid: row k+1 is q_next
         ledger.mark_singular(self.sets, self.params, q, q_next, k + 1, t[k + 1])
         self.q = q = q_next if still.all() else np.where(still[:, None], q_next, q)
         self.Q[:, k + 1] = q
-        self.contact_rec[k] = sensors[:, self.contacts.columns]
         for name, val in self.servo.steering_command.items():
             self.steer_rec[k, self.steer_col[name]] = val
         self.still_rec[k] = still
         self.done = k + 1
         self.history = self.history[1:] + [q]
 
-    def _valid_period(self, warn: np.ndarray, qpos: np.ndarray, qvel: np.ndarray, q_next: np.ndarray,
-                      sensors: np.ndarray) -> bool:
-        """True if no active run can have diverged in this period (a quick test over all runs, the
-        runs that stopped before included): no new MuJoCo warning, every value finite and the
-        kinematic state within ``blowup``, every chassis upright; False sends the period to the
-        run-by-run test of :meth:`_stop_diverged`."""
-        return bool((warn <= self.warn0).all() and np.isfinite(qpos.sum() + qvel.sum())
-                    and np.abs(q_next).max() <= self.opt.blowup
-                    and self.reader.uprightness(qpos).min() >= self.upright_min
-                    and self.contacts.penetration(sensors).max() <= PENETRATION_LIMIT
-                    and not self.contacts.hull_contact(sensors).any())
-
-    def _stop_diverged(self, k: int, errs: dict[int, str], warn: np.ndarray, qpos: np.ndarray, qvel: np.ndarray,
-                       q_next: np.ndarray, sensors: np.ndarray) -> None:
-        """Stop, as ``diverged`` at row ``k``, the active runs with a MuJoCo error or warning, a
-        non-finite or huge state, a tipped chassis or non-physical contact (a hull geom on the floor, a
-        wheel deeper in it than :data:`PENETRATION_LIMIT`) in period ``k`` (the first of these names the
-        reason)."""
-        ledger, t, reader = self.ledger, self.t, self.reader
-        new_warn = np.any(warn > self.warn0, axis=1)
-        finite = np.all(np.isfinite(np.concatenate([qpos, qvel, q_next], axis=1)), axis=1)
-        huge = ~np.all(np.abs(q_next) <= self.opt.blowup, axis=1)
-        tipped = reader.uprightness(qpos) < self.upright_min
-        depth = self.contacts.penetration(sensors)
-        hull = self.contacts.hull_contact(sensors)
-        sunk = depth.max(axis=1) > PENETRATION_LIMIT
-        bad = new_warn | ~finite | huge | tipped | hull.any(axis=1) | sunk
+    def _stop_diverged(self, k: int, errs: dict[int, str], warn: np.ndarray, sensors: np.ndarray) -> None:
+        """Stop, as ``diverged`` at row ``k``, the active runs with a MuJoCo error or a fault of period
+        ``k`` (:attr:`codes`, from :func:`~nh_mujoco.physics.kernels.period_faults`: a MuJoCo warning, a
+        non-finite or huge state, a tipped chassis or non-physical contact, i.e. a hull geom on the
+        floor or a wheel deeper in it than :data:`PENETRATION_LIMIT`); the first of these names the
+        reason."""
+        ledger, t = self.ledger, self.t
+        bad = self.codes != 0
         if errs:
             bad[list(errs)] = True
         bad &= ledger.active
         for i in bad.nonzero()[0]:
+            fault = FAULTS[self.codes[i]]
             if i in errs:
                 why = f"MuJoCo error: {errs[i]}"
-            elif new_warn[i]:
+            elif fault == "warning":
                 why = f"{_warning_names(warn[i] - self.warn0[i])} (MuJoCo resets a diverged state silently)"
-            elif not finite[i]:
+            elif fault == "non-finite":
                 why = "non-finite physics state"
-            elif huge[i]:
+            elif fault == "huge":
                 why = f"state beyond {self.opt.blowup:g}"
-            elif tipped[i]:
+            elif fault == "tipped":
                 why = f"the vehicle tipped over (chassis tilted more than {TIP_LIMIT_DEG:g} deg)"
-            elif hull[i].any():
-                geom = self.contacts.hull[int(np.argmax(hull[i]))]
+            elif fault == "hull":
+                geom = self.contacts.hull[int(np.argmax(self.contacts.hull_contact(sensors[i])[0]))]
                 why = f"non-physical contact: the {geom} touched the floor"
             else:
-                w = int(np.argmax(depth[i]))
-                why = (f"non-physical contact: {self.contacts.wheels[w]} {1e3 * depth[i, w]:.3g} mm into the floor "
+                depth = self.contacts.penetration(sensors[i])[0]
+                w = int(np.argmax(depth))
+                why = (f"non-physical contact: {self.contacts.wheels[w]} {1e3 * depth[w]:.3g} mm into the floor "
                        f"(more than {1e3 * PENETRATION_LIMIT:g} mm)")
             # the period that diverged was stepped: its command is kept
             ledger.stop(i, k, "diverged", f"{why} during [{t[k]:.6g}, {t[k + 1]:.6g}] s", keep_command=True)

@@ -44,9 +44,10 @@ import numpy as np
 from nh_mujoco import errors
 from nh_mujoco.kinematics import get_model
 from nh_mujoco.kinematics.base import wrap_angle
+from nh_mujoco.physics.kernels import ABSENT, read_rows
 from nh_mujoco.physics.models import geometry, layout, vehicle_of
 from nh_mujoco.physics.robots import torque_wheel_speed_limit
-from nh_mujoco.servo import ServoPlant, ackermann_angles, bicycle_angle
+from nh_mujoco.servo import ServoPlant, ackermann_angles
 
 _CONTACT_FIELDS = (mujoco.mjtConDataField.mjCONDATA_FOUND, mujoco.mjtConDataField.mjCONDATA_FORCE,
                    mujoco.mjtConDataField.mjCONDATA_DIST, mujoco.mjtConDataField.mjCONDATA_LINVEL)
@@ -101,6 +102,24 @@ class VehicleState:
         # column of each state read() fills, and the qpos/qvel addresses it reads
         self._col = {name: self.kin.index(name) for name in self._names}
         self._drive_dof = np.array([self._dof[name] for name in self.layout.drive], dtype=np.intp)
+        self._kernel_inputs()
+
+    def _kernel_inputs(self) -> None:
+        """The arrays :func:`~nh_mujoco.physics.kernels.read_rows` reads: the lengths as (R, 3) / (R,)
+        rows (R = 1 or N), the output columns and the joints' qpos addresses."""
+        self._ref_rows = np.ascontiguousarray(np.atleast_2d(np.asarray(self._ref, dtype=float).T))
+        self._wheelbase_rows = np.atleast_1d(np.asarray(self.wheelbase, dtype=float))
+        self._front_track_rows = np.atleast_1d(np.asarray(self.front_track, dtype=float))
+        lay, kin, col = self.layout, self.kin, self._col
+        steer, tiller = (kin.steering_states + ("", ""))[:2]
+        self._read_cols = np.array([col[self._names[0]], col[self._names[1]], col[self._names[2]],
+                                    col[steer] if lay.steer else ABSENT, col["theta1"] if lay.hitch else ABSENT,
+                                    col[tiller] if lay.tiller else ABSENT], dtype=np.intp)
+        adr = self._adr
+        self._read_adrs = np.array([adr[lay.steer[0]] if lay.steer else ABSENT,
+                                    adr[lay.steer[1]] if lay.steer else ABSENT,
+                                    adr[lay.hitch] if lay.hitch else ABSENT,
+                                    adr[lay.tiller[0]] if lay.tiller else ABSENT], dtype=np.intp)
 
     def _geometry(self, model: mujoco.MjModel, chassis: int) -> tuple[np.ndarray, float, float, float]:
         """(site ``ref``'s offset in the chassis frame, wheelbase, front track, ride height) of ``model``;
@@ -116,6 +135,18 @@ class VehicleState:
                 float(geo.get("front_track", 0.0)), float(max(drops)))
 
     # -- reading ----------------------------------------------------------------------------------
+    @property
+    def quat_address(self) -> int:
+        """qpos address of the chassis orientation quaternion (w, x, y, z)."""
+        return self._free + 3
+
+    @property
+    def kernel_args(self) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The arguments of :func:`~nh_mujoco.physics.kernels.read_rows` after ``has_previous`` that
+        describe this reader (free joint address, lengths, columns, joint addresses)."""
+        return (self._free, self._ref_rows, self._wheelbase_rows, self._front_track_rows, self._read_cols,
+                self._read_adrs)
+
     def _quat(self, qpos: np.ndarray) -> np.ndarray:
         return qpos[:, self._free + 3:self._free + 7]
 
@@ -154,31 +185,25 @@ class VehicleState:
         return np.atleast_2d(qpos)[:, self._adr[name]]
 
     def read(self, qpos: np.ndarray, previous: np.ndarray | None = None) -> np.ndarray:
-        """Kinematic state (N, n) of qpos (N, nq); headings continuous against ``previous`` (N, n) if given."""
-        if not (isinstance(qpos, np.ndarray) and qpos.ndim == 2 and qpos.dtype == np.float64):
-            qpos = np.atleast_2d(np.asarray(qpos, dtype=float))
-        names, col, adr, f = self._names, self._col, self._adr, self._free
-        out = np.empty((len(qpos), len(names)))
-        # pose(): the same operations, without the z component of the site offset
-        w, x, y, z = qpos[:, f + 3:f + 7].T
-        a, b, c = self._ref
-        yz = y * y + z * z
-        out[:, col[names[0]]] = qpos[:, f] + ((1 - 2 * yz) * a + 2 * (x * y - w * z) * b + 2 * (x * z + w * y) * c)
-        out[:, col[names[1]]] = qpos[:, f + 1] + (2 * (x * y + w * z) * a + (1 - 2 * (x * x + z * z)) * b
-                                                  + 2 * (y * z - w * x) * c)
-        heading = np.arctan2(2 * (x * y + w * z), 1 - 2 * yz)
-        if previous is not None:
-            prev = self.kin.get(previous, names[2])
-            heading = prev + wrap_angle(heading - prev)
-        out[:, col[names[2]]] = heading
-        lay = self.layout
-        if lay.steer:
-            out[:, col[self.kin.steering_states[0]]] = bicycle_angle(
-                qpos[:, adr[lay.steer[0]]], qpos[:, adr[lay.steer[1]]], self.wheelbase, self.front_track)
-        if lay.hitch:
-            out[:, col["theta1"]] = heading + qpos[:, adr[lay.hitch]]
-        if lay.tiller:
-            out[:, col[self.kin.steering_states[1]]] = qpos[:, adr[lay.tiller[0]]]
+        """Kinematic state (N, n) of qpos (N, nq); headings continuous against ``previous`` (N, n) if given.
+
+        Computed row by row by the compiled :func:`~nh_mujoco.physics.kernels.read_rows`: ``pose()``'s
+        operations without the z component of the site offset, then the joints."""
+        if not (isinstance(qpos, np.ndarray) and qpos.ndim == 2 and qpos.dtype == np.float64
+                and qpos.flags.c_contiguous):
+            qpos = np.ascontiguousarray(np.atleast_2d(np.asarray(qpos, dtype=float)))
+        n = len(qpos)
+        rows = max(len(self._ref_rows), len(self._wheelbase_rows), len(self._front_track_rows))
+        if rows > 1 and rows != n:
+            raise errors.BadShapeError(f"this reader reads {rows} rows (one model each), got {n}")
+        out = np.empty((n, len(self._names)))
+        if previous is None:
+            prev, has_previous = out, False
+        else:
+            prev, has_previous = np.ascontiguousarray(np.atleast_2d(previous), dtype=float), True
+            if prev.shape != out.shape:
+                raise errors.BadShapeError(f"previous states must have shape {out.shape}, got {prev.shape}")
+        read_rows(qpos, prev, has_previous, *self.kernel_args, out)
         return out
 
     # -- writing ----------------------------------------------------------------------------------
