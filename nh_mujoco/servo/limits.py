@@ -1,4 +1,5 @@
-"""Limits of the servo layer and the saturating operations that count every time they act."""
+"""Limits of the servo layer, per run of a batch (the saturations that count every time they act are
+the compiled kernels of ``nh_mujoco.servo.kernels``)."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from nh_mujoco import errors
-from nh_mujoco.kinematics.base import Array, BoolArray
+from nh_mujoco.kinematics.base import Array
 
 
 @dataclasses.dataclass(frozen=True)
@@ -145,24 +146,7 @@ def row_limits(limits: ServoLimits | Sequence[ServoLimits] | None) -> RowLimits:
     return RowLimits(rows, values)
 
 
-# Relative slack below which a limit is not counted as active (a command exactly at its limit is not
-# saturated; rounding of dt * rate must not count either).
-_SLACK = 1e-12
-
-
-def clip(x: Array, bound: float | Array) -> tuple[Array, BoolArray]:
-    """``x`` clipped to ``[-bound, bound]`` and the mask of rows the clip changed."""
-    out = x.clip(-bound, bound)
-    return out, np.abs(x) > bound * (1.0 + _SLACK)
-
-
-def rate_limit(prev: Array, target: Array, step: float | Array) -> tuple[Array, BoolArray]:
-    """Move from ``prev`` towards ``target`` by at most ``step``; the mask of rows where it held back."""
-    out = target.clip(prev - step, prev + step)
-    return out, np.abs(target - prev) > step * (1.0 + _SLACK)
-
-
-def clip_range(x: Array, low: Array, high: Array) -> tuple[Array, BoolArray]:
-    """``x`` (N, k) clipped column-wise to ``[low, high]`` (k,); the mask (N,) of rows with any clip."""
-    out = x.clip(low, high)
-    return out, (out != x).any(axis=1)
+SLACK = 1e-12
+"""Relative slack below which a limit is not counted as active (a command exactly at its limit is not
+saturated; rounding of dt * rate must not count either); the servo's kernels
+(``nh_mujoco.servo.kernels``) apply it."""

@@ -16,7 +16,8 @@ base, for the kinematic models of ``nh_mujoco.kinematics``, plus what they leave
   (acceleration lead): the servos then follow ramps without their natural lag
   (``ServoLimits.lag_compensation``).
 
-Use (vectorised over N runs, elementwise numpy only, so a batch equals N single runs bit for bit)::
+Use (vectorised over N runs: one compiled kernel call per period, :mod:`nh_mujoco.servo.kernels`, the same
+scalar code for every row, so a batch equals N single runs bit for bit)::
 
     servo = make_servo(plant, limits)        # plant = nh_mujoco.physics.state.servo_plant(model)
     servo.reset(q0, dt)                      # q0 (N, n) kinematic states
@@ -41,11 +42,9 @@ from numpy.typing import ArrayLike
 from nh_mujoco import errors
 from nh_mujoco.kinematics import get_model
 from nh_mujoco.kinematics.base import Array, BoolArray, IntArray
-from nh_mujoco.servo.geometry import ServoPlant, ackermann_angles, diff_drive_wheel_speeds
-from nh_mujoco.servo.limits import ServoLimits, clip, clip_range, rate_limit, row_limits
-
-Ramps = dict[str, tuple[Array, Array]]
-"""{position-servo actuator: (start, end) of its ramp over the period}."""
+from nh_mujoco.servo import kernels
+from nh_mujoco.servo.geometry import ServoPlant, ackermann_angles
+from nh_mujoco.servo.limits import ServoLimits, row_limits
 
 GEOMETRY = ("wheel_radius", "track", "wheelbase", "front_track")
 """The :class:`ServoPlant` lengths the servo computes with; per row in a batch of vehicles whose true
@@ -72,25 +71,28 @@ class RowGeometry:
 
 
 def _as_2d_float(x: ArrayLike) -> Array:
-    """``x`` as a 2-D float array; an array that already is one is returned as it is (no copy)."""
-    if isinstance(x, np.ndarray) and x.ndim == 2 and x.dtype == np.float64:
+    """``x`` as a 2-D C-contiguous float array (the kernels' layout); one that already is one is
+    returned as it is (no copy)."""
+    if isinstance(x, np.ndarray) and x.ndim == 2 and x.dtype == np.float64 and x.flags.c_contiguous:
         return x
-    return np.atleast_2d(np.asarray(x, dtype=float))
+    return np.ascontiguousarray(np.atleast_2d(np.asarray(x, dtype=float)))
 
 
-def _differential_factors(phi: Array, wheelbase: float | Array, track: float | Array) -> tuple[Array, Array]:
-    """``(1 -+ kappa track/2)`` of :func:`~nh_mujoco.servo.geometry.differential_wheel_speeds`, the
-    same operations in the same order, so that ``v * f / r`` equals its result bit for bit."""
-    kappa = np.tan(phi) / wheelbase
-    return 1.0 - 0.5 * kappa * track, 1.0 + 0.5 * kappa * track
+def _rows(values: Sequence[float | Array], n: int) -> Array:
+    """(len(values), n) float array: row k is ``values[k]`` (a float: every run the same; or (n,))."""
+    out = np.empty((len(values), n))
+    for k, val in enumerate(values):
+        out[k] = np.ravel(val) if isinstance(val, np.ndarray) else val
+    return out
 
 
 class Servo:
-    """Base class: limits, counters, command timeout, lag compensation and ctrl assembly.
+    """Base class: limits, counters, the per-run numbers and state the kernels work on.
 
-    Subclasses set ``vehicles`` and ``limit_names`` and implement :meth:`_reset_state` and
-    :meth:`_limit`, which turns the (timeout-resolved) kinematic command into the applied command,
-    the driven-wheel speeds and the position-servo ramps of this period.
+    Subclasses set ``vehicles`` and ``limit_names`` and implement :meth:`_reset_state` (the vehicle's
+    command state, (N, k)) and :meth:`_period`, which calls the vehicle's kernel
+    (:mod:`nh_mujoco.servo.kernels`: timeout, limits, ramps, wheel speeds, integral, ctrl assembly and
+    the ctrlrange clip, row by row).
     """
 
     vehicles: ClassVar[tuple[str, ...]] = ()
@@ -112,9 +114,9 @@ class Servo:
         self._lag = np.asarray(plant.lag, dtype=float) if self.limits.lag_compensation else np.zeros(plant.nu)
         self._integral_limit: float | Array = plant.wheel_integral_limit
         self._drive = [plant.index(a) for a in plant.drive]
-        self._columns = {a: plant.index(a) for a in plant.actuators}
         # fastest wheel command that stays inside every driven wheel's ctrlrange, both directions
         self._wheel_max = float(min(np.min(-self._low[self._drive]), np.min(self._high[self._drive])))
+        self._no_speeds = np.zeros((0, len(self._drive)))   # the kernels' wheel_speeds when there are none
         self.dt: float | None = None
         self.applied: Array | None = None
         self._flags: BoolArray | None = None    # (L, N) bool, rows in all_limits order
@@ -155,7 +157,7 @@ class Servo:
         ``plants[i]`` (one per run of the next :meth:`reset`): runs of one batch on models that differ
         in masses, gains, force limits or their true geometry. The actuators and ctrl ranges must be
         those of :attr:`plant`.  Each run computes exactly what a servo of its own plant computes (the
-        same operations, elementwise)."""
+        same operations, row by row)."""
         for i, p in enumerate(plants):
             if dataclasses.replace(p, lag=self.plant.lag, wheel_integral_limit=self.plant.wheel_integral_limit,
                                    **{name: getattr(self.plant, name) for name in GEOMETRY}) != self.plant:
@@ -166,6 +168,16 @@ class Servo:
         lag = np.array([p.lag for p in plants], dtype=float)
         self._lag = lag if self.limits.lag_compensation else np.zeros_like(lag)
         self._integral_limit = np.array([[p.wheel_integral_limit] for p in plants], dtype=float)
+        if self.dt is not None:   # already reset: the kernels' per-run numbers change now
+            self._build_rows(len(self._t_valid))
+
+    def _build_rows(self, n: int) -> None:
+        """The per-run numbers the kernels take, (rows, n) and (n, nu) float arrays (once per reset)."""
+        geo = self.geo
+        self._lim = _rows([self.row_limits.value(name) for name in kernels.LIMIT_ROWS], n)
+        self._plant_rows = _rows([geo.wheel_radius, geo.track, geo.wheelbase, geo.front_track,
+                                  self._integral_limit], n)
+        self._lag_rows = np.ascontiguousarray(np.broadcast_to(self._lag, (n, self.plant.nu)), dtype=float)
 
     def reset(self, q0: Array, dt: float, t0: float = 0.0) -> None:
         """Start N runs at rest in kinematic states ``q0`` (N, n) with control period ``dt`` [s]."""
@@ -177,6 +189,7 @@ class Servo:
             raise errors.BadParameterError(f"servo dt must be > 0, got {dt!r}")
         n = len(q0)
         self.row_limits.check_rows(n)
+        self._build_rows(n)
         self.dt = float(dt)
         self._last_u = np.zeros((n, self.model.m))
         self._t_valid = np.full(n, float(t0))
@@ -185,10 +198,9 @@ class Servo:
         self.applied = np.zeros((n, self.model.m))
         self._counts = np.zeros((len(self.all_limits), n), dtype=int)
         self._flags = np.zeros((len(self.all_limits), n), dtype=bool)
-        self._no_timeout = np.zeros(n, dtype=bool)
         ti = self.row_limits.value("wheel_integral_time")
         self._integral_on = bool(np.any(np.asarray(ti) > 0))
-        self._reset_state(q0)
+        self._state = self._reset_state(q0)
 
     def hold(self, q: Array, clip: bool = True) -> Array:
         """ctrl (N, nu) holding a vehicle at rest in kinematic states ``q``: wheels stopped, steering at
@@ -214,91 +226,37 @@ class Servo:
         """
         if self.dt is None or self._counts is None:   # reset() sets both
             raise RuntimeError("call reset(q0, dt) before command()")
-        q = _as_2d_float(q_measured)
         u = _as_2d_float(u)
         if u.shape != self._last_u.shape:
             raise errors.BadShapeError(f"u for the {self.model.name} servo must have shape {self._last_u.shape} "
                                        f"({', '.join(self.model.input_names)}), got {u.shape}")
-        u_eff, timed_out = self._resolve_timeout(float(t), u)
-        flags: dict[str, BoolArray] = {"timeout": timed_out}
-        applied, wheels, ramps = self._limit(q, u_eff, flags)
+        speeds = self._no_speeds
         if wheel_speeds is not None and self._integral_on:
-            self._integrate_wheels(_as_2d_float(wheel_speeds))
-        ctrl = self._controls(wheels, ramps)
-        ctrl, flags["ctrlrange"] = clip_range(ctrl, self._low, self._high)
-        self._wheel_prev = wheels
-        self.applied = applied
-        self._flags = np.empty((len(self.all_limits), len(u)), dtype=bool)   # new each period: flags are kept
-        for c, k in enumerate(self.all_limits):
-            self._flags[c] = flags[k]
-        self._counts = self._counts + self._flags
+            speeds = _as_2d_float(wheel_speeds)
+            if speeds.shape != self._wheel_prev.shape:
+                raise errors.BadShapeError(f"wheel_speeds for the {self.model.name} servo must have shape "
+                                           f"{self._wheel_prev.shape} ({', '.join(self.plant.drive)}), "
+                                           f"got {speeds.shape}")
+        n = len(u)
+        ctrl = np.empty((n, self.plant.nu))
+        self.applied = np.empty((n, self.model.m))
+        flags = np.empty((len(self.all_limits), n), dtype=bool)   # new each period: callers keep the flags
+        counts = np.empty_like(self._counts)
+        self._period(float(t), q_measured, u, speeds, ctrl, flags, counts)
+        self._flags, self._counts = flags, counts
         return ctrl
-
-    def _resolve_timeout(self, t: float, u: Array) -> tuple[Array, BoolArray]:
-        """(the command to limit, the mask of timed-out rows): the rows of ``u`` that are finite
-        become the last valid command; a row whose last valid command is older than
-        ``command_timeout`` is commanded zero."""
-        valid: BoolArray = np.asarray(np.isfinite(u).all(axis=1))
-        if valid.all():   # the usual period: every row commanded, none timed out
-            self._last_u = u.copy()
-            self._t_valid = np.full(len(u), t)
-            return self._last_u, self._no_timeout
-        self._last_u = np.where(valid[:, None], u, self._last_u)
-        self._t_valid = np.where(valid, t, self._t_valid)
-        timed_out: BoolArray = np.asarray((t - self._t_valid) > self.row_limits.value("command_timeout") * (1.0 + 1e-9))
-        return np.where(timed_out[:, None], 0.0, self._last_u), timed_out
-
-    def _integrate_wheels(self, wheel_speeds: Array) -> None:
-        """The wheel loop's integral, from the speed error of the period just ended against the speed
-        commanded over it; a missing (non-finite) reading leaves it as it is, as does a row with the
-        loop off."""
-        assert self.dt is not None, "command() checks that reset() set dt"
-        err = self._wheel_prev - wheel_speeds
-        bound, ti = self._integral_limit, self.row_limits.value("wheel_integral_time")
-        keep = np.isfinite(err)
-        if isinstance(ti, float):
-            gain: float | Array = self.dt / ti
-        else:
-            gain = np.divide(self.dt, ti, out=np.zeros_like(ti), where=ti > 0)[:, None]
-            keep &= np.asarray(ti > 0)[:, None]
-        self._integral = np.where(keep, (self._integral + gain * err).clip(-bound, bound), self._integral)
-
-    def _controls(self, wheels: Array, ramps: Ramps) -> Array:
-        """ctrl (N, nu) before the ctrlrange clip: the driven wheels' speeds (+ acceleration lead and
-        the integral), the position servos' ramp midpoints (+ rate feed-forward)."""
-        assert self.dt is not None, "command() checks that reset() set dt"
-        dt, drive = self.dt, self._drive
-        ctrl = np.zeros((len(wheels), self.plant.nu))
-        ctrl[:, drive] = wheels + self._lag[..., drive] * (wheels - self._wheel_prev) / dt + self._integral
-        for name, (start, end) in ramps.items():
-            col = self._columns[name]
-            ctrl[:, col] = 0.5 * (start + end) + self._lag[..., col] * (end - start) / dt
-        return ctrl
-
-    # -- shared pieces for the subclasses ----------------------------------------------------------
-    def _speed(self, u_v: Array, prev: Array, flags: dict[str, BoolArray], limit: str, accel: str,
-               bound: float | Array, rate: float | Array) -> Array:
-        assert self.dt is not None, "command() checks that reset() set dt"
-        target, flags[limit] = clip(u_v, bound)
-        out, flags[accel] = rate_limit(prev, target, rate * self.dt)
-        return out
-
-    def _wheel_scale(self, wl: Array, wr: Array, flags: dict[str, BoolArray]) -> Array:
-        """Factor (N,) <= 1 that brings both driven-wheel speeds inside the ctrlrange (keeps the curvature)."""
-        peak = np.maximum(np.abs(wl), np.abs(wr))
-        over = peak > self._wheel_max
-        flags["wheel_speed"] = over
-        return np.where(over, self._wheel_max / np.where(over, peak, 1.0), 1.0)
 
     # -- subclass interface ---------------------------------------------------------------------
-    def _reset_state(self, q0: Array) -> None:
+    def _reset_state(self, q0: Array) -> Array:
+        """The command state (N, k) the kernel keeps (speeds, angle commands) at the start."""
         raise NotImplementedError
 
     def _hold_angles(self, q: Array) -> dict[str, Array]:
         return {}
 
-    def _limit(self, q: Array, u: Array, flags: dict[str, BoolArray]) -> tuple[Array, Array, Ramps]:
-        """(applied command (N, m), driven-wheel speeds (N, n_drive), position-servo ramps)."""
+    def _period(self, t: float, q_measured: Array, u: Array, speeds: Array, ctrl: Array, flags: BoolArray,
+                counts: IntArray) -> None:
+        """One period's kernel call: fills ``ctrl``, :attr:`applied`, ``flags``, ``counts``."""
         raise NotImplementedError
 
 
@@ -313,25 +271,19 @@ class DiffDriveServo(Servo):
     vehicles: ClassVar[tuple[str, ...]] = ("unicycle",)
     limit_names: ClassVar[tuple[str, ...]] = ("speed", "acceleration", "yaw_rate", "yaw_acceleration")
 
-    def _reset_state(self, q0: Array) -> None:
-        self._v = np.zeros(len(q0))
-        self._w = np.zeros(len(q0))
+    def _reset_state(self, q0: Array) -> Array:
+        m = self.model
+        self._cols = np.array([m.input_index("v"), m.input_index("omega"), *self._drive],
+                              dtype=np.int64)   # kernels.DIFF_COLS
+        return np.zeros((len(q0), 2))   # v, omega
 
-    def _limit(self, q: Array, u: Array, flags: dict[str, BoolArray]) -> tuple[Array, Array, Ramps]:
-        lim, geo = self.row_limits, self.geo
-        iv, iw = self.model.input_index("v"), self.model.input_index("omega")
-        v = self._speed(u[:, iv], self._v, flags, "speed", "acceleration", lim.value("speed"),
-                        lim.value("acceleration"))
-        w = self._speed(u[:, iw], self._w, flags, "yaw_rate", "yaw_acceleration", lim.value("yaw_rate"),
-                        lim.value("yaw_acceleration"))
-        scale = self._wheel_scale(*diff_drive_wheel_speeds(v, w, geo.track, geo.wheel_radius), flags)
-        v, w = v * scale, w * scale
-        self._v, self._w = v, w
-        applied = np.zeros_like(u)
-        applied[:, iv], applied[:, iw] = v, w
-        wheels = np.empty((len(v), 2))
-        wheels[:, 0], wheels[:, 1] = diff_drive_wheel_speeds(v, w, geo.track, geo.wheel_radius)
-        return applied, wheels, {}
+    def _period(self, t: float, q_measured: Array, u: Array, speeds: Array, ctrl: Array, flags: BoolArray,
+                counts: IntArray) -> None:
+        assert self.dt is not None and self.applied is not None and self._counts is not None, "command() checks"
+        kernels.diff_drive_period(t, self.dt, u, speeds, speeds is not self._no_speeds, self._lim,
+                                  self._plant_rows, self._lag_rows, self._low, self._high, self._wheel_max,
+                                  self._cols, self._last_u, self._t_valid, self._state, self._wheel_prev,
+                                  self._integral, ctrl, self.applied, flags, self._counts, counts)
 
 
 class AckermannServo(Servo):
@@ -346,15 +298,25 @@ class AckermannServo(Servo):
     vehicles: ClassVar[tuple[str, ...]] = ("car", "car_trailer")
     limit_names: ClassVar[tuple[str, ...]] = ("speed", "acceleration", "steer_rate", "steer_range")
 
-    def _reset_state(self, q0: Array) -> None:
-        self._v = np.zeros(len(q0))
-        self._phi = self.model.get(q0, self.model.steering_states[0]).astype(float)
-        # (end of last period's steering ramp, its Ackermann angles): the next period's ramp starts there
-        self._ack_cache: tuple[Array, tuple[Array, Array]] | None = None
+    def _reset_state(self, q0: Array) -> Array:
+        m, p = self.model, self.plant
+        angles = m.steering_states
+        none = [-1] * (2 - len(angles))   # the car has no phi1
+        rates, measured = [m.input_index(f"{a}_rate") for a in angles] + none, [m.index(a) for a in angles] + none
+        ctrl = [*self._drive, p.index(p.steer[0]), p.index(p.steer[1]), p.index(p.tiller[0]) if p.tiller else -1]
+        self._cols = np.array([m.input_index("v"), *rates, *measured, *ctrl], dtype=np.int64)   # kernels.ACK_COLS
+        self._measured = self.limits.integrate_from == "measured"
+        self._no_q = np.zeros((0, m.n))   # the kernel reads q only for integrate_from="measured"
+        state = np.zeros((len(q0), 1 + len(angles)))   # v, the angle commands
+        for k, a in enumerate(angles):
+            state[:, 1 + k] = m.get(q0, a)
+        return state
 
     @property
     def steering_command(self) -> dict[str, Array]:
-        return {self.model.steering_states[0]: self._phi}
+        if self.dt is None:
+            return {}
+        return {a: self._state[:, 1 + k].copy() for k, a in enumerate(self.model.steering_states)}
 
     def _hold_angles(self, q: Array) -> dict[str, Array]:
         p = self.plant
@@ -362,56 +324,20 @@ class AckermannServo(Servo):
                                        self.geo.front_track)
         return {p.steer[0]: left, p.steer[1]: right}
 
-    def _steer_ramp(self, q: Array, u: Array, applied: Array, state: str, limit_range: str, limit_rate: str,
-                    current: Array, flags: dict[str, BoolArray], cached: bool = False) -> tuple[Array, Array]:
-        """(start, end) of the ramp of angle ``state`` integrating its commanded rate (input
-        ``<state>_rate``) over the period; writes the applied rate into ``applied``. ``cached``: ``current``
-        is the ``end`` of a previous call (in range), so it needs no clipping."""
-        assert self.dt is not None, "command() checks that reset() set dt"
-        lim = self.row_limits
-        col = self.model.input_index(f"{state}_rate")
-        rate, flags[limit_rate] = clip(u[:, col], lim.value(limit_rate))
-        start = current if self.limits.integrate_from == "commanded" else self.model.get(q, state)
-        if not (cached and start is current):
-            # ``current`` is last period's ``end``, already clipped to the range: clipping it again is the identity
-            start = np.asarray(start).clip(-lim.value(limit_range), lim.value(limit_range))
-        end, flags[limit_range] = clip(start + self.dt * rate, lim.value(limit_range))
-        applied[:, col] = (end - start) / self.dt
-        return start, end
-
-    def _limit(self, q: Array, u: Array, flags: dict[str, BoolArray]) -> tuple[Array, Array, Ramps]:
-        lim, p, m, geo = self.row_limits, self.plant, self.model, self.geo
-        iv = m.input_index("v")
-        v = self._speed(u[:, iv], self._v, flags, "speed", "acceleration", lim.value("speed"),
-                        lim.value("acceleration"))
-        applied = np.zeros_like(u)
-        ramps: Ramps = {}
-        cache = self._ack_cache
-        cached = cache is not None and cache[0] is self._phi
-        start, end = self._steer_ramp(q, u, applied, m.steering_states[0], "steer_range", "steer_rate",
-                                      self._phi, flags, cached=cached)
-        self._phi = end
-        # the ramp starts where the last one ended (integrate_from="commanded"): reuse its angles
-        if cache is not None and cached and start is cache[0]:
-            ls, rs = cache[1]
-        else:
-            ls, rs = ackermann_angles(start, geo.wheelbase, geo.front_track)
-        le, re = ackermann_angles(end, geo.wheelbase, geo.front_track)
-        self._ack_cache = (end, (le, re))
-        ramps[p.steer[0]], ramps[p.steer[1]] = (ls, le), (rs, re)
-        mid = 0.5 * (start + end)
-        fl, fr = _differential_factors(mid, geo.wheelbase, geo.track)
-        r = geo.wheel_radius
-        v = v * self._wheel_scale(v * fl / r, v * fr / r, flags)
-        self._v = v
-        applied[:, iv] = v
-        self._extra_limits(q, u, applied, ramps, flags)
-        wheels = np.empty((len(v), 2))
-        wheels[:, 0], wheels[:, 1] = v * fl / r, v * fr / r
-        return applied, wheels, ramps
-
-    def _extra_limits(self, q: Array, u: Array, applied: Array, ramps: Ramps, flags: dict[str, BoolArray]) -> None:
-        pass
+    def _period(self, t: float, q_measured: Array, u: Array, speeds: Array, ctrl: Array, flags: BoolArray,
+                counts: IntArray) -> None:
+        assert self.dt is not None and self.applied is not None and self._counts is not None, "command() checks"
+        q = self._no_q
+        if self._measured:
+            q = _as_2d_float(q_measured)
+            if q.shape != (len(u), self.model.n):
+                raise errors.BadShapeError(f"q_measured for the {self.model.name} servo must have shape "
+                                           f"{(len(u), self.model.n)}, got {q.shape}")
+        kernels.ackermann_period(t, self.dt, u, q, self._measured, speeds, speeds is not self._no_speeds,
+                                 self._lim, self._plant_rows, self._lag_rows, self._low, self._high,
+                                 self._wheel_max, self._cols, self._last_u, self._t_valid, self._state,
+                                 self._wheel_prev, self._integral, ctrl, self.applied, flags, self._counts,
+                                 counts)
 
 
 class FiretruckServo(AckermannServo):
@@ -421,22 +347,8 @@ class FiretruckServo(AckermannServo):
     vehicles: ClassVar[tuple[str, ...]] = ("firetruck",)
     limit_names: ClassVar[tuple[str, ...]] = AckermannServo.limit_names + ("tiller_rate", "tiller_range")
 
-    def _reset_state(self, q0: Array) -> None:
-        super()._reset_state(q0)
-        self._phi1 = self.model.get(q0, self.model.steering_states[1]).astype(float)
-
-    @property
-    def steering_command(self) -> dict[str, Array]:
-        return {**super().steering_command, self.model.steering_states[1]: self._phi1}
-
     def _hold_angles(self, q: Array) -> dict[str, Array]:
         return {**super()._hold_angles(q), self.plant.tiller[0]: self.model.get(q, self.model.steering_states[1])}
-
-    def _extra_limits(self, q: Array, u: Array, applied: Array, ramps: Ramps, flags: dict[str, BoolArray]) -> None:
-        start, end = self._steer_ramp(q, u, applied, self.model.steering_states[1], "tiller_range",
-                                      "tiller_rate", self._phi1, flags)
-        self._phi1 = end
-        ramps[self.plant.tiller[0]] = (start, end)
 
 
 SERVOS: dict[str, type[Servo]] = {v: cls for cls in (DiffDriveServo, AckermannServo, FiretruckServo)

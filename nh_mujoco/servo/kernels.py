@@ -1,0 +1,260 @@
+"""The servo layer's per-period work as compiled kernels (``nh_mujoco.servo.jit``), one row at a time.
+
+:meth:`~nh_mujoco.servo.servos.Servo.command` makes one call per control period: to
+:func:`diff_drive_period` (unicycle) or :func:`ackermann_period` (car, car_trailer, firetruck), which
+loop over the rows of the batch in scalar code, so a row computes exactly what the same run alone
+computes. Per row, in this order (the stages are the scalar kernels below):
+
+* :func:`resolve_timeout`: a row whose command has a non-finite entry holds its last valid command;
+  once that is older than ``command_timeout (1 + 1e-9)`` it is commanded zero (flag ``timeout``);
+* :func:`speed_limit`: ``v`` (and the unicycle's ``omega``) clipped to ``+-speed`` and then moved from
+  last period's value by at most ``acceleration * dt`` (flags: the clip, the rate limit acted; a
+  command within the relative :data:`~nh_mujoco.servo.limits.SLACK` of its limit does not count);
+* :func:`steer_ramp`: the angle command's ramp over the period, ``start`` = the command state (or the
+  measured angle, ``integrate_from="measured"``) clipped to the range, ``end = start + dt rate`` with
+  the rate clipped to its limit and ``end`` to the range; applied rate ``(end - start) / dt``; the
+  front wheels get the Ackermann angles of both ends (:func:`~nh_mujoco.servo.geometry.ackermann_pair`:
+  ``tan(phi_l,r) = l tan(phi) / (l -+ (ft/2) tan(phi))``), the firetruck's tiller its own ramp;
+* :func:`wheel_scale`: the driven-wheel speeds, diff drive ``omega_l,r = (v -+ omega track/2) / r``,
+  electronic differential ``omega_l,r = v (1 -+ kappa track/2) / r``, ``kappa = tan(phi_mid) / l``
+  (:func:`~nh_mujoco.servo.geometry.differential_factors`, at the ramp's midpoint), scaled by one
+  factor ``<= 1`` if the faster wheel exceeds the ctrlrange (flag ``wheel_speed``);
+* :func:`wheel_integral`: the wheel loop's integral ``I + (dt / T_i) (w_cmd,prev - w_measured)``
+  clipped to ``+-bound``; kept as it is for ``T_i = 0`` or a non-finite reading;
+* :func:`wheel_ctrl`, :func:`ramp_ctrl`: the ctrl, wheels ``w + lag (w - w_prev) / dt + I``, position
+  servos ``(start + end) / 2 + lag (end - start) / dt``; then :func:`clip_ctrl_row` clips each column
+  to its ctrlrange (flag ``ctrlrange``: any column changed) and :func:`close_row` adds the flags to
+  the counts.
+
+The clips follow numpy's ``clip`` exactly (:func:`clip`: a NaN passes through, a signed zero keeps its
+sign as there), so the kernels compute what the numpy formulas of ``servos.py`` compute, except
+``tan`` / ``atan2``, which here are the C library's (``jit``'s module docstring).
+
+The per-row numbers come in as arrays built once per reset: ``lim`` (:data:`LIMIT_ROWS`, N),
+``plant`` (:data:`PLANT_ROWS`, N), ``lag`` (N, nu); the column indices as ``cols`` (int array).
+"""
+
+from __future__ import annotations
+
+import math
+
+from nh_mujoco.kinematics.base import Array, BoolArray, IntArray
+from nh_mujoco.servo.geometry import ackermann_pair, differential_factors
+from nh_mujoco.servo.jit import kernel
+from nh_mujoco.servo.limits import SLACK
+
+LIMIT_ROWS = ("speed", "acceleration", "yaw_rate", "yaw_acceleration", "steer_range", "steer_rate",
+              "tiller_range", "tiller_rate", "command_timeout", "wheel_integral_time")
+"""Rows of the per-row limits array ``lim`` (ServoLimits fields)."""
+SPEED, ACCEL, YAW_RATE, YAW_ACCEL, STEER_RANGE, STEER_RATE, TILLER_RANGE, TILLER_RATE, TIMEOUT, TI = range(10)
+PLANT_ROWS = ("wheel_radius", "track", "wheelbase", "front_track", "wheel_integral_limit")
+"""Rows of the per-row plant array ``plant`` (ServoPlant fields)."""
+RADIUS, TRACK, WHEELBASE, FRONT_TRACK, BOUND = range(5)
+DIFF_COLS = ("v", "omega", "wheel_left", "wheel_right")
+"""``cols`` of :func:`diff_drive_period`: the inputs v, omega; the driven wheels' ctrl columns."""
+ACK_COLS = ("v", "phi_rate", "phi1_rate", "q_phi", "q_phi1", "wheel_left", "wheel_right", "steer_left",
+            "steer_right", "tiller")
+"""``cols`` of :func:`ackermann_period`: inputs; measured angles in q; ctrl columns (-1: none)."""
+
+
+# -- saturations --------------------------------------------------------------------------------------
+@kernel
+def clip(x: float, low: float, high: float) -> float:
+    """numpy's ``clip``: ``min(max(x, low), high)``, each step keeping a NaN first operand."""
+    y = x if (math.isnan(x) or x > low) else low
+    return y if (math.isnan(y) or y < high) else high
+
+
+@kernel
+def limited(x: float, bound: float) -> tuple[float, bool]:
+    """``x`` clipped to ``[-bound, bound]`` and whether that acted (beyond the slack)."""
+    return clip(x, -bound, bound), abs(x) > bound * (1.0 + SLACK)
+
+
+@kernel
+def rate_limited(prev: float, target: float, step: float) -> tuple[float, bool]:
+    """``target`` moved to within ``step`` of ``prev`` and whether that held it back."""
+    return clip(target, prev - step, prev + step), abs(target - prev) > step * (1.0 + SLACK)
+
+
+# -- stages -------------------------------------------------------------------------------------------
+@kernel
+def resolve_timeout(t: float, u: Array, i: int, last_u: Array, t_valid: Array, timeout: float) -> bool:
+    """Row ``i``: a finite command becomes the last valid one (at ``t``); whether the row timed out."""
+    for j in range(u.shape[1]):
+        if not math.isfinite(u[i, j]):
+            since: float = t - t_valid[i]
+            return since > timeout * (1.0 + 1e-9)
+    for j in range(u.shape[1]):
+        last_u[i, j] = u[i, j]
+    t_valid[i] = t
+    return False
+
+
+@kernel
+def command_of(last_u: Array, i: int, j: int, timed_out: bool) -> float:
+    """Input ``j`` of row ``i`` to limit: the last valid command, or 0 once timed out."""
+    return 0.0 if timed_out else last_u[i, j]
+
+
+@kernel
+def speed_limit(command: float, prev: float, bound: float, rate: float, dt: float) -> tuple[float, bool, bool]:
+    """(speed, clipped to ``bound``, held back by ``rate``) of one speed-like input."""
+    target, over = limited(command, bound)
+    out, held = rate_limited(prev, target, rate * dt)
+    return out, over, held
+
+
+@kernel
+def steer_ramp(rate_command: float, current: float, rate_bound: float, range_bound: float,
+               dt: float) -> tuple[float, float, float, bool, bool]:
+    """(start, end, applied rate, rate limited, range limited) of one angle command's ramp."""
+    rate, rate_over = limited(rate_command, rate_bound)
+    start = clip(current, -range_bound, range_bound)
+    end, range_over = limited(start + dt * rate, range_bound)
+    return start, end, (end - start) / dt, rate_over, range_over
+
+
+@kernel
+def wheel_scale(left: float, right: float, wheel_max: float) -> tuple[float, bool]:
+    """(factor <= 1 bringing both wheel speeds within ``wheel_max``, whether it is < 1)."""
+    a, b = abs(left), abs(right)
+    peak = a if (math.isnan(a) or a >= b) else b   # numpy's maximum
+    over = peak > wheel_max
+    return (wheel_max / peak if over else 1.0), over
+
+
+@kernel
+def wheel_integral(integral: float, prev: float, speed: float, ti: float, bound: float, dt: float) -> float:
+    """The wheel loop's integral after one period (kept for ``ti == 0`` or a non-finite reading)."""
+    err = prev - speed
+    if not (ti > 0.0 and math.isfinite(err)):
+        return integral
+    return clip(integral + dt / ti * err, -bound, bound)
+
+
+@kernel
+def wheel_ctrl(wheel: float, prev: float, lag: float, integral: float, dt: float) -> float:
+    """ctrl of a driven wheel: its speed, the acceleration lead and the integral."""
+    return wheel + lag * (wheel - prev) / dt + integral
+
+
+@kernel
+def ramp_ctrl(start: float, end: float, lag: float, dt: float) -> float:
+    """ctrl of a position servo: its ramp's midpoint plus the rate feed-forward."""
+    return 0.5 * (start + end) + lag * (end - start) / dt
+
+
+# -- a row's common tail ------------------------------------------------------------------------------
+@kernel
+def drive_row(i: int, left: float, right: float, speeds: Array, integrate: bool, lim: Array, plant: Array,
+              lag: Array, cols: IntArray, dt: float, wheel_prev: Array, integral: Array, ctrl: Array) -> None:
+    """Row ``i``'s driven-wheel columns (``cols[-2:]`` of :data:`DIFF_COLS`, ``cols[5:7]`` of
+    :data:`ACK_COLS`: passed as ``cols`` sliced to the two), integral and previous speeds."""
+    for k in range(2):
+        wheel = left if k == 0 else right
+        if integrate:
+            integral[i, k] = wheel_integral(integral[i, k], wheel_prev[i, k], speeds[i, k], lim[TI, i],
+                                            plant[BOUND, i], dt)
+        col = cols[k]
+        ctrl[i, col] = wheel_ctrl(wheel, wheel_prev[i, k], lag[i, col], integral[i, k], dt)
+        wheel_prev[i, k] = wheel
+
+
+@kernel
+def clip_ctrl_row(ctrl: Array, i: int, low: Array, high: Array) -> bool:
+    """Clip row ``i`` of ctrl to the ctrlrange; whether any column changed (a NaN counts)."""
+    changed = False
+    for c in range(ctrl.shape[1]):
+        x = ctrl[i, c]
+        y = clip(x, low[c], high[c])
+        if y != x:
+            changed = True
+        ctrl[i, c] = y
+    return changed
+
+
+@kernel
+def close_row(i: int, ctrl: Array, low: Array, high: Array, timed_out: bool, flags: BoolArray,
+              counts_prev: IntArray, counts: IntArray) -> None:
+    """The ctrlrange clip, the last two flags (ctrlrange, timeout) and the counts of row ``i``."""
+    n = flags.shape[0]
+    flags[n - 2, i] = clip_ctrl_row(ctrl, i, low, high)
+    flags[n - 1, i] = timed_out
+    for c in range(n):
+        counts[c, i] = counts_prev[c, i] + flags[c, i]
+
+
+# -- the periods --------------------------------------------------------------------------------------
+@kernel
+def diff_drive_period(t: float, dt: float, u: Array, speeds: Array, integrate: bool, lim: Array, plant: Array,
+                      lag: Array, low: Array, high: Array, wheel_max: float, cols: IntArray, last_u: Array,
+                      t_valid: Array, state: Array, wheel_prev: Array, integral: Array, ctrl: Array,
+                      applied: Array, flags: BoolArray, counts_prev: IntArray, counts: IntArray) -> None:
+    """One period of the unicycle's servo; ``state`` (N, 2) is (v, omega), updated in place; flags
+    rows: speed, acceleration, yaw_rate, yaw_acceleration, wheel_speed, ctrlrange, timeout."""
+    iv, iw = cols[0], cols[1]
+    for i in range(u.shape[0]):
+        timed_out = resolve_timeout(t, u, i, last_u, t_valid, lim[TIMEOUT, i])
+        v, flags[0, i], flags[1, i] = speed_limit(command_of(last_u, i, iv, timed_out), state[i, 0],
+                                                  lim[SPEED, i], lim[ACCEL, i], dt)
+        w, flags[2, i], flags[3, i] = speed_limit(command_of(last_u, i, iw, timed_out), state[i, 1],
+                                                  lim[YAW_RATE, i], lim[YAW_ACCEL, i], dt)
+        track, r = plant[TRACK, i], plant[RADIUS, i]
+        scale, flags[4, i] = wheel_scale((v - 0.5 * w * track) / r, (v + 0.5 * w * track) / r, wheel_max)
+        v, w = v * scale, w * scale
+        state[i, 0], state[i, 1] = v, w
+        for j in range(applied.shape[1]):
+            applied[i, j] = 0.0
+        applied[i, iv], applied[i, iw] = v, w
+        for c in range(ctrl.shape[1]):
+            ctrl[i, c] = 0.0
+        drive_row(i, (v - 0.5 * w * track) / r, (v + 0.5 * w * track) / r, speeds, integrate, lim, plant, lag,
+                  cols[2:4], dt, wheel_prev, integral, ctrl)
+        close_row(i, ctrl, low, high, timed_out, flags, counts_prev, counts)
+
+
+@kernel
+def ackermann_period(t: float, dt: float, u: Array, q: Array, measured: bool, speeds: Array, integrate: bool,
+                     lim: Array, plant: Array, lag: Array, low: Array, high: Array, wheel_max: float,
+                     cols: IntArray, last_u: Array, t_valid: Array, state: Array, wheel_prev: Array,
+                     integral: Array, ctrl: Array, applied: Array, flags: BoolArray, counts_prev: IntArray,
+                     counts: IntArray) -> None:
+    """One period of the car's (and, with ``state`` (N, 3), the firetruck's) servo; ``state`` is (v,
+    phi command[, phi1 command]), updated in place; flags rows: speed, acceleration, steer_rate,
+    steer_range[, tiller_rate, tiller_range], wheel_speed, ctrlrange, timeout."""
+    iv, irate, irate1, qphi, qphi1 = cols[0], cols[1], cols[2], cols[3], cols[4]
+    csl, csr, ct = cols[7], cols[8], cols[9]
+    tiller = state.shape[1] > 2
+    ws = flags.shape[0] - 3
+    for i in range(u.shape[0]):
+        timed_out = resolve_timeout(t, u, i, last_u, t_valid, lim[TIMEOUT, i])
+        v, flags[0, i], flags[1, i] = speed_limit(command_of(last_u, i, iv, timed_out), state[i, 0],
+                                                  lim[SPEED, i], lim[ACCEL, i], dt)
+        for j in range(applied.shape[1]):
+            applied[i, j] = 0.0
+        for c in range(ctrl.shape[1]):
+            ctrl[i, c] = 0.0
+        start, end, applied[i, irate], flags[2, i], flags[3, i] = steer_ramp(
+            command_of(last_u, i, irate, timed_out), q[i, qphi] if measured else state[i, 1], lim[STEER_RATE, i],
+            lim[STEER_RANGE, i], dt)
+        state[i, 1] = end
+        wb, ft = plant[WHEELBASE, i], plant[FRONT_TRACK, i]
+        ls, rs = ackermann_pair(start, wb, ft)
+        le, re = ackermann_pair(end, wb, ft)
+        ctrl[i, csl], ctrl[i, csr] = ramp_ctrl(ls, le, lag[i, csl], dt), ramp_ctrl(rs, re, lag[i, csr], dt)
+        fl, fr = differential_factors(0.5 * (start + end), wb, plant[TRACK, i])
+        r = plant[RADIUS, i]
+        scale, flags[ws, i] = wheel_scale(v * fl / r, v * fr / r, wheel_max)
+        v = v * scale
+        state[i, 0] = v
+        applied[i, iv] = v
+        if tiller:
+            start1, end1, applied[i, irate1], flags[4, i], flags[5, i] = steer_ramp(
+                command_of(last_u, i, irate1, timed_out), q[i, qphi1] if measured else state[i, 2],
+                lim[TILLER_RATE, i], lim[TILLER_RANGE, i], dt)
+            state[i, 2] = end1
+            ctrl[i, ct] = ramp_ctrl(start1, end1, lag[i, ct], dt)
+        drive_row(i, v * fl / r, v * fr / r, speeds, integrate, lim, plant, lag, cols[5:7], dt, wheel_prev,
+                  integral, ctrl)
+        close_row(i, ctrl, low, high, timed_out, flags, counts_prev, counts)
