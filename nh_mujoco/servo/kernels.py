@@ -26,9 +26,9 @@ computes. Per row, in this order (the stages are the scalar kernels below):
   to its ctrlrange (flag ``ctrlrange``: any column changed) and :func:`close_row` adds the flags to
   the counts.
 
-The clips follow numpy's ``clip`` exactly (:func:`clip`: a NaN passes through, a signed zero keeps its
-sign as there), so the kernels compute what the numpy formulas of ``servos.py`` compute, except
-``tan`` / ``atan2``, which here are the C library's (``jit``'s module docstring).
+The clips follow numpy's ``clip`` exactly (:func:`clip`: NaN and signed zeros included), so the kernels
+compute what the numpy servo they replaced computed (kept as tests/servo_reference.py), except for
+``tan`` / ``atan2``, which here are the C library's (``jit``'s module docstring): a few ulp.
 
 The per-row numbers come in as arrays built once per reset: ``lim`` (:data:`LIMIT_ROWS`, N),
 ``plant`` (:data:`PLANT_ROWS`, N), ``lag`` (N, nu); the column indices as ``cols`` (int array).
@@ -60,9 +60,10 @@ ACK_COLS = ("v", "phi_rate", "phi1_rate", "q_phi", "q_phi1", "wheel_left", "whee
 # -- saturations --------------------------------------------------------------------------------------
 @kernel
 def clip(x: float, low: float, high: float) -> float:
-    """numpy's ``clip``: ``min(max(x, low), high)``, each step keeping a NaN first operand."""
-    y = x if (math.isnan(x) or x > low) else low
-    return y if (math.isnan(y) or y < high) else high
+    """numpy's ``clip`` exactly: ``min(max(x, low), high)``, where a NaN in either operand wins and
+    of two equal operands (-0.0, 0.0) the first is kept (tests/test_servo_kernel.py checks it)."""
+    y = x if math.isnan(x) else (low if (math.isnan(low) or x < low) else x)
+    return y if math.isnan(y) else (high if (math.isnan(high) or high < y) else y)
 
 
 @kernel

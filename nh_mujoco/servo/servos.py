@@ -239,11 +239,11 @@ class Servo:
                                            f"got {speeds.shape}")
         n = len(u)
         ctrl = np.empty((n, self.plant.nu))
-        self.applied = np.empty((n, self.model.m))
-        flags = np.empty((len(self.all_limits), n), dtype=bool)   # new each period: callers keep the flags
+        applied = np.empty((n, self.model.m))   # new each period, as the flags and counts: callers keep them
+        flags = np.empty((len(self.all_limits), n), dtype=bool)
         counts = np.empty_like(self._counts)
-        self._period(float(t), q_measured, u, speeds, ctrl, flags, counts)
-        self._flags, self._counts = flags, counts
+        self._period(float(t), q_measured, u, speeds, ctrl, applied, flags, counts)
+        self.applied, self._flags, self._counts = applied, flags, counts
         return ctrl
 
     # -- subclass interface ---------------------------------------------------------------------
@@ -254,9 +254,10 @@ class Servo:
     def _hold_angles(self, q: Array) -> dict[str, Array]:
         return {}
 
-    def _period(self, t: float, q_measured: Array, u: Array, speeds: Array, ctrl: Array, flags: BoolArray,
-                counts: IntArray) -> None:
-        """One period's kernel call: fills ``ctrl``, :attr:`applied`, ``flags``, ``counts``."""
+    def _period(self, t: float, q_measured: Array, u: Array, speeds: Array, ctrl: Array, applied: Array,
+                flags: BoolArray, counts: IntArray) -> None:
+        """One period's kernel call: fills ``ctrl``, ``applied``, ``flags``, ``counts`` (new arrays) and
+        updates the servo's state."""
         raise NotImplementedError
 
 
@@ -277,13 +278,13 @@ class DiffDriveServo(Servo):
                               dtype=np.int64)   # kernels.DIFF_COLS
         return np.zeros((len(q0), 2))   # v, omega
 
-    def _period(self, t: float, q_measured: Array, u: Array, speeds: Array, ctrl: Array, flags: BoolArray,
-                counts: IntArray) -> None:
-        assert self.dt is not None and self.applied is not None and self._counts is not None, "command() checks"
+    def _period(self, t: float, q_measured: Array, u: Array, speeds: Array, ctrl: Array, applied: Array,
+                flags: BoolArray, counts: IntArray) -> None:
+        assert self.dt is not None and self._counts is not None, "command() checks that reset() set them"
         kernels.diff_drive_period(t, self.dt, u, speeds, speeds is not self._no_speeds, self._lim,
                                   self._plant_rows, self._lag_rows, self._low, self._high, self._wheel_max,
                                   self._cols, self._last_u, self._t_valid, self._state, self._wheel_prev,
-                                  self._integral, ctrl, self.applied, flags, self._counts, counts)
+                                  self._integral, ctrl, applied, flags, self._counts, counts)
 
 
 class AckermannServo(Servo):
@@ -324,9 +325,9 @@ class AckermannServo(Servo):
                                        self.geo.front_track)
         return {p.steer[0]: left, p.steer[1]: right}
 
-    def _period(self, t: float, q_measured: Array, u: Array, speeds: Array, ctrl: Array, flags: BoolArray,
-                counts: IntArray) -> None:
-        assert self.dt is not None and self.applied is not None and self._counts is not None, "command() checks"
+    def _period(self, t: float, q_measured: Array, u: Array, speeds: Array, ctrl: Array, applied: Array,
+                flags: BoolArray, counts: IntArray) -> None:
+        assert self.dt is not None and self._counts is not None, "command() checks that reset() set them"
         q = self._no_q
         if self._measured:
             q = _as_2d_float(q_measured)
@@ -336,8 +337,7 @@ class AckermannServo(Servo):
         kernels.ackermann_period(t, self.dt, u, q, self._measured, speeds, speeds is not self._no_speeds,
                                  self._lim, self._plant_rows, self._lag_rows, self._low, self._high,
                                  self._wheel_max, self._cols, self._last_u, self._t_valid, self._state,
-                                 self._wheel_prev, self._integral, ctrl, self.applied, flags, self._counts,
-                                 counts)
+                                 self._wheel_prev, self._integral, ctrl, applied, flags, self._counts, counts)
 
 
 class FiretruckServo(AckermannServo):
