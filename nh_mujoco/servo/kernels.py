@@ -30,8 +30,10 @@ The clips follow numpy's ``clip`` exactly (:func:`clip`: NaN and signed zeros in
 compute what the numpy servo they replaced computed (kept as tests/servo_reference.py), except for
 ``tan`` / ``atan2``, which here are the C library's (``jit``'s module docstring): a few ulp.
 
-The per-row numbers come in as arrays built once per reset: ``lim`` (:data:`LIMIT_ROWS`, N),
-``plant`` (:data:`PLANT_ROWS`, N), ``lag`` (N, nu); the column indices as ``cols`` (int array).
+The per-row numbers come in as arrays built once per reset: ``rows`` (:data:`LIMIT_ROWS` +
+:data:`PLANT_ROWS`, N), ``lag`` (N, nu), ``ctrlrange`` (2, nu: low, high); the column indices as
+``cols`` (int array, :data:`DIFF_COLS` / :data:`ACK_COLS`). Without wheel speeds (or without the
+integral) ``speeds`` has no rows; ``q`` has rows only for ``integrate_from="measured"``.
 """
 
 from __future__ import annotations
@@ -45,11 +47,16 @@ from nh_mujoco.servo.limits import SLACK
 
 LIMIT_ROWS = ("speed", "acceleration", "yaw_rate", "yaw_acceleration", "steer_range", "steer_rate",
               "tiller_range", "tiller_rate", "command_timeout", "wheel_integral_time")
-"""Rows of the per-row limits array ``lim`` (ServoLimits fields)."""
-SPEED, ACCEL, YAW_RATE, YAW_ACCEL, STEER_RANGE, STEER_RATE, TILLER_RANGE, TILLER_RATE, TIMEOUT, TI = range(10)
+"""The first rows of the per-run numbers ``rows`` (ServoLimits fields) ..."""
 PLANT_ROWS = ("wheel_radius", "track", "wheelbase", "front_track", "wheel_integral_limit")
-"""Rows of the per-row plant array ``plant`` (ServoPlant fields)."""
-RADIUS, TRACK, WHEELBASE, FRONT_TRACK, BOUND = range(5)
+"""... then these (ServoPlant fields): ``rows[k, i]`` is run i's value of ``(LIMIT_ROWS + PLANT_ROWS)[k]``."""
+(SPEED, ACCEL, YAW_RATE, YAW_ACCEL, STEER_RANGE, STEER_RATE, TILLER_RANGE, TILLER_RATE, TIMEOUT, TI,
+ RADIUS, TRACK, WHEELBASE, FRONT_TRACK, BOUND) = range(15)
+ACK_STATE = ("v", "phi", "phi1", "left", "right")
+"""Columns of :func:`ackermann_period`'s ``state``: the speed, the angle commands (phi1: the tiller's,
+unused for the car) and the Ackermann angles of the phi command (NaN: not computed yet), with which
+the next ramp starts when it starts there (``integrate_from="commanded"``)."""
+V, PHI, PHI1, LEFT, RIGHT = range(5)
 DIFF_COLS = ("v", "omega", "wheel_left", "wheel_right")
 """``cols`` of :func:`diff_drive_period`: the inputs v, omega; the driven wheels' ctrl columns."""
 ACK_COLS = ("v", "phi_rate", "phi1_rate", "q_phi", "q_phi1", "wheel_left", "wheel_right", "steer_left",
@@ -80,16 +87,19 @@ def rate_limited(prev: float, target: float, step: float) -> tuple[float, bool]:
 
 # -- stages -------------------------------------------------------------------------------------------
 @kernel
-def resolve_timeout(t: float, u: Array, i: int, last_u: Array, t_valid: Array, timeout: float) -> bool:
-    """Row ``i``: a finite command becomes the last valid one (at ``t``); whether the row timed out."""
-    for j in range(u.shape[1]):
-        if not math.isfinite(u[i, j]):
-            since: float = t - t_valid[i]
-            return since > timeout * (1.0 + 1e-9)
-    for j in range(u.shape[1]):
-        last_u[i, j] = u[i, j]
-    t_valid[i] = t
-    return False
+def resolve_timeouts(t: float, u: Array, last_u: Array, t_valid: Array, rows: Array, timed_out: BoolArray) -> None:
+    """Every row: a finite command becomes the last valid one (at ``t``); ``timed_out[i]``: row i's
+    last valid command is older than its timeout."""
+    for i in range(u.shape[0]):
+        valid = True
+        for j in range(u.shape[1]):
+            valid = valid and math.isfinite(u[i, j])
+        if valid:
+            for j in range(u.shape[1]):
+                last_u[i, j] = u[i, j]
+            t_valid[i] = t
+        since: float = t - t_valid[i]
+        timed_out[i] = since > rows[TIMEOUT, i] * (1.0 + 1e-9)   # 0 > timeout: False for a valid row
 
 
 @kernel
@@ -146,62 +156,55 @@ def ramp_ctrl(start: float, end: float, lag: float, dt: float) -> float:
     return 0.5 * (start + end) + lag * (end - start) / dt
 
 
-# -- a row's common tail ------------------------------------------------------------------------------
+# -- the period's common tail: all rows ------------------------------------------------------------------
 @kernel
-def drive_row(i: int, left: float, right: float, speeds: Array, integrate: bool, lim: Array, plant: Array,
-              lag: Array, cols: IntArray, dt: float, wheel_prev: Array, integral: Array, ctrl: Array) -> None:
-    """Row ``i``'s driven-wheel columns (``cols[-2:]`` of :data:`DIFF_COLS`, ``cols[5:7]`` of
-    :data:`ACK_COLS`: passed as ``cols`` sliced to the two), integral and previous speeds."""
-    for k in range(2):
-        wheel = left if k == 0 else right
-        if integrate:
-            integral[i, k] = wheel_integral(integral[i, k], wheel_prev[i, k], speeds[i, k], lim[TI, i],
-                                            plant[BOUND, i], dt)
-        col = cols[k]
-        ctrl[i, col] = wheel_ctrl(wheel, wheel_prev[i, k], lag[i, col], integral[i, k], dt)
-        wheel_prev[i, k] = wheel
-
-
-@kernel
-def clip_ctrl_row(ctrl: Array, i: int, low: Array, high: Array) -> bool:
-    """Clip row ``i`` of ctrl to the ctrlrange; whether any column changed (a NaN counts)."""
-    changed = False
-    for c in range(ctrl.shape[1]):
-        x = ctrl[i, c]
-        y = clip(x, low[c], high[c])
-        if y != x:
-            changed = True
-        ctrl[i, c] = y
-    return changed
+def drive_ctrl(speeds: Array, rows: Array, lag: Array, cols: IntArray, dt: float, wheel_prev: Array,
+               integral: Array, ctrl: Array) -> None:
+    """The driven wheels' ctrl columns ``cols`` (left, right), which hold the wheels' speeds on entry:
+    the integral from last period's speeds (``speeds``: no rows: none), the ctrl, the new previous speeds."""
+    for i in range(ctrl.shape[0]):
+        for k in range(2):
+            wheel = ctrl[i, cols[k]]
+            if speeds.shape[0] > 0:
+                integral[i, k] = wheel_integral(integral[i, k], wheel_prev[i, k], speeds[i, k], rows[TI, i],
+                                                rows[BOUND, i], dt)
+            ctrl[i, cols[k]] = wheel_ctrl(wheel, wheel_prev[i, k], lag[i, cols[k]], integral[i, k], dt)
+            wheel_prev[i, k] = wheel
 
 
 @kernel
-def close_row(i: int, ctrl: Array, low: Array, high: Array, timed_out: bool, flags: BoolArray,
-              counts_prev: IntArray, counts: IntArray) -> None:
-    """The ctrlrange clip, the last two flags (ctrlrange, timeout) and the counts of row ``i``."""
+def close_rows(ctrl: Array, ctrlrange: Array, flags: BoolArray, counts_prev: IntArray, counts: IntArray) -> None:
+    """Clip every ctrl column to its ctrlrange (flag ``ctrlrange``, row -2 of ``flags``: any column
+    changed, a NaN too) and add the flags to the counts."""
     n = flags.shape[0]
-    flags[n - 2, i] = clip_ctrl_row(ctrl, i, low, high)
-    flags[n - 1, i] = timed_out
-    for c in range(n):
-        counts[c, i] = counts_prev[c, i] + flags[c, i]
+    for i in range(ctrl.shape[0]):
+        changed = False
+        for c in range(ctrl.shape[1]):
+            x = ctrl[i, c]
+            ctrl[i, c] = clip(x, ctrlrange[0, c], ctrlrange[1, c])
+            changed = changed or ctrl[i, c] != x
+        flags[n - 2, i] = changed
+        for k in range(n):
+            counts[k, i] = counts_prev[k, i] + flags[k, i]
 
 
 # -- the periods --------------------------------------------------------------------------------------
 @kernel
-def diff_drive_period(t: float, dt: float, u: Array, speeds: Array, integrate: bool, lim: Array, plant: Array,
-                      lag: Array, low: Array, high: Array, wheel_max: float, cols: IntArray, last_u: Array,
-                      t_valid: Array, state: Array, wheel_prev: Array, integral: Array, ctrl: Array,
-                      applied: Array, flags: BoolArray, counts_prev: IntArray, counts: IntArray) -> None:
+def diff_drive_period(t: float, dt: float, u: Array, speeds: Array, rows: Array, lag: Array, ctrlrange: Array,
+                      wheel_max: float, cols: IntArray, last_u: Array, t_valid: Array, state: Array,
+                      wheel_prev: Array, integral: Array, ctrl: Array, applied: Array, flags: BoolArray,
+                      counts_prev: IntArray, counts: IntArray) -> None:
     """One period of the unicycle's servo; ``state`` (N, 2) is (v, omega), updated in place; flags
     rows: speed, acceleration, yaw_rate, yaw_acceleration, wheel_speed, ctrlrange, timeout."""
     iv, iw = cols[0], cols[1]
+    timed_out = flags[flags.shape[0] - 1]
+    resolve_timeouts(t, u, last_u, t_valid, rows, timed_out)
     for i in range(u.shape[0]):
-        timed_out = resolve_timeout(t, u, i, last_u, t_valid, lim[TIMEOUT, i])
-        v, flags[0, i], flags[1, i] = speed_limit(command_of(last_u, i, iv, timed_out), state[i, 0],
-                                                  lim[SPEED, i], lim[ACCEL, i], dt)
-        w, flags[2, i], flags[3, i] = speed_limit(command_of(last_u, i, iw, timed_out), state[i, 1],
-                                                  lim[YAW_RATE, i], lim[YAW_ACCEL, i], dt)
-        track, r = plant[TRACK, i], plant[RADIUS, i]
+        v, flags[0, i], flags[1, i] = speed_limit(command_of(last_u, i, iv, timed_out[i]), state[i, 0],
+                                                  rows[SPEED, i], rows[ACCEL, i], dt)
+        w, flags[2, i], flags[3, i] = speed_limit(command_of(last_u, i, iw, timed_out[i]), state[i, 1],
+                                                  rows[YAW_RATE, i], rows[YAW_ACCEL, i], dt)
+        track, r = rows[TRACK, i], rows[RADIUS, i]
         scale, flags[4, i] = wheel_scale((v - 0.5 * w * track) / r, (v + 0.5 * w * track) / r, wheel_max)
         v, w = v * scale, w * scale
         state[i, 0], state[i, 1] = v, w
@@ -210,52 +213,54 @@ def diff_drive_period(t: float, dt: float, u: Array, speeds: Array, integrate: b
         applied[i, iv], applied[i, iw] = v, w
         for c in range(ctrl.shape[1]):
             ctrl[i, c] = 0.0
-        drive_row(i, (v - 0.5 * w * track) / r, (v + 0.5 * w * track) / r, speeds, integrate, lim, plant, lag,
-                  cols[2:4], dt, wheel_prev, integral, ctrl)
-        close_row(i, ctrl, low, high, timed_out, flags, counts_prev, counts)
+        ctrl[i, cols[2]], ctrl[i, cols[3]] = (v - 0.5 * w * track) / r, (v + 0.5 * w * track) / r   # -> drive_ctrl
+    drive_ctrl(speeds, rows, lag, cols[2:4], dt, wheel_prev, integral, ctrl)
+    close_rows(ctrl, ctrlrange, flags, counts_prev, counts)
 
 
 @kernel
-def ackermann_period(t: float, dt: float, u: Array, q: Array, measured: bool, speeds: Array, integrate: bool,
-                     lim: Array, plant: Array, lag: Array, low: Array, high: Array, wheel_max: float,
-                     cols: IntArray, last_u: Array, t_valid: Array, state: Array, wheel_prev: Array,
-                     integral: Array, ctrl: Array, applied: Array, flags: BoolArray, counts_prev: IntArray,
-                     counts: IntArray) -> None:
-    """One period of the car's (and, with ``state`` (N, 3), the firetruck's) servo; ``state`` is (v,
-    phi command[, phi1 command]), updated in place; flags rows: speed, acceleration, steer_rate,
+def ackermann_period(t: float, dt: float, u: Array, q: Array, speeds: Array, rows: Array, lag: Array,
+                     ctrlrange: Array, wheel_max: float, cols: IntArray, last_u: Array, t_valid: Array,
+                     state: Array, wheel_prev: Array, integral: Array, ctrl: Array, applied: Array,
+                     flags: BoolArray, counts_prev: IntArray, counts: IntArray) -> None:
+    """One period of the car's (and, with a tiller column in ``cols``, the firetruck's) servo;
+    ``state`` (N, :data:`ACK_STATE`) updated in place; flags rows: speed, acceleration, steer_rate,
     steer_range[, tiller_rate, tiller_range], wheel_speed, ctrlrange, timeout."""
     iv, irate, irate1, qphi, qphi1 = cols[0], cols[1], cols[2], cols[3], cols[4]
     csl, csr, ct = cols[7], cols[8], cols[9]
-    tiller = state.shape[1] > 2
-    ws = flags.shape[0] - 3
+    measured, ws = q.shape[0] > 0, flags.shape[0] - 3
+    timed_out = flags[flags.shape[0] - 1]
+    resolve_timeouts(t, u, last_u, t_valid, rows, timed_out)
     for i in range(u.shape[0]):
-        timed_out = resolve_timeout(t, u, i, last_u, t_valid, lim[TIMEOUT, i])
-        v, flags[0, i], flags[1, i] = speed_limit(command_of(last_u, i, iv, timed_out), state[i, 0],
-                                                  lim[SPEED, i], lim[ACCEL, i], dt)
+        v, flags[0, i], flags[1, i] = speed_limit(command_of(last_u, i, iv, timed_out[i]), state[i, V],
+                                                  rows[SPEED, i], rows[ACCEL, i], dt)
         for j in range(applied.shape[1]):
             applied[i, j] = 0.0
         for c in range(ctrl.shape[1]):
             ctrl[i, c] = 0.0
         start, end, applied[i, irate], flags[2, i], flags[3, i] = steer_ramp(
-            command_of(last_u, i, irate, timed_out), q[i, qphi] if measured else state[i, 1], lim[STEER_RATE, i],
-            lim[STEER_RANGE, i], dt)
-        state[i, 1] = end
-        wb, ft = plant[WHEELBASE, i], plant[FRONT_TRACK, i]
-        ls, rs = ackermann_pair(start, wb, ft)
+            command_of(last_u, i, irate, timed_out[i]), q[i, qphi] if measured else state[i, PHI], rows[STEER_RATE, i],
+            rows[STEER_RANGE, i], dt)
+        wb, ft = rows[WHEELBASE, i], rows[FRONT_TRACK, i]
+        if measured or math.isnan(state[i, LEFT]):
+            ls, rs = ackermann_pair(start, wb, ft)
+        else:   # the ramp starts where the last one ended (start is that end: in range, clipped to itself)
+            ls, rs = state[i, LEFT], state[i, RIGHT]
         le, re = ackermann_pair(end, wb, ft)
+        state[i, PHI], state[i, LEFT], state[i, RIGHT] = end, le, re
         ctrl[i, csl], ctrl[i, csr] = ramp_ctrl(ls, le, lag[i, csl], dt), ramp_ctrl(rs, re, lag[i, csr], dt)
-        fl, fr = differential_factors(0.5 * (start + end), wb, plant[TRACK, i])
-        r = plant[RADIUS, i]
+        fl, fr = differential_factors(0.5 * (start + end), wb, rows[TRACK, i])
+        r = rows[RADIUS, i]
         scale, flags[ws, i] = wheel_scale(v * fl / r, v * fr / r, wheel_max)
         v = v * scale
-        state[i, 0] = v
+        state[i, V] = v
         applied[i, iv] = v
-        if tiller:
+        if ct >= 0:   # the firetruck's tiller
             start1, end1, applied[i, irate1], flags[4, i], flags[5, i] = steer_ramp(
-                command_of(last_u, i, irate1, timed_out), q[i, qphi1] if measured else state[i, 2],
-                lim[TILLER_RATE, i], lim[TILLER_RANGE, i], dt)
-            state[i, 2] = end1
+                command_of(last_u, i, irate1, timed_out[i]), q[i, qphi1] if measured else state[i, PHI1],
+                rows[TILLER_RATE, i], rows[TILLER_RANGE, i], dt)
+            state[i, PHI1] = end1
             ctrl[i, ct] = ramp_ctrl(start1, end1, lag[i, ct], dt)
-        drive_row(i, v * fl / r, v * fr / r, speeds, integrate, lim, plant, lag, cols[5:7], dt, wheel_prev,
-                  integral, ctrl)
-        close_row(i, ctrl, low, high, timed_out, flags, counts_prev, counts)
+        ctrl[i, cols[5]], ctrl[i, cols[6]] = v * fl / r, v * fr / r   # the wheel speeds -> drive_ctrl
+    drive_ctrl(speeds, rows, lag, cols[5:7], dt, wheel_prev, integral, ctrl)
+    close_rows(ctrl, ctrlrange, flags, counts_prev, counts)

@@ -78,7 +78,7 @@ def _as_2d_float(x: ArrayLike) -> Array:
     return np.ascontiguousarray(np.atleast_2d(np.asarray(x, dtype=float)))
 
 
-def _rows(values: Sequence[float | Array], n: int) -> Array:
+def _per_run(values: Sequence[float | Array], n: int) -> Array:
     """(len(values), n) float array: row k is ``values[k]`` (a float: every run the same; or (n,))."""
     out = np.empty((len(values), n))
     for k, val in enumerate(values):
@@ -110,6 +110,7 @@ class Servo:
         self.model = get_model(plant.vehicle)
         self._low = np.asarray(plant.ctrl_low, dtype=float)
         self._high = np.asarray(plant.ctrl_high, dtype=float)
+        self._ctrlrange = np.array([self._low, self._high])   # the kernels' (2, nu)
         # (nu,), or (N, nu) per run after use_plants; likewise the wheel integral's bound
         self._lag = np.asarray(plant.lag, dtype=float) if self.limits.lag_compensation else np.zeros(plant.nu)
         self._integral_limit: float | Array = plant.wheel_integral_limit
@@ -119,6 +120,7 @@ class Servo:
         self._no_speeds = np.zeros((0, len(self._drive)))   # the kernels' wheel_speeds when there are none
         self.dt: float | None = None
         self.applied: Array | None = None
+        self._n_limits = len(self.all_limits)
         self._flags: BoolArray | None = None    # (L, N) bool, rows in all_limits order
         self._counts: IntArray | None = None   # (L, N) int, a new array every period
 
@@ -174,9 +176,9 @@ class Servo:
     def _build_rows(self, n: int) -> None:
         """The per-run numbers the kernels take, (rows, n) and (n, nu) float arrays (once per reset)."""
         geo = self.geo
-        self._lim = _rows([self.row_limits.value(name) for name in kernels.LIMIT_ROWS], n)
-        self._plant_rows = _rows([geo.wheel_radius, geo.track, geo.wheelbase, geo.front_track,
-                                  self._integral_limit], n)
+        plant = {"wheel_integral_limit": self._integral_limit, **{name: getattr(geo, name) for name in GEOMETRY}}
+        self._rows = _per_run([self.row_limits.value(name) for name in kernels.LIMIT_ROWS]
+                              + [plant[name] for name in kernels.PLANT_ROWS], n)
         self._lag_rows = np.ascontiguousarray(np.broadcast_to(self._lag, (n, self.plant.nu)), dtype=float)
 
     def reset(self, q0: Array, dt: float, t0: float = 0.0) -> None:
@@ -240,7 +242,7 @@ class Servo:
         n = len(u)
         ctrl = np.empty((n, self.plant.nu))
         applied = np.empty((n, self.model.m))   # new each period, as the flags and counts: callers keep them
-        flags = np.empty((len(self.all_limits), n), dtype=bool)
+        flags = np.empty((self._n_limits, n), dtype=bool)
         counts = np.empty_like(self._counts)
         self._period(float(t), q_measured, u, speeds, ctrl, applied, flags, counts)
         self.applied, self._flags, self._counts = applied, flags, counts
@@ -281,10 +283,9 @@ class DiffDriveServo(Servo):
     def _period(self, t: float, q_measured: Array, u: Array, speeds: Array, ctrl: Array, applied: Array,
                 flags: BoolArray, counts: IntArray) -> None:
         assert self.dt is not None and self._counts is not None, "command() checks that reset() set them"
-        kernels.diff_drive_period(t, self.dt, u, speeds, speeds is not self._no_speeds, self._lim,
-                                  self._plant_rows, self._lag_rows, self._low, self._high, self._wheel_max,
-                                  self._cols, self._last_u, self._t_valid, self._state, self._wheel_prev,
-                                  self._integral, ctrl, applied, flags, self._counts, counts)
+        kernels.diff_drive_period(t, self.dt, u, speeds, self._rows, self._lag_rows, self._ctrlrange,
+                                  self._wheel_max, self._cols, self._last_u, self._t_valid, self._state,
+                                  self._wheel_prev, self._integral, ctrl, applied, flags, self._counts, counts)
 
 
 class AckermannServo(Servo):
@@ -308,16 +309,22 @@ class AckermannServo(Servo):
         self._cols = np.array([m.input_index("v"), *rates, *measured, *ctrl], dtype=np.int64)   # kernels.ACK_COLS
         self._measured = self.limits.integrate_from == "measured"
         self._no_q = np.zeros((0, m.n))   # the kernel reads q only for integrate_from="measured"
-        state = np.zeros((len(q0), 1 + len(angles)))   # v, the angle commands
+        state = np.zeros((len(q0), len(kernels.ACK_STATE)))   # v, the angle commands, the Ackermann angles
         for k, a in enumerate(angles):
-            state[:, 1 + k] = m.get(q0, a)
+            state[:, kernels.PHI + k] = m.get(q0, a)
+        state[:, kernels.LEFT:] = np.nan   # not computed yet
         return state
+
+    def use_plants(self, plants: Sequence[ServoPlant]) -> None:
+        super().use_plants(plants)
+        if self.dt is not None:   # the Ackermann angles of the commands are the new lengths'
+            self._state[:, kernels.LEFT:] = np.nan
 
     @property
     def steering_command(self) -> dict[str, Array]:
         if self.dt is None:
             return {}
-        return {a: self._state[:, 1 + k].copy() for k, a in enumerate(self.model.steering_states)}
+        return {a: self._state[:, kernels.PHI + k].copy() for k, a in enumerate(self.model.steering_states)}
 
     def _hold_angles(self, q: Array) -> dict[str, Array]:
         p = self.plant
@@ -334,8 +341,7 @@ class AckermannServo(Servo):
             if q.shape != (len(u), self.model.n):
                 raise errors.BadShapeError(f"q_measured for the {self.model.name} servo must have shape "
                                            f"{(len(u), self.model.n)}, got {q.shape}")
-        kernels.ackermann_period(t, self.dt, u, q, self._measured, speeds, speeds is not self._no_speeds,
-                                 self._lim, self._plant_rows, self._lag_rows, self._low, self._high,
+        kernels.ackermann_period(t, self.dt, u, q, speeds, self._rows, self._lag_rows, self._ctrlrange,
                                  self._wheel_max, self._cols, self._last_u, self._t_valid, self._state,
                                  self._wheel_prev, self._integral, ctrl, applied, flags, self._counts, counts)
 
