@@ -3,9 +3,10 @@
 :meth:`~nh_mujoco.servo.servos.Servo.command` makes one call per control period: to
 :func:`diff_drive_period` (unicycle) or :func:`ackermann_period` (car, car_trailer, firetruck), which
 loop over the rows of the batch in scalar code, so a row computes exactly what the same run alone
-computes. Per row, in this order (the stages are the scalar kernels below):
+computes (the formulas are those of ``servos.py``'s module docstring). Per row, in this order (the
+stages are the kernels below; those that take arrays loop over all rows, called once per period):
 
-* :func:`resolve_timeout`: a row whose command has a non-finite entry holds its last valid command;
+* :func:`resolve_timeouts`: a row whose command has a non-finite entry holds its last valid command;
   once that is older than ``command_timeout (1 + 1e-9)`` it is commanded zero (flag ``timeout``);
 * :func:`speed_limit`: ``v`` (and the unicycle's ``omega``) clipped to ``+-speed`` and then moved from
   last period's value by at most ``acceleration * dt`` (flags: the clip, the rate limit acted; a
@@ -21,10 +22,10 @@ computes. Per row, in this order (the stages are the scalar kernels below):
   factor ``<= 1`` if the faster wheel exceeds the ctrlrange (flag ``wheel_speed``);
 * :func:`wheel_integral`: the wheel loop's integral ``I + (dt / T_i) (w_cmd,prev - w_measured)``
   clipped to ``+-bound``; kept as it is for ``T_i = 0`` or a non-finite reading;
-* :func:`wheel_ctrl`, :func:`ramp_ctrl`: the ctrl, wheels ``w + lag (w - w_prev) / dt + I``, position
-  servos ``(start + end) / 2 + lag (end - start) / dt``; then :func:`clip_ctrl_row` clips each column
-  to its ctrlrange (flag ``ctrlrange``: any column changed) and :func:`close_row` adds the flags to
-  the counts.
+* :func:`ramp_ctrl`, :func:`wheel_ctrl` (in :func:`drive_ctrl`, with the integral): the ctrl, position
+  servos ``(start + end) / 2 + lag (end - start) / dt``, wheels ``w + lag (w - w_prev) / dt + I``;
+  then :func:`close_rows` clips each column to its ctrlrange (flag ``ctrlrange``: any column changed)
+  and adds the flags to the counts.
 
 The clips follow numpy's ``clip`` exactly (:func:`clip`: NaN and signed zeros included), so the kernels
 compute what the numpy servo they replaced computed (kept as tests/servo_reference.py), except for
