@@ -105,13 +105,13 @@ CASES = (
 STAGES = {
     "controller (ctrl.step)": (),
     "servo (Servo.command)": ((servo_mod.Servo, "command"),),
-    "state read (VehicleState.read/wheel_speeds/uprightness)": (
+    "state read and checks (VehicleState.read, kernels.after_period)": (
         (state_mod.VehicleState, "read"), (state_mod.VehicleState, "wheel_speeds"),
-        (state_mod.VehicleState, "uprightness")),
+        (state_mod.VehicleState, "uprightness"), (runner, "after_period")),
     "contact sensors (WheelContacts.read)": ((state_mod.WheelContacts, "read"),),
     "engine get/set/warnings (copies to/from MuJoCo)": tuple(
         (cls, name) for cls in (runner.LoopEngine, runner.BatchEngine)
-        for name in ("get", "set", "warnings", "set_time")),
+        for name in ("get", "view", "set", "warnings", "set_time")),
     "singular-set check (RunLedger.mark_singular)": ((RunLedger, "mark_singular"),),
     "physics (engine.step: mj_step / Batch.step)": ((runner.LoopEngine, "step"), (runner.BatchEngine, "step")),
     "setup (build_model, readers, servo, engine, settle)": (
@@ -420,8 +420,8 @@ DOC_STAGES = (
     ("servo (`Servo.command`)", ("servo (Servo.command)",)),
     ("controller (`ctrl.step`)", ("controller (ctrl.step)",)),
     ("runner loop body", (LOOP_BODY,)),
-    ("state read (`VehicleState.read`, `wheel_speeds`, `uprightness`)",
-     ("state read (VehicleState.read/wheel_speeds/uprightness)",)),
+    ("state read and checks (`VehicleState.read`, `after_period`)",
+     ("state read and checks (VehicleState.read, kernels.after_period)",)),
     ("contact sensors (`WheelContacts.read`)", ("contact sensors (WheelContacts.read)",)),
     ("singular-set check (`mark_singular`)", ("singular-set check (RunLedger.mark_singular)",)),
     ("engine get/set/warnings", ("engine get/set/warnings (copies to/from MuJoCo)",)),

@@ -23,8 +23,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PKG = ROOT / "nh_mujoco"
-ORDER = (("errors", "progress"), ("kinematics",), ("controllers",), ("ideal",), ("servo",), ("physics",), ("runs",),
-         ("comparison", "rendering"), ("studies", "thesis"), ("api",), ("cli",))
+ORDER = (("errors", "progress", "jit"), ("kinematics",), ("controllers",), ("ideal",), ("servo",), ("physics",),
+         ("runs",), ("comparison", "rendering"), ("studies", "thesis"), ("api",), ("cli",))
 """Layers, lowest first; the names are subpackages or top-level modules of nh_mujoco."""
 RANK = {name: rank for rank, names in enumerate(ORDER) for name in names}
 TOP_LEVEL = {"__init__": "api"}
@@ -127,7 +127,7 @@ def test_the_readme_layout_states_the_same_order():
     assert m, "README.md has no 'Imports flow one way:' sentence"
     stated = [part.strip(" .`,;") for part in re.split(r"<-|←", m.group(1).split(";")[0])]
     stated = [re.sub(r"\s*\(.*?\)", "", s).strip() for s in stated]
-    expected = [" / ".join(names) for names in ORDER[1:]]     # the base (errors, progress) is everyone's
+    expected = [" / ".join(names) for names in ORDER[1:]]     # the base (errors, progress, jit) is everyone's
     assert stated == expected, f"README says {stated}; the architecture test checks {expected}"
 
 

@@ -90,11 +90,13 @@ def test_after_period_is_the_read_the_checks_and_the_record_in_one_call():
     warn = np.zeros((6, 8), dtype=np.int32)
     checks = (reader.quat_address, 1e6, 0.5, contacts.depth_columns, PENETRATION_LIMIT, contacts.hull_columns)
     out, codes, record = np.empty_like(q), fault_codes(6), np.empty((6, len(contacts.columns)))
+    wheels = np.empty((6, len(reader.drive_dofs)))
     count = after_period(qpos, qvel, sensors, warn, warn, q, reader.kernel_args, checks, contacts.columns,
-                         out, codes, record)
+                         reader.drive_dofs, out, codes, record, wheels)
     assert np.array_equal(out, reader.read(qpos, previous=q))
     assert count == 0 and not codes.any()
     assert np.array_equal(record, sensors[:, contacts.columns])
+    assert np.array_equal(wheels, reader.wheel_speeds(qvel))
 
 
 def test_a_reader_of_per_row_models_refuses_another_batch_size():

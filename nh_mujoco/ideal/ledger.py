@@ -44,6 +44,7 @@ class RunLedger:
         # margins of the singular sets at the last ``q_next`` given to mark_singular: the next
         # period's ``q`` is usually that very array, whose margins need not be computed again
         self._margins: tuple[np.ndarray | None, list[np.ndarray]] = (None, [])
+        self._hit = np.empty(n_runs, dtype=bool)   # mark_singular's per-set buffer
 
     def __len__(self) -> int:
         return len(self.active)
@@ -88,9 +89,11 @@ class RunLedger:
         before = kept if last is q and len(kept) == len(sets) else [ss.margin_of(q, params) for ss in sets]
         after = [ss.margin_of(q_next, params) for ss in sets]
         self._margins = (q_next, after)
+        hit = self._hit
+        if len(hit) != len(q):
+            hit = self._hit = np.empty(len(q), dtype=bool)
         for ss, m0, m1 in zip(sets, before, after, strict=True):
-            hit = self.active & ss.crossed_margins(m0, m1)
-            if hit.any():
+            if ss.crossed_where(m0, m1, self.active, hit):
                 self.stop(hit, row, "singular", f"entered singular set {ss.name!r} ({ss.description}) at t={t_row:.6g}")
                 hit_any |= hit
         return hit_any

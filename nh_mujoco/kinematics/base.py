@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from nh_mujoco import errors
+from nh_mujoco.jit import kernel
 
 Array = NDArray[np.float64]
 """Float array: states ``(N, n)``, inputs ``(N, m)``, columns ``(N,)``; the project's one array type."""
@@ -64,8 +65,29 @@ class SingularSet:
 
     def crossed_margins(self, m0: Array, m1: Array) -> BoolArray:
         """:meth:`crossed` from the margins before (``m0``) and after (``m1``) the step."""
-        stepped_over: BoolArray = np.sign(m0) * np.sign(m1) < 0
-        return self._inside_margin(m1) | stepped_over
+        out = np.empty(len(m1), dtype=bool)
+        crossed_rows(m0, m1, self.tol, self.domain, np.ones(len(m1), dtype=bool), out)
+        return out
+
+    def crossed_where(self, m0: Array, m1: Array, active: BoolArray, out: BoolArray) -> int:
+        """:meth:`crossed_margins` of the rows where ``active``, into ``out`` (False elsewhere), in one
+        compiled pass; returns how many rows crossed."""
+        count: int = crossed_rows(m0, m1, self.tol, self.domain, active, out)
+        return count
+
+
+@kernel
+def crossed_rows(m0: Array, m1: Array, tol: float, domain: bool, active: BoolArray, out: BoolArray) -> int:
+    """Row by row: ``out[i] = active[i] and (m1[i] inside the set (``|m1| <= tol``, or ``m1 <= tol`` for a
+    domain; a NaN margin is inside) or sign(m0[i]) sign(m1[i]) < 0)``; returns the count of True."""
+    count = 0
+    for i in range(m1.shape[0]):
+        m = m1[i]
+        inside = not (m > tol) if domain else not (abs(m) > tol)
+        hit = active[i] and (inside or np.sign(m0[i]) * np.sign(m) < 0)
+        out[i] = hit
+        count += hit
+    return count
 
 
 def columns(*cols: Array) -> Array:

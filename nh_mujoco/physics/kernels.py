@@ -2,7 +2,7 @@
 period's physics for the faults that stop a run (docs/physics_performance.md, "The compiled kernels").
 
 Each kernel loops over the rows of ``(N, ...)`` arrays in scalar code compiled by numba
-(``nh_mujoco.servo.jit.kernel``), so a row of a batch computes exactly what the same run alone does.
+(``nh_mujoco.jit.kernel``), so a row of a batch computes exactly what the same run alone does.
 
 :func:`read_rows` is :meth:`nh_mujoco.physics.state.VehicleState.read` (its docstring has the
 formulas): site ``ref``'s position R(q) * offset + the free joint's position, the heading
@@ -20,9 +20,9 @@ import math
 
 import numpy as np
 
+from nh_mujoco.jit import kernel
 from nh_mujoco.kinematics.base import Array, IntArray
 from nh_mujoco.servo.geometry import bicycle_of
-from nh_mujoco.servo.jit import kernel
 
 FAULTS = ("", "warning", "non-finite", "huge", "tipped", "hull", "sunk")
 """The codes of :func:`period_faults`: 0 no fault, then in the order the runner names the reason."""
@@ -125,13 +125,14 @@ def period_faults(qpos: Array, qvel: Array, q: Array, sensors: Array, warn: IntA
 
 @kernel
 def after_period(qpos: Array, qvel: Array, sensors: Array, warn: IntArray, warn0: IntArray, previous: Array,
-                 reader: tuple, checks: tuple, record_cols: IntArray, q: Array, codes: IntArray,
-                 record: Array) -> int:
+                 reader: tuple, checks: tuple, record_cols: IntArray, drive_dofs: IntArray, q: Array,
+                 codes: IntArray, record: Array, wheels: Array) -> int:
     """One control period's reading, in one call: the state ``q`` (N, n) (:func:`read_rows` of
     ``reader``, the arguments after ``has_previous``, headings continuous against ``previous``), the
-    fault ``codes`` (:func:`period_faults` of ``checks``, its arguments after ``warn0``) and the
-    sensordata columns ``record_cols`` copied into ``record`` (N, len(record_cols)). Returns how many
-    rows have a fault."""
+    fault ``codes`` (:func:`period_faults` of ``checks``, its arguments after ``warn0``), the
+    sensordata columns ``record_cols`` copied into ``record`` (N, len(record_cols)) and the driven
+    wheels' speeds, the qvel columns ``drive_dofs``, into ``wheels`` (N, len(drive_dofs)). Returns how
+    many rows have a fault."""
     free, ref, wheelbase, front_track, cols, adrs = reader
     read_rows(qpos, previous, True, free, ref, wheelbase, front_track, cols, adrs, q)
     quat, blowup, upright_min, depth_cols, depth_limit, hull_cols = checks
@@ -140,6 +141,8 @@ def after_period(qpos: Array, qvel: Array, sensors: Array, warn: IntArray, warn0
     for i in range(sensors.shape[0]):
         for c in range(record_cols.shape[0]):
             record[i, c] = sensors[i, record_cols[c]]
+        for c in range(drive_dofs.shape[0]):
+            wheels[i, c] = qvel[i, drive_dofs[c]]
     return faults
 
 

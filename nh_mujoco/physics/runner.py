@@ -294,6 +294,11 @@ class Engine(abc.ABC):
     def get(self, field: str) -> np.ndarray:
         """A copy of MjData ``field`` of every run, (N, ...) floats."""
 
+    def view(self, field: str) -> np.ndarray:
+        """MjData ``field`` of every run (N, ...), without a copy where the engine can: valid until the
+        next :meth:`step`, not to be written (default: :meth:`get`)."""
+        return self.get(field)
+
     @abc.abstractmethod
     def set(self, field: str, values: np.ndarray, ids: np.ndarray | None = None) -> None:
         """Write row i of ``values`` (N, ...) to MjData ``field`` of run i, for the runs ``ids`` (None: all)."""
@@ -329,6 +334,12 @@ class LoopEngine(Engine):
         if self.n == 1:
             return np.array(getattr(self.datas[0], field)[None], dtype=float)
         return np.stack([np.array(getattr(d, field), dtype=float) for d in self.datas])
+
+    def view(self, field: str) -> np.ndarray:
+        if self.n == 1:
+            arr: np.ndarray = getattr(self.datas[0], field)[None]
+            return arr
+        return self.get(field)
 
     def set(self, field: str, values: np.ndarray, ids: np.ndarray | None = None) -> None:
         for i in (range(self.n) if ids is None else ids):
@@ -376,6 +387,9 @@ class BatchEngine(Engine):
 
     def get(self, field: str) -> np.ndarray:
         return np.array(self._view(field), dtype=float)
+
+    def view(self, field: str) -> np.ndarray:
+        return self._view(field)
 
     def set(self, field: str, values: np.ndarray, ids: np.ndarray | None = None) -> None:
         view = self._view(field)
@@ -605,7 +619,7 @@ class PhysicsLoop:
         self.fault_checks = (self.reader.quat_address, float(opt.blowup), self.upright_min,
                              self.contacts.depth_columns, PENETRATION_LIMIT, self.contacts.hull_columns)
         self.ctrl_mj = np.zeros((N, model.nu))
-        self.qvel = engine.get("qvel")
+        self.wheels = self.reader.wheel_speeds(engine.get("qvel"))   # the driven wheels' speeds, updated each period
 
     def run(self) -> BatchResult:
         """All K periods (until every run has stopped), then the result."""
@@ -643,10 +657,10 @@ class PhysicsLoop:
         ledger, t, servo = self.ledger, self.t, self.servo
         u = self.ctrl.step(t[k], q_seen)
         self.U[:, k] = u
-        finite = np.isfinite(u).all(axis=1)
-        if not finite.all():
+        if not np.isfinite(u).all():
+            finite = np.isfinite(u).all(axis=1)
             ledger.stop(ledger.active & ~finite, k, "diverged", f"non-finite input from the controller at t={t[k]:.6g}")
-        wheels = self.reader.wheel_speeds(self.qvel)
+        wheels = self.wheels
         if ledger.all_active:   # the usual period: every run is commanded
             self.ctrl_mj = servo.command(t[k], q_seen, u, wheel_speeds=wheels)
             self.engine.set("ctrl", self.ctrl_mj)
@@ -665,10 +679,9 @@ class PhysicsLoop:
         if self.recorder is None:
             engine.step(active, self.nstep)
             errs = engine.sim_error()
-            qpos, qvel = engine.get("qpos"), engine.get("qvel")
+            qpos, qvel = engine.view("qpos"), engine.view("qvel")   # read in this period only
         else:   # the state after the last chunk is the state after the period
             errs, qpos, qvel = _step_recorded(engine, active, self.chunks, self.recorder, self.t[k], self.phy.timestep)
-        self.qvel = qvel
         return errs, qpos, qvel
 
     def check(self, k: int, errs: dict[int, str], qpos: np.ndarray, qvel: np.ndarray) -> None:
@@ -678,18 +691,18 @@ class PhysicsLoop:
         ledger, t, engine = self.ledger, self.t, self.engine
         q = self.q
         warn = engine.warnings()
-        sensors = engine.get("sensordata")
+        sensors = engine.view("sensordata")
         q_next = np.empty_like(q)
         faults = after_period(qpos, qvel, sensors, warn, self.warn0, q, self.reader.kernel_args, self.fault_checks,
-                              self.contacts.columns, q_next, self.codes, self.contact_rec[k])
+                              self.contacts.columns, self.reader.drive_dofs, q_next, self.codes, self.contact_rec[k],
+                              self.wheels)
         if errs or faults:
             self._stop_diverged(k, errs, warn, sensors)
         still = ledger.active.copy()   # the runs whose step is valid: row k+1 is q_next
         ledger.mark_singular(self.sets, self.params, q, q_next, k + 1, t[k + 1])
         self.q = q = q_next if still.all() else np.where(still[:, None], q_next, q)
         self.Q[:, k + 1] = q
-        for name, val in self.servo.steering_command.items():
-            self.steer_rec[k, self.steer_col[name]] = val
+        self.steer_rec[k] = self.servo.steering_array.T
         self.still_rec[k] = still
         self.done = k + 1
         self.history = self.history[1:] + [q]

@@ -174,6 +174,11 @@ class VehicleState:
         up: np.ndarray = 1 - 2 * (x * x + y * y)
         return up
 
+    @property
+    def drive_dofs(self) -> np.ndarray:
+        """The qvel addresses of the driven wheels' joints, left before right (what :meth:`wheel_speeds` reads)."""
+        return self._drive_dof
+
     def wheel_speeds(self, qvel: np.ndarray) -> np.ndarray:
         """Driven-wheel spin rates (N, n_drive) [rad/s] from qvel (N, nv), left before right."""
         return np.atleast_2d(qvel)[:, self._drive_dof]

@@ -1,7 +1,7 @@
 """Geometry of the servo layer: Ackermann steering, the electronic differential, diff-drive inverse kinematics.
 
 Vectorised elementwise over a leading batch axis (the maps with trigonometry compiled, one row at a
-time: ``nh_mujoco.servo.jit``), and free of MuJoCo: the numbers come in through a :class:`ServoPlant`,
+time: ``nh_mujoco.jit``), and free of MuJoCo: the numbers come in through a :class:`ServoPlant`,
 which ``nh_mujoco.physics.state.servo_plant(model)`` measures from the compiled model
 (``nh_mujoco.physics.geometry`` and the actuator parameters), so the servo layer never uses a length the
 MJCF does not have.
@@ -19,8 +19,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from nh_mujoco import errors
+from nh_mujoco.jit import kernel
 from nh_mujoco.kinematics.base import Array
-from nh_mujoco.servo.jit import kernel
 
 
 @dataclasses.dataclass(frozen=True)

@@ -1,4 +1,4 @@
-"""The servo layer's per-period work as compiled kernels (``nh_mujoco.servo.jit``), one row at a time.
+"""The servo layer's per-period work as compiled kernels (``nh_mujoco.jit``), one row at a time.
 
 :meth:`~nh_mujoco.servo.servos.Servo.command` makes one call per control period: to
 :func:`diff_drive_period` (unicycle) or :func:`ackermann_period` (car, car_trailer, firetruck), which
@@ -41,9 +41,9 @@ from __future__ import annotations
 
 import math
 
+from nh_mujoco.jit import kernel
 from nh_mujoco.kinematics.base import Array, BoolArray, IntArray
 from nh_mujoco.servo.geometry import ackermann_pair, differential_factors
-from nh_mujoco.servo.jit import kernel
 from nh_mujoco.servo.limits import SLACK
 
 LIMIT_ROWS = ("speed", "acceleration", "yaw_rate", "yaw_acceleration", "steer_range", "steer_rate",

@@ -149,6 +149,13 @@ class Servo:
         return {}
 
     @property
+    def steering_array(self) -> Array:
+        """The angle-command states (N, S) at the end of the last period, columns in the model's
+        ``steering_states`` order (S = 0 without steering): a view of the servo's state, valid until
+        the next :meth:`command` (copy it to keep it); (0, S) before reset."""
+        return np.zeros((len(self._last_u) if self.dt is not None else 0, 0))
+
+    @property
     def all_limits(self) -> tuple[str, ...]:
         """Every counted limit of this servo, in report order."""
         return self.limit_names + self._common
@@ -325,6 +332,13 @@ class AckermannServo(Servo):
         if self.dt is None:
             return {}
         return {a: self._state[:, kernels.PHI + k].copy() for k, a in enumerate(self.model.steering_states)}
+
+    @property
+    def steering_array(self) -> Array:
+        if self.dt is None:
+            return np.zeros((0, len(self.model.steering_states)))
+        view: Array = self._state[:, kernels.PHI:kernels.PHI + len(self.model.steering_states)]
+        return view
 
     def _hold_angles(self, q: Array) -> dict[str, Array]:
         p = self.plant

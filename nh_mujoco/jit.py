@@ -1,8 +1,8 @@
 """The compiled per-row kernels' one numba setting (docs/physics_performance.md, "The compiled kernels").
 
-The servo layer and the physics runner do their per-period work row by row in functions compiled by
-numba (``@kernel``): the same scalar code for every row, so a row of a batch computes exactly what the
-same run alone computes, whatever the batch size. What that needs, and this module sets:
+The servo layer, the physics runner and the singular-set test do their per-period work row by row in
+functions compiled by numba (``@kernel``): the same scalar code for every row, so a row of a batch
+computes exactly what the same run alone computes, whatever the batch size. What that needs, and this module sets:
 
 * ``error_model="numpy"``: a division by zero gives inf / nan as in numpy (the callers' checks see
   it), not a Python exception;
