@@ -24,7 +24,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from nh_mujoco.kinematics.base import Array, Model, SingularSet, require_positive
+from nh_mujoco.kinematics.base import Array, Model, SingularSet, columns, require_positive
 
 
 @dataclasses.dataclass(frozen=True)
@@ -70,27 +70,26 @@ class FiretruckParams:
 def _unicycle(t: float, q: Array, u: Array, p: UnicycleParams) -> Array:
     x, y, th = q.T
     v, w = u.T
-    return np.stack([v * np.cos(th), v * np.sin(th), w], axis=-1)
+    return columns(v * np.cos(th), v * np.sin(th), w)
 
 
 def _car(t: float, q: Array, u: Array, p: CarParams) -> Array:
     x, y, th, ph = q.T
     v, ph_rate = u.T
-    return np.stack([v * np.cos(th), v * np.sin(th), v * np.tan(ph) / p.l, ph_rate], axis=-1)
+    return columns(v * np.cos(th), v * np.sin(th), v * np.tan(ph) / p.l, ph_rate)
 
 
 def _car_trailer(t: float, q: Array, u: Array, p: CarTrailerParams) -> Array:
     x, y, th, ph, th1 = q.T
     v, ph_rate = u.T
-    return np.stack([v * np.cos(th), v * np.sin(th), v * np.tan(ph) / p.l, ph_rate,
-                     v * np.sin(th - th1) / p.d], axis=-1)
+    return columns(v * np.cos(th), v * np.sin(th), v * np.tan(ph) / p.l, ph_rate, v * np.sin(th - th1) / p.d)
 
 
 def _firetruck(t: float, q: Array, u: Array, p: FiretruckParams) -> Array:
     x, y, th0, ph0, th1, ph1 = q.T
     v, ph0_rate, ph1_rate = u.T
-    return np.stack([v * np.cos(th0), v * np.sin(th0), v * np.tan(ph0) / p.l0, ph0_rate,
-                     -v * np.sin(th1 - th0 + ph1) / (p.l1 * np.cos(ph1)), ph1_rate], axis=-1)
+    return columns(v * np.cos(th0), v * np.sin(th0), v * np.tan(ph0) / p.l0, ph0_rate,
+                   -v * np.sin(th1 - th0 + ph1) / (p.l1 * np.cos(ph1)), ph1_rate)
 
 
 def _cos_col(col: int) -> Callable[[Array, Any], Array]:
