@@ -17,11 +17,16 @@ worker), so each mode does the same work: the MuJoCo runs, their ideal reference
 files.  Cluster start-up (processes, imports in the workers) is timed separately and excluded from the
 rates; it is paid once per sweep.  The machine is shared: the script prints the load average too.
 The every-axis sweep varies friction, payload, the speed limit, the gain k1, latency and the noise seed
-(two levels each) and is compared with a q0-only sweep of as many runs, both in batches of 64 rows.
+(two levels each) over ``--every-ics`` initial states (default 4: 256 runs) and is compared with a
+q0-only sweep of as many runs, both in batches of 64 rows. A sweep has costs that do not grow with its
+runs (the study record, the part files and their compaction, the Dask round trips) and costs per task
+(model compiles, settling, the ideal references of each batch); a sweep of 64 runs of 5 s cannot
+amortise them (its every-axis / raw ratio was 0.41 on 2 workers where 256 runs give 0.76), so the
+every-axis sweep is 256 runs by default, still a small study.
 The model-value sweep is friction in {0.6, 1.0} x payload (chassis mass 25 / 40 kg with its centre of
 mass) x 2 noise seeds x ``--runs / 8`` initial states, every run with noise on theta; the q0-only sweep
 has the same noise, one friction, payload and seed, and as many initial states.  The default takes
-~40 s here; while a mode runs, a progress line goes to stderr every 5 s (also when
+~70 s here; while a mode runs, a progress line goes to stderr every 5 s (also when
 stderr is not a terminal), from a thread that sleeps in between.
 """
 
@@ -156,8 +161,8 @@ DOC_COMMAND = "scripts/bench_sweep.py --write-docs"
 DOC_ROWS = (("sequential", "in this process, one run at a time"),
             ("sequential batch", "in this process, one batch of {n}"),
             ("every axis", "every axis kind (friction × payload × speed limit × gain × latency × noise seed), "
-                           "{e} runs in one batch"),
-            ("q0 only", "the same number of runs differing only in q0, one batch"),
+                           "{e} runs in batches of 64"),
+            ("q0 only", "the same number of runs differing only in q0, in batches of 64"),
             ("every axis, dask", "every axis kind on 2 Dask workers ({size} runs per task)"),
             ("q0 only, dask", "q0 only on 2 Dask workers"),
             ("raw", "raw-stepping limit of the every-axis runs (their physics replayed by `Batch.step` on both CPUs)"))
@@ -185,6 +190,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--runs", type=int, default=16, help="runs of the study (default 16)")
     ap.add_argument("--t-final", type=float, default=5.0, help="horizon of each run [s] (default 5)")
+    ap.add_argument("--every-ics", type=int, default=4,
+                    help="initial states of the every-axis sweep: 64 settings each (default 4: 256 runs)")
     ap.add_argument("--no-dask", action="store_true", help="only the in-process modes (no LocalCluster)")
     ap.add_argument("--profiler", action="store_true", help="keep Dask's default worker profiler (10 ms stack "
                                                             "sampling), which the sweep turns off")
@@ -238,12 +245,12 @@ def main() -> None:
     t_alone = timed("friction x payload x seed x q0, run by run", mixed, workers=0, chunk_size=1, batch=False)
     print(f"  model-value batch rate / q0-only batch rate = {t_same / t_mixed:.3f}; batching the model-value "
           f"sweep: {t_alone / t_mixed:.2f} x its run-by-run rate")
-    every = spec.parse_study(EVERY_AXIS.format(t_final=args.t_final, n=max(1, args.runs // 16)),
+    every = spec.parse_study(EVERY_AXIS.format(t_final=args.t_final, n=args.every_ics),
                              source_name="bench_every.toml")
     e = len(every.runs)
     same_e = spec.parse_study(Q0_ONLY.format(t_final=args.t_final, n=e), source_name="bench_q0_every.toml")
     print(f"every axis kind: {e} runs = friction 2 x payload 2 x speed limit 2 x gain k1 2 x latency 2 x noise "
-          f"seed 2 x {max(1, args.runs // 16)} initial state(s), "
+          f"seed 2 x {args.every_ics} initial state(s), "
           f"{len({sweep.batch_key(r.config) for r in every.runs})} structure; against {e} runs differing in q0:")
     t_same_e = timed("q0 only, one batch (64 rows at most)", same_e, workers=0, chunk_size=64, batch=True)
     t_every = timed("every axis kind, one batch (64 rows at most)", every, workers=0, chunk_size=64, batch=True)
