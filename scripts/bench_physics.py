@@ -292,6 +292,10 @@ def bench_case(case: Case, engine: str, n: int, opt: SimOptions, repeats: int, t
     q0 = case.q0() if n == 1 else case.batch_q0(n)
     # one instrumented run: the breakdown and the controls the raw side replays
     label = f"{case.vehicle} {case.law} {engine} N={n}"
+    # a short run first: numba loads (or, on a cold cache, compiles) the kernels of this engine's array
+    # layouts at their first call, which is not a cost per period
+    runner.simulate_physics(make_controller(case.law, case.vehicle), q0, options=dataclasses.replace(opt, t_final=0.05),
+                            physics=phy)
     TICK(f"{label}: instrumented run")
     timers, record = Timers(), {}
     ctrl = make_controller(case.law, case.vehicle)

@@ -242,25 +242,6 @@ def test_timestep_finding_car_residual():
     assert abs(sum(acts) / len(acts) - int(about)) <= 10
 
 
-def test_physics_performance_why_the_goals_are_out_of_reach():
-    """The arithmetic of "Why the goals are out of reach" from the generated tables above it: the raw car
-    period, the goal's budget (6x), physics + controller in the loop, what remains, and what the servo,
-    state read and checks take today."""
-    perf = doc("physics_performance.md")
-    raw, budget = find(perf, r"The raw physics of a car period is (\d+) µs, so the goal allows (\d+) µs per")
-    phys, ctl, both, left = find(perf, r"The physics inside the loop takes (\d+) µs .*? the controller alone (\d+) µs: "
-                                       r"(\d+) µs before any servo, state read or check. The remaining (\d+)")
-    (today,) = find(perf, r"which take (\d+) µs today")
-    rows = {line.split("|")[1].strip(): line.split("|")[2].strip() for line in perf.splitlines()
-            if line.startswith("| ") and "µs/period" not in line and line.count("|") == 4}
-    assert rows["physics (`mj_step` / `Batch.step`)"] == f"{phys} (raw replay: {raw})"
-    assert rows["controller (`ctrl.step`)"] == ctl
-    assert int(budget) == 6 * int(raw) and int(both) == int(phys) + int(ctl) and int(left) == int(budget) - int(both)
-    rest = ("servo (`Servo.command`)", "runner loop body", "state read (`VehicleState.read`, `wheel_speeds`, "
-            "`uprightness`)", "singular-set check (`mark_singular`)", "engine get/set/warnings")
-    assert int(today) == sum(int(rows[k]) for k in rest)
-
-
 def test_chained_forms_how_the_maps_are_checked():
     """docs/chained_forms.md, "How the maps are checked": the geometries and samples are those of
     tests/test_chained.py, and the worst cases of its table hold (a "<=" figure as a bound on what the
@@ -715,22 +696,38 @@ def test_physics_performance_converged_rows_changes():
     check(settle, settling, "largest move of the settling time")
 
 
-def test_physics_performance_batch_budget():
-    """docs/physics_performance.md, "Batch of 64": the raw replay's wall time per period of the car batch
-    (the generated table: raw s over 1000 periods, and the breakdown), the budget 0.1 x that for the goal
-    1.10, and what the breakdown's N = 64 column gives outside the physics."""
+def test_physics_performance_what_is_left():
+    """docs/physics_performance.md, "What is left against the goals": the ratios, the raw and closed-loop
+    times per period and the budgets from the generated table of bench_physics.py (1000 periods), the
+    controller and the sum of the instrumented stages outside the physics from its breakdown."""
     text = (ROOT / "docs" / "physics_performance.md").read_text()
-    raw, budget, outside = find(re.sub(r"\s*<!--.*?-->", "", text),
-                                r"1.10 needs P ≤ 0.1 × (\d+) µs = (\d+) µs per period for 64 rows .*? the breakdown's "
-                                r"N = 64 column without the physics sums to (\d+) µs")
-    (car,) = [r for r in _generated_rows(text, "scripts/bench_physics.py --full --write-docs")
-              if r[:4] == ["car", "homogeneous_tv", "batch", "64"]]
-    check(raw, 1e6 * float(car[5]) / 1000, "raw wall per period [µs]")
-    rows = _generated_rows(text, "scripts/bench_physics.py --full --write-docs (breakdown)")[1:]
-    (physics,) = [r for r in rows if r[0].startswith("physics")]
-    assert physics[2].endswith(f"(raw replay: {raw})")
-    check(budget, 0.1 * float(raw), "the budget [µs]")
-    assert int(outside) == sum(int(r[2]) for r in rows if not r[0].startswith("physics"))
+    plain = re.sub(r"\s*<!--.*?-->", "", text)
+    rows = {(r[0], r[1], r[2]): r for r in _generated_rows(text, "scripts/bench_physics.py --full --write-docs")}
+    single, batch = rows["car", "homogeneous_tv", "loop"], rows["car", "homogeneous_tv", "batch"]
+    per_period = {name: 1e6 * float(r[c]) / 1000 for name, r, c in
+                  (("single closed", single, 4), ("single raw", single, 5), ("batch closed", batch, 4),
+                   ("batch raw", batch, 5))}
+    ratio1, raw1, allowed, closed1 = find(plain, r"Single run, ≤ 6: met\*\* \(([\d.]+)\)\. The raw physics of a car "
+                                                 r"period is (\d+) µs, so the goal allows\s+(\d+) µs per period; the "
+                                                 r"closed loop takes (\d+) µs")
+    assert ratio1 == single[6] and float(ratio1) <= 6
+    check(raw1, per_period["single raw"], "raw µs per period")
+    assert int(allowed) == 6 * int(raw1)
+    check(closed1, per_period["single closed"], "closed-loop µs per period")
+    ratio64, cpu64, raw64, budget, raw64b, more = find(
+        plain, r"Batch of 64, ≤ 1.10 wall: not met\*\* \(([\d.]+); the CPU ratio, ([\d.]+), meets its ≤ 1.15\)\. "
+               r"The goal\s+allows 0.1 × (\d+) = (\d+) µs per period beyond the raw replay's (\d+) µs, and the closed "
+               r"loop takes (\d+)\s+µs more")
+    assert (ratio64, cpu64) == (batch[6], batch[7]) and float(ratio64) > 1.10 and float(cpu64) <= 1.15
+    check(raw64, per_period["batch raw"], "raw µs per period (batch)")
+    assert raw64b == raw64 and int(budget) == round(0.1 * int(raw64))
+    assert int(more) == int(round(per_period["batch closed"])) - int(raw64)
+    ctl, outside = find(plain, r"the user's law\s+\((\d+) µs of (\d+) µs of instrumented stages")
+    breakdown = _generated_rows(text, "scripts/bench_physics.py --full --write-docs (breakdown)")[1:]
+    assert ctl == [r[2] for r in breakdown if r[0].startswith("controller")][0]
+    assert int(outside) == sum(int(r[2]) for r in breakdown if not r[0].startswith("physics"))
+    others = find(plain, r"single runs \(([\d.]+), ([\d.]+)\) spend more")
+    assert others == (rows["unicycle", "aicardi", "loop"][6], rows["car_trailer", "sstsmc", "loop"][6])
 
 
 def test_physics_performance_machine_load():

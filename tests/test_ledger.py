@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from nh_mujoco.ideal.ledger import RunLedger
 from nh_mujoco.kinematics import SingularSet
@@ -75,3 +76,20 @@ def test_values_after_the_stop_are_held_and_flags_after_the_last_command_zeroed(
     flags = np.ones((2, 5))
     led.zero_after_last_command(flags)
     assert flags.tolist() == [[1, 0, 0, 0, 0], [1, 1, 1, 1, 0]]
+
+
+@pytest.mark.parametrize("domain", [False, True])
+def test_the_compiled_crossing_test_is_the_numpy_formula(domain):
+    """SingularSet.crossed_margins / crossed_where (one compiled pass) against the formula they replace:
+    inside (|m1| <= tol, or m1 <= tol for a domain; NaN inside) or a sign change of the margin."""
+    rng = np.random.default_rng(4)
+    ss = SingularSet("s", lambda q, p: q[:, 0], "test", domain=domain, tol=1e-6)
+    m0 = np.concatenate([rng.standard_normal(200), [0.0, -0.0, np.nan, 1e-6, -1e-6, 2e-6, 1.0, np.inf]])
+    m1 = np.concatenate([rng.standard_normal(200), [1.0, -1.0, 1.0, 1e-6, 1e-6, -2e-6, np.nan, -np.inf]])
+    inside = ~(m1 > ss.tol) if domain else ~(np.abs(m1) > ss.tol)
+    expected = inside | (np.sign(m0) * np.sign(m1) < 0)
+    assert np.array_equal(ss.crossed_margins(m0, m1), expected)
+    active = rng.random(len(m0)) < 0.7
+    out = np.empty(len(m0), dtype=bool)
+    assert ss.crossed_where(m0, m1, active, out) == int((expected & active).sum())
+    assert np.array_equal(out, expected & active)

@@ -319,3 +319,23 @@ def test_per_row_limits_refuse_mixed_code_paths_and_wrong_batch_sizes():
     s = make_servo(PLANTS["car"], [ServoLimits(), ServoLimits(speed=1.0)])
     with pytest.raises(errors.BadShapeError, match="2 rows of servo limits for a batch of 3 runs"):
         s.reset(np.zeros((3, 4)), 0.01)
+
+
+@pytest.mark.parametrize("vehicle", ["unicycle", "car", "firetruck"])
+def test_steering_array_is_the_steering_command_as_columns(vehicle):
+    model = PLANTS[vehicle]
+    kin_n = {"unicycle": 3, "car": 4, "firetruck": 6}[vehicle]
+    m = {"unicycle": 2, "car": 2, "firetruck": 3}[vehicle]
+    q = np.zeros((3, kin_n))
+    servo = make_servo(model, ServoLimits())
+    assert servo.steering_array.shape[0] == 0
+    servo.reset(q, DT)
+    u = np.full((3, m), 0.5)
+    servo.command(0.0, q, u)
+    arr = servo.steering_array
+    names = list(servo.steering_command)
+    assert arr.shape == (3, len(names))
+    for c, name in enumerate(names):
+        assert np.array_equal(arr[:, c], servo.steering_command[name])
+    if names:
+        assert arr[0, 0] == pytest.approx(0.5 * DT)      # phi_rate 0.5 rad/s integrated over one period
