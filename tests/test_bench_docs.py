@@ -109,7 +109,7 @@ def test_bench_sweep_writes_its_section_of_physics_performance():
     n, t_final = re.match(r"(\d+) runs of ([\d.]+) s", body).groups()
     rates = {key: float(cells[1]) for (key, _), cells in zip(bs.DOC_ROWS, table_rows(body), strict=True)}
     ratios = tuple(float(x) for x in re.findall(r"\*\*([\d.]+)\*\*", body))
-    e = int(re.search(r"(\d+) runs in one batch", body).group(1))
+    e = int(re.search(r"(\d+) runs in batches of 64", body).group(1))
     size = int(re.search(r"\((\d+) runs per task\)", body).group(1))
     assert bs.markdown_rates(rates, ratios, n=int(n), e=e, size=size, t_final=float(t_final)) == body
 

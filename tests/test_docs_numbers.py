@@ -722,12 +722,12 @@ def test_physics_performance_what_is_left():
     check(raw64, per_period["batch raw"], "raw µs per period (batch)")
     assert raw64b == raw64 and int(budget) == round(0.1 * int(raw64))
     assert int(more) == int(round(per_period["batch closed"])) - int(raw64)
-    ctl, outside = find(plain, r"the user's law\s+\((\d+) µs of (\d+) µs of instrumented stages")
+    ctl, outside = find(plain, r"the user's law\s+\((\d+) µs of (\d+) µs of instrumented stages outside the physics\)")
     breakdown = _generated_rows(text, "scripts/bench_physics.py --full --write-docs (breakdown)")[1:]
     assert ctl == [r[2] for r in breakdown if r[0].startswith("controller")][0]
     assert int(outside) == sum(int(r[2]) for r in breakdown if not r[0].startswith("physics"))
-    others = find(plain, r"single runs \(([\d.]+), ([\d.]+)\) spend more")
-    assert others == (rows["unicycle", "aicardi", "loop"][6], rows["car_trailer", "sstsmc", "loop"][6])
+    (other,) = find(plain, r"The car_trailer's `sstsmc` single run \(([\d.]+)\) spends more")
+    assert other == rows["car_trailer", "sstsmc", "loop"][6]
 
 
 def test_physics_performance_machine_load():
