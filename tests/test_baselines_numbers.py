@@ -124,24 +124,29 @@ def test_trailer_weight_arithmetic():
 @pytest.mark.slow
 def test_aicardi_without_the_turn():
     """`aicardi` with its own goal tolerance (hold when e and theta are inside 1e-3), MuJoCo timestep 0.001,
-    60 s, the 20 box ICs (seed 0): box IC #10's final window and the count converged."""
+    60 s, the 20 box ICs of seed 1: box IC #4's final window and the count converged; and the verdict table's
+    box (seed 0), which the compiled kernels bring home whole."""
     from nh_mujoco.physics.runner import PhysicsOptions, simulate_physics
     e_low, heading, position, n_ok, n_all = find(
-        r"it let e fall to ([\de.-]+) m with the heading not yet within 1e-3: .*?\(final-window heading error "
-        r"([\d.]+), position ([\de.-]+)\): (\d+)/(\d+) converged")
+        r"it\s+let e fall to ([\de.-]+) m with the heading not yet within 1e-3: .*?\(final-window heading error "
+        r"([\d.]+), position ([\de.-]+)\): (\d+)/(\d+) of that box converged")
     bc = baselines_check()
-    q0 = bc.sample_box("unicycle", 20, 0)
     law = make_controller("aicardi", "unicycle", {"goal_tolerance": 1e-3, "heading_tolerance": 1e-3})
-    res = simulate_physics(law, q0, options=SimOptions(t_final=60, dt=0.01),
-                           physics=PhysicsOptions(timestep=0.001, threads=1))
-    verdicts = [bc.judge("unicycle", res.t, res.q[i], str(res.status[i]), 60.0) for i in range(len(q0))]
-    assert len(q0) == int(n_all) and sum(v[0] == "converged" for v in verdicts) == int(n_ok)
-    verdict, pos, ang, _ = verdicts[10]
+
+    def verdicts(seed: int):
+        q0 = bc.sample_box("unicycle", 20, seed)
+        res = simulate_physics(law, q0, options=SimOptions(t_final=60, dt=0.01),
+                               physics=PhysicsOptions(timestep=0.001, threads=1))
+        return res, [bc.judge("unicycle", res.t, res.q[i], str(res.status[i]), 60.0) for i in range(len(q0))]
+    res, got = verdicts(1)
+    assert len(got) == int(n_all) and sum(v[0] == "converged" for v in got) == int(n_ok)
+    verdict, pos, ang, _ = got[4]
     assert verdict != "converged"
-    check(heading, ang, "box IC #10: final-window heading error")
-    check(position, pos, "box IC #10: final-window position error")
-    check(e_low, float(np.hypot(res.q[10, -1, 0], res.q[10, -1, 1])), "box IC #10: final e")
+    check(heading, ang, "box IC #4: final-window heading error")
+    check(position, pos, "box IC #4: final-window position error")
+    check(e_low, float(np.hypot(res.q[4, -1, 0], res.q[4, -1, 1])), "box IC #4: final e")
     assert math.isfinite(pos)
+    assert all(v[0] == "converged" for v in verdicts(0)[1])    # "lose none" of the table's box
 
 
 def table_row(vehicle: str) -> list[str]:

@@ -311,13 +311,14 @@ def test_chained_forms_how_the_maps_are_checked():
 @pytest.mark.slow
 def test_mujoco_modelling_penetration():
     """docs/mujoco_modelling.md, "Non-physical contact stops a run": the deepest wheel over 10 s of each
-    vehicle's benchmark law (scripts/bench_physics.py's cases) at each solref, read where the runner reads
-    it (WheelContacts.penetration), and how soon the softest contacts stop the run."""
+    vehicle's benchmark law (scripts/bench_physics.py's cases) at each solref, read where the runner checks
+    it (the contact sensors' distance columns that physics.kernels.after_period reads each period), and how
+    soon the softest contacts stop the run."""
     import numpy as np
 
     from nh_mujoco.controllers import make_controller
     from nh_mujoco.ideal import SimOptions
-    from nh_mujoco.physics import state
+    from nh_mujoco.physics import runner
     from nh_mujoco.physics.runner import PENETRATION_LIMIT, PhysicsOptions, simulate_physics
     from nh_mujoco.thesis import ICS
     text = doc("mujoco_modelling.md")
@@ -331,12 +332,11 @@ def test_mujoco_modelling_penetration():
     cases = (("car", "homogeneous_tv", "Figs 6.7"), ("unicycle", "aicardi", "Fig. 5.4"),
              ("car_trailer", "sstsmc", "testbed IC 1"), ("firetruck", "astolfi", "Fig. 6.12"))
     depths: list[float] = []
-    original = state.WheelContacts.penetration
+    original = runner.after_period
 
-    def recording(self, sensordata):
-        depth = original(self, sensordata)
-        depths.append(float(np.max(depth)))
-        return depth
+    def recording(qpos, qvel, sensors, warn, warn0, previous, reader, checks, *rest):
+        depths.append(float(np.max(-sensors[:, checks[3]])))    # checks[3]: the depth (distance) columns
+        return original(qpos, qvel, sensors, warn, warn0, previous, reader, checks, *rest)
 
     def deepest(vehicle, law, ic, solref):
         q0 = next(c for c in ICS if c.vehicle == vehicle and c.label.startswith(ic)).physical()
@@ -344,7 +344,7 @@ def test_mujoco_modelling_penetration():
         r = simulate_physics(make_controller(law, vehicle), q0, options=SimOptions(t_final=10, dt=0.01),
                              physics=PhysicsOptions(model_overrides={"solref": solref})).run(0)
         return 1e3 * max(depths), r
-    state.WheelContacts.penetration = recording
+    runner.after_period = recording
     try:
         for lo, hi, timeconst in ranges:
             deep = [deepest(*case, (float(timeconst), 1.0))[0] for case in cases]
@@ -355,7 +355,7 @@ def test_mujoco_modelling_penetration():
                 _, r = deepest(*case, (float(timeconst), 1.0))
                 assert r.status == "diverged" and r.t[-1] <= float(within), (case, timeconst, r.t[-1])
     finally:
-        state.WheelContacts.penetration = original
+        runner.after_period = original
 
 
 @pytest.mark.slow
@@ -543,7 +543,7 @@ def test_baselines_vehicles_stand_still_during_the_hold():
 
 def test_baselines_hold_rules_and_the_unicycles_box_ic():
     """docs/baselines.md: the hold's entry speed and release band from the chained baselines' default gains,
-    and the unicycle's box IC #10 (scripts/baselines_check.py's sample, seed 0)."""
+    and the unicycle's box IC #4 of seed 1 (scripts/baselines_check.py's sample)."""
     import math
 
     from nh_mujoco.controllers import make_controller
@@ -556,9 +556,9 @@ def test_baselines_hold_rules_and_the_unicycles_box_ic():
         check(speed, math.sqrt(2 * g.deceleration * g.goal_tolerance), "entry speed")
         check(release, g.release_factor * g.goal_tolerance, "release band")
     bc = script("baselines_check")
-    (ic,) = re.findall(r"from box IC #10 \(([^)]*)\) at timestep 0.001", text)
-    for written, value in zip(ic.replace("−", "-").split(", "), bc.sample_box("unicycle", 20, 0)[10], strict=True):
-        check(written, float(value), "box IC #10")
+    (ic,) = re.findall(r"from box IC #4 of seed 1 \(([^)]*)\) at timestep 0.001", text)
+    for written, value in zip(ic.replace("−", "-").split(", "), bc.sample_box("unicycle", 20, 1)[4], strict=True):
+        check(written, float(value), "box IC #4 of seed 1")
 
 
 def test_chained_forms_firetruck_hitch_flagged():
