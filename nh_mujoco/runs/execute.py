@@ -35,9 +35,10 @@ READABLE_FORMATS = (1, 2)
 
 
 def versions() -> dict[str, str]:
-    """Versions of nh_mujoco, Python and the dependencies, for the run record."""
+    """Versions of nh_mujoco, Python and the dependencies, for the run record (numba: the compiled kernels
+    of the servo layer and the physics loop, nh_mujoco/jit.py)."""
     out = {"python": platform.python_version()}
-    for dist in ("nh-mujoco", "numpy", "scipy", "matplotlib", "mujoco", "dm-control"):
+    for dist in ("nh-mujoco", "numpy", "scipy", "matplotlib", "mujoco", "dm-control", "numba"):
         try:
             out[dist] = importlib.metadata.version(dist)
         except importlib.metadata.PackageNotFoundError:
