@@ -46,11 +46,12 @@ def read_rows(qpos: Array, previous: Array, has_previous: bool, free: int, ref: 
     """The kinematic state of every row of ``qpos`` (N, nq) into ``out`` (N, n).
 
     ``previous`` (N, n): the last state read, whose heading the new one is made continuous against
-    (if ``has_previous``; else any (N, n) array, unused); ``free``: the chassis free
-    joint's qpos address; ``ref`` (R, 3), ``wheelbase`` and ``front_track`` (R,): site ``ref``'s offset
-    and the lengths, each with R = 1 (every row the same) or N (row i's own) rows; ``cols``: the output columns of x,
-    y, heading, steering angle, trailer heading, tiller angle; ``adrs``: the qpos addresses of the left
-    and right steering joints, the hitch and the tiller (:data:`ABSENT` where there is none)."""
+    (if ``has_previous``; else any (N, n) array, unused); ``free``: the chassis free joint's qpos
+    address; ``ref`` (R, 3), ``wheelbase`` and ``front_track`` (R,): site ``ref``'s offset and the
+    lengths, each with R = 1 (every row the same) or N (row i's own) rows; ``cols``: the output
+    columns of x, y, heading, steering angle, trailer heading, tiller angle; ``adrs``: the qpos
+    addresses of the left and right steering joints, the hitch and the tiller (:data:`ABSENT` where
+    there is none)."""
     for i in range(qpos.shape[0]):
         g = i if ref.shape[0] > 1 else 0
         gw = i if wheelbase.shape[0] > 1 else 0
