@@ -43,6 +43,7 @@ One sweep at a time may write a results directory (lock file).
 from __future__ import annotations
 
 import collections
+import contextlib
 import dataclasses
 import datetime
 import itertools
@@ -50,7 +51,9 @@ import logging
 import math
 import os
 import shutil
+import signal
 import sys
+import threading
 import time
 import uuid
 from collections.abc import Iterable, Iterator
@@ -126,8 +129,13 @@ def local_cluster(n_workers: int) -> Any:
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
     try:
         with dask.config.set(WORKER_CONFIG):
-            return _distributed().LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                                               dashboard_address=":0", silence_logs=logging.ERROR)
+            cluster = _distributed().LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                                                  dashboard_address=":0", silence_logs=logging.ERROR)
+        # the scheduler runs in this process and hooks a callback into Python's garbage collector (GC
+        # pause warnings); a Ctrl-C that lands inside it is swallowed ("Exception ignored"): unhook it
+        import distributed.gc
+        distributed.gc.disable_gc_diagnosis(force=True)
+        return cluster
     finally:
         if main:
             signal.signal(signal.SIGINT, previous)
@@ -380,6 +388,28 @@ def _execute(study: Study, store: ResultStore, pending: Iterable[RunSpec], n_pen
                       chunk_size=chunk_size, batch=batch, progress=progress)
 
 
+@contextlib.contextmanager
+def _sigint_noted() -> Iterator[threading.Event]:
+    """While the block runs, SIGINT also sets the yielded event, then raises KeyboardInterrupt as
+    Python's own handler does: an interrupt that Python swallows (one raised inside a garbage-collector
+    callback or a ``__del__`` is only printed, "Exception ignored") still stops the sweep at its next
+    chunk. Outside the main thread (no signal handlers there) the event is never set."""
+    noted = threading.Event()
+    if threading.current_thread() is not threading.main_thread():
+        yield noted
+        return
+
+    def handler(signum: int, frame: Any) -> None:
+        noted.set()
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield noted
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def _execute_here(study: Study, store: ResultStore, pending: Iterable[RunSpec], n_pending: int,
                   summary: SweepSummary, *, chunk_size: int | None, batch: bool, progress: bool) -> None:
     """Run the chunks one after the other in this process (``workers=0``)."""
@@ -387,9 +417,12 @@ def _execute_here(study: Study, store: ResultStore, pending: Iterable[RunSpec], 
     chunks = stream_chunks(pending, size, batch, 1 if chunk_size else MIN_BATCH)
     bar = _bar(study, summary, progress)
     try:
-        for chunk in chunks:
-            rows = execute_chunk([r.payload(study.name) for r in chunk], batch)
-            _record(store, rows, summary, bar)
+        with _sigint_noted() as noted:
+            for chunk in chunks:
+                rows = execute_chunk([r.payload(study.name) for r in chunk], batch)
+                _record(store, rows, summary, bar)
+                if noted.is_set():
+                    raise KeyboardInterrupt
     except KeyboardInterrupt:
         summary.interrupted = True
     finally:
@@ -429,6 +462,21 @@ def _connect(workers: int | None, scheduler: str | None, summary: SweepSummary) 
         raise
 
 
+def _collect(fut: Any, in_flight: dict[str, tuple[Any, list[RunSpec]]], store: ResultStore,
+             summary: SweepSummary, bar: Any) -> None:
+    """Write the rows of the finished chunk ``fut`` (or note its failure) and forget it."""
+    _, chunk = in_flight.pop(fut.key)
+    try:
+        rows = fut.result()
+    except Exception as exc:   # the task failed after its retries, or its workers kept dying
+        summary.failed.append(f"{len(chunk)} run(s) ({chunk[0].run_id}, ...): "
+                              f"{' '.join(f'{type(exc).__name__}: {exc}'.split())}")
+        return
+    finally:
+        fut.release()
+    _record(store, rows, summary, bar)
+
+
 def _execute_dask(study: Study, store: ResultStore, pending: Iterable[RunSpec], n_pending: int,
                   summary: SweepSummary, client: Any, cluster: Any, n_workers: int, *, chunk_size: int | None,
                   batch: bool, progress: bool) -> None:
@@ -455,20 +503,14 @@ def _execute_dask(study: Study, store: ResultStore, pending: Iterable[RunSpec], 
             done.add(fut)
 
     try:
-        for _ in range(IN_FLIGHT * max(n_workers, 1)):
-            submit()
-        for fut in done:
-            _, chunk = in_flight.pop(fut.key)
-            submit()
-            try:
-                rows = fut.result()
-            except Exception as exc:   # the task failed after its retries, or its workers kept dying
-                summary.failed.append(f"{len(chunk)} run(s) ({chunk[0].run_id}, ...): "
-                                      f"{' '.join(f'{type(exc).__name__}: {exc}'.split())}")
-                continue
-            finally:
-                fut.release()
-            _record(store, rows, summary, bar)
+        with _sigint_noted() as noted:
+            for _ in range(IN_FLIGHT * max(n_workers, 1)):
+                submit()
+            for fut in done:
+                submit()
+                _collect(fut, in_flight, store, summary, bar)
+                if noted.is_set():
+                    raise KeyboardInterrupt
     except KeyboardInterrupt:
         summary.interrupted = True
     finally:
