@@ -145,8 +145,12 @@ class Servo:
 
     @property
     def steering_command(self) -> dict[str, Array]:
-        """The angle-command state(s) {state name: (N,)} at the end of the last period ({} if none)."""
-        return {}
+        """The angle-command state(s) {state name: (N,)} at the end of the last period, copies of
+        :attr:`steering_array`'s columns ({} before reset or without steering)."""
+        if self.dt is None:
+            return {}
+        arr = self.steering_array
+        return {a: arr[:, k].copy() for k, a in enumerate(self.model.steering_states)}
 
     @property
     def steering_array(self) -> Array:
@@ -326,12 +330,6 @@ class AckermannServo(Servo):
         super().use_plants(plants)
         if self.dt is not None:   # the Ackermann angles of the commands are the new lengths'
             self._state[:, kernels.LEFT:] = np.nan
-
-    @property
-    def steering_command(self) -> dict[str, Array]:
-        if self.dt is None:
-            return {}
-        return {a: self._state[:, kernels.PHI + k].copy() for k, a in enumerate(self.model.steering_states)}
 
     @property
     def steering_array(self) -> Array:
