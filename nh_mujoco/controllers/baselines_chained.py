@@ -59,7 +59,8 @@ import numpy as np
 
 from nh_mujoco import errors
 from nh_mujoco.controllers.chained_base import ChainedGains, ChainedLaw, register_vehicles, require_hurwitz
-from nh_mujoco.kinematics.base import Array, BoolArray, columns, require_positive
+from nh_mujoco.controllers.kernels import HomogeneousTvTerms
+from nh_mujoco.kinematics.base import Array, BoolArray, require_positive
 
 
 def sigma_process_gains(length: int, k: float, poles: tuple[float, ...]) -> Array:
@@ -347,7 +348,10 @@ class HomogeneousTvController(ChainedLaw):
     Continuity: ``v`` is continuous (``|v1|`` has a kink at ``v1 = 0``; the law is not
     Lipschitz at ``x = 0``), so ``smooth = True``: continuous-time simulation works.
     ``rho = 0`` only at ``x = 0``, where every numerator is 0; ``|x_{2+j}| / rho^(j+1) <= 1``,
-    computed by :func:`divide_by_power` so that no power of a small ``rho`` underflows.
+    computed by successive divisions (:func:`divide_by_power`) so that no power of a small ``rho``
+    underflows.  The law runs as one compiled kernel per period
+    (:func:`nh_mujoco.controllers.kernels.homogeneous_tv_rows`), which follows the numpy formula of
+    :func:`homogeneous_norm` operation by operation.
     """
 
     name = "homogeneous_tv"
@@ -355,22 +359,13 @@ class HomogeneousTvController(ChainedLaw):
     Gains = HomogeneousTvGains
     gains: HomogeneousTvGains
 
-    def chained_inputs(self, t: float, x: Array, xi: Array) -> Array:
+    def __init__(self, gains: Any = None, model_params: Any = None) -> None:
+        super().__init__(gains, model_params)
         g = self.gains
-        (cols,) = self.chain_columns(x)
-        weights = list(range(1, len(cols) + 1))
-        p = math.lcm(*weights)
-        sizes = homogeneous_sizes(cols, weights)      # the chain's sizes, shared by both norms
-        excite = norm_of_sizes(sizes, p)
-        rho = norm_of_sizes(homogeneous_sizes([x[:, 0]], [1]) + sizes, p)   # lcm(1, r) = p
-        rho = np.where(rho > 0, rho, 1.0)          # rho = 0 only at x = 0, where every numerator is 0
-        v1 = -g.k1 * x[:, 0] + g.k_h * excite * np.sin(g.omega * t)
-        a1 = np.abs(v1)
-        v2 = np.zeros(len(x))
-        for j, (kj, col) in enumerate(zip(g.path, cols, strict=False)):
-            scaled = divide_by_power(col, rho, j + 1)     # x_{2+j} / rho^(j+1): degree (j+1) - (j+1) = 0
-            v2 = v2 - kj * (a1 if j % 2 == 0 else v1) * scaled
-        return columns(v1, v2)
+        self.terms = HomogeneousTvTerms(self.form.chains, (g.path,), g.k1, g.k_h, g.omega)
+
+    def chained_inputs(self, t: float, x: Array, xi: Array) -> Array:
+        return self.terms.inputs(t, x)
 
 
 HOMOGENEOUS_TV = register_vehicles(HomogeneousTvController, {

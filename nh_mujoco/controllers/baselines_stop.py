@@ -39,8 +39,8 @@ import numpy as np
 from nh_mujoco import errors
 from nh_mujoco.controllers.aicardi import Aicardi, AicardiGains, polar_coordinates
 from nh_mujoco.controllers.base import register
-from nh_mujoco.controllers.baselines_chained import divide_by_power, homogeneous_norm
 from nh_mujoco.controllers.chained_base import ChainedGains, ChainedLaw, register_vehicles, require_hurwitz
+from nh_mujoco.controllers.kernels import HomogeneousTvTerms
 from nh_mujoco.kinematics.base import Array, BoolArray, Model, require_positive, wrap_angle
 
 DEFAULT_SPEED_LIMIT = 2.0
@@ -282,6 +282,8 @@ class HomogeneousTvStopController(ChainedLaw):
 
     def __init__(self, gains: Any = None, model_params: Any = None) -> None:
         super().__init__(gains, model_params)
+        g = self.gains
+        self.terms = HomogeneousTvTerms(self.form.chains, g.per_chain("path"), g.k1, g.k_h, g.omega)
         self._t_goal = np.zeros(0)
         self._hold = np.zeros(0, dtype=bool)
 
@@ -290,22 +292,7 @@ class HomogeneousTvStopController(ChainedLaw):
         return np.zeros((len(q0), 1))
 
     def chained_inputs(self, t: float, x: Array, xi: Array) -> Array:
-        g = self.gains
-        chains = self.chain_columns(x)
-        cols = [c for chain in chains for c in chain]
-        weights = [j + 1 for chain in chains for j in range(len(chain))]
-        excite = homogeneous_norm(cols, weights)
-        rho = homogeneous_norm([x[:, 0]] + cols, [1] + weights)
-        rho = np.where(rho > 0, rho, 1.0)          # rho = 0 only at x = 0, where every numerator is 0
-        v1 = -g.k1 * x[:, 0] + g.k_h * excite * np.sin(g.omega * t)
-        a1 = np.abs(v1)
-        v = [v1]
-        for chain, path in zip(chains, g.per_chain("path"), strict=False):
-            vc = np.zeros(len(x))
-            for j, (kj, col) in enumerate(zip(path, chain, strict=False)):
-                vc = vc - kj * (a1 if j % 2 == 0 else v1) * divide_by_power(col, rho, j + 1)
-            v.append(vc)
-        return np.stack(v, axis=-1)
+        return self.terms.inputs(t, x)
 
     def holding(self, q: Array, xi: Array, u_law: Array) -> BoolArray:
         """Mask (N,): hold at this sample.
