@@ -31,9 +31,13 @@ and ``rms_slip_speed`` {wheel: m/s}, ``max_normal_force_over_weight`` and ``phys
 from __future__ import annotations
 
 import abc
+import collections
+import copy
 import dataclasses
 import math
-from typing import Any, Mapping, Sequence
+import struct
+import threading
+from typing import Any, Hashable, Mapping, Sequence
 
 import mujoco
 import mujoco.batch
@@ -226,14 +230,91 @@ def steps_per_period(dt: float, timestep: float) -> int:
     return k
 
 
+MODEL_CACHE_SIZE = 16
+"""How many compiled models :func:`build_model` keeps (least recently used dropped first): a model holds
+about 5 MB (mostly the floor's texture), and compiling one costs ~15-20 ms."""
+
+
+class _CompiledModel:
+    """A compiled vehicle model and the spec it came from: hands out copies of the model (bit for bit
+    equal, free to mutate) and the spec's MJCF text (written once)."""
+
+    def __init__(self, model: mujoco.MjModel, spec: mujoco.MjSpec):
+        self._model, self._spec = model, spec
+        self._xml: str | None = None
+
+    def model(self) -> mujoco.MjModel:
+        """A new copy of the model."""
+        return copy.copy(self._model)
+
+    def xml(self) -> str:
+        """The MJCF of the spec (``MjSpec.to_xml``)."""
+        if self._xml is None:
+            self._xml = self._spec.to_xml()
+        return self._xml
+
+
+_compiled: collections.OrderedDict[Hashable, _CompiledModel] = collections.OrderedDict()
+_compiled_lock = threading.Lock()
+
+
+def clear_model_cache() -> None:
+    """Forget the compiled models of :func:`build_model` (e.g. after editing the MJCF files: the cache
+    reads each file once per setting)."""
+    with _compiled_lock:
+        _compiled.clear()
+
+
 def build_model(vehicle: str, physics: PhysicsOptions, model_params: Any = None) -> mujoco.MjModel:
     """The MuJoCo model of ``vehicle`` for ``physics``: ``load_spec`` with the controller's lengths,
-    the friction and overrides; timestep and integrator; one contact sensor per wheel."""
-    return _build(vehicle, physics, model_params)[0]
+    the friction and overrides; timestep and integrator; one contact sensor per wheel. A new model
+    on every call (from a cache of the last :data:`MODEL_CACHE_SIZE` compiled ones; robots are
+    compiled every time, their files may change)."""
+    return _compiled_model(vehicle, physics, model_params).model()
 
 
-def _build(vehicle: str, physics: PhysicsOptions, model_params: Any = None) -> tuple[mujoco.MjModel, mujoco.MjSpec]:
+def _compiled_model(vehicle: str, physics: PhysicsOptions, model_params: Any = None) -> _CompiledModel:
+    """:func:`build_model`'s compiled model and spec, cached by the values of every input it reads
+    (bad input raises on every call: only models that built are kept)."""
     lengths = dataclasses.asdict(model_params) if model_params is not None else {}
+    _check_build(vehicle, physics, lengths)
+    try:
+        key = _cache_key((vehicle, lengths, physics.friction, physics.model_overrides, physics.true_lengths,
+                          physics.timestep, physics.integrator)) if physics.robot is None else None
+    except TypeError:   # a value not known to compare by value: not cached
+        key = None
+    with _compiled_lock:
+        hit = _compiled.get(key) if key is not None else None
+        if hit is not None:
+            _compiled.move_to_end(key)
+            return hit
+    built = _compile(vehicle, physics, lengths)
+    if key is not None:
+        with _compiled_lock:
+            _compiled[key] = built
+            while len(_compiled) > MODEL_CACHE_SIZE:
+                _compiled.popitem(last=False)
+    return built
+
+
+def _cache_key(value: Any) -> Hashable:
+    """A hashable stand-in for a build input, equal only for inputs of the same types and the same
+    bits (``True`` and ``1``, ``0.0`` and ``-0.0`` differ); TypeError for any other kind of value."""
+    if value is None or isinstance(value, (bool, int, str)):
+        return type(value), value
+    if isinstance(value, np.generic):
+        return type(value), value.tobytes()
+    if isinstance(value, float):
+        return type(value), struct.pack("<d", value)
+    if isinstance(value, (tuple, list)):
+        return type(value), tuple(_cache_key(v) for v in value)
+    if isinstance(value, Mapping):
+        return type(value), tuple((_cache_key(k), _cache_key(v)) for k, v in value.items())
+    raise TypeError(f"no cache key for {type(value).__name__}")
+
+
+def _check_build(vehicle: str, physics: PhysicsOptions, lengths: Mapping[str, float]) -> None:
+    """BadParameterError / UnknownNameError for overrides and true lengths the model cannot take."""
     for key in physics.model_overrides:
         if key in lengths:
             raise errors.BadParameterError(
@@ -246,11 +327,16 @@ def _build(vehicle: str, physics: PhysicsOptions, model_params: Any = None) -> t
             raise errors.unknown_name(f"length of the {vehicle} model (true_lengths)", key, tuple(lengths))
         if not (isinstance(val, (int, float)) and not isinstance(val, bool) and math.isfinite(val) and val > 0):
             raise errors.BadParameterError(f"true length {key} must be a finite number > 0 [m], got {val!r}")
-    lengths.update({k: float(v) for k, v in physics.true_lengths.items()})
+
+
+def _compile(vehicle: str, physics: PhysicsOptions, lengths: Mapping[str, Any]) -> _CompiledModel:
+    """Load the spec (or the robot's), set timestep and integrator, add the contact sensors, compile;
+    BadParameterError if the timestep is too long for the contact."""
+    params: dict[str, Any] = {**lengths, **{k: float(v) for k, v in physics.true_lengths.items()}}
     if physics.robot is not None:
         spec = _robot_spec(vehicle, physics)
     else:
-        spec = load_spec(vehicle, friction=physics.friction, **lengths, **physics.model_overrides)
+        spec = load_spec(vehicle, friction=physics.friction, **params, **physics.model_overrides)
     spec.option.timestep = physics.timestep
     spec.option.integrator = INTEGRATORS[physics.integrator]
     add_contact_sensors(spec, vehicle)
@@ -261,7 +347,7 @@ def _build(vehicle: str, physics: PhysicsOptions, model_params: Any = None) -> t
             f"physics timestep ({physics.timestep:g}) must be <= half the contact time constant "
             f"(solref {floor_tc:g}); MuJoCo would silently soften the contact to 2 * timestep: "
             f"lower the timestep or raise solref")
-    return model, spec
+    return _CompiledModel(model, spec)
 
 
 def _robot_spec(vehicle: str, physics: PhysicsOptions) -> mujoco.MjSpec:
@@ -547,12 +633,13 @@ class PhysicsLoop:
         self.rows = rows = [phy] * N if rows is None else list(rows)
         self.nstep = steps_per_period(opt.dt, phy.timestep)
         # one model per distinct model setting (friction, MJCF parameters), shared by the runs that have it
-        built: dict[str, tuple[mujoco.MjModel, mujoco.MjSpec]] = {}
+        built: dict[str, tuple[mujoco.MjModel, _CompiledModel]] = {}
         for row in rows:
             key = _model_key(row)
             if key not in built:
-                built[key] = _build(kin.name, row, ctrl.model_params)
-        model, spec = built[_model_key(rows[0])]
+                compiled = _compiled_model(kin.name, row, ctrl.model_params)
+                built[key] = compiled.model(), compiled
+        model, first = built[_model_key(rows[0])]
         models = [built[_model_key(row)][0] for row in rows]
         distinct = [mj for mj, _ in built.values()]
         if recorder is not None and len(distinct) > 1:
@@ -610,7 +697,7 @@ class PhysicsLoop:
         self.warn0 = engine.warnings()
         self.chunks = [self.nstep]
         if recorder is not None:
-            recorder.start(kin.name, spec.to_xml())
+            recorder.start(kin.name, first.xml())
             recorder.append(0.0, engine.get("qpos"), engine.get("qvel"))
             self.chunks = recorder.chunks(self.nstep, phy.timestep)
         ctrl.reset(q, opt.dt)
