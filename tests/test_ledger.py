@@ -93,3 +93,30 @@ def test_the_compiled_crossing_test_is_the_numpy_formula(domain):
     out = np.empty(len(m0), dtype=bool)
     assert ss.crossed_where(m0, m1, active, out) == int((expected & active).sum())
     assert np.array_equal(out, expected & active)
+
+
+def _loop_hold(last_command: np.ndarray, U: np.ndarray) -> None:
+    for i, r in enumerate(last_command):
+        U[i, r + 1:] = U[i, r] if r >= 0 else 0.0
+
+
+def _loop_zero(last_command: np.ndarray, arr: np.ndarray) -> None:
+    for i, r in enumerate(last_command):
+        arr[i, r + 1:] = 0.0
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_holding_and_zeroing_are_the_run_by_run_loop_bit_for_bit(seed):
+    rng = np.random.default_rng(seed)
+    n, k = int(rng.integers(1, 9)), int(rng.integers(0, 7))
+    led = RunLedger(n, k)
+    for i in np.flatnonzero(rng.random(n) < [0.0, 0.3, 0.7, 1.0, 0.5, 0.5][seed]):
+        led.stop(int(i), int(rng.integers(0, k + 1)), "diverged", "x", keep_command=bool(rng.integers(2)))
+    for shape in ((n, k + 1), (n, k + 1, 3), (n, k + 1, 2, 2)):
+        U = rng.standard_normal(shape)
+        U[rng.random(shape) < 0.1] = -0.0
+        for method, loop in ((led.hold_last_command, _loop_hold), (led.zero_after_last_command, _loop_zero)):
+            got, expect = U.copy(), U.copy()
+            method(got)
+            loop(led.last_command, expect)
+            assert got.tobytes() == expect.tobytes()

@@ -101,14 +101,25 @@ class RunLedger:
     def hold_last_command(self, U: np.ndarray) -> None:
         """Rows of ``U`` (N, K+1, ...) after each run's last applied command repeat it (0 if the run
         applied none), in place."""
-        for i, r in enumerate(self.last_command):
+        full = self._full_runs()
+        last = self.n_periods - 1
+        if full.any():
+            U[full, last + 1:] = U[full, last][:, None]
+        for i in np.flatnonzero(~full):
+            r = self.last_command[i]
             U[i, r + 1:] = U[i, r] if r >= 0 else 0.0
 
     def zero_after_last_command(self, arr: np.ndarray) -> None:
         """Rows of ``arr`` (N, K+1, ...) after each run's last applied command set to 0, in place
         (per-period flags of periods that were not stepped)."""
-        for i, r in enumerate(self.last_command):
-            arr[i, r + 1:] = 0.0
+        full = self._full_runs()
+        arr[full, self.n_periods:] = 0.0
+        for i in np.flatnonzero(~full):
+            arr[i, self.last_command[i] + 1:] = 0.0
+
+    def _full_runs(self) -> np.ndarray:
+        """(N,) bool: the runs that applied a command in every period (none if there are no periods)."""
+        return self.last_command == self.n_periods - 1 if self.n_periods > 0 else np.zeros(len(self), dtype=bool)
 
     def hold_after_stop(self, arr: np.ndarray) -> None:
         """Rows of ``arr`` (N, K+1, ...) after each stopped run's last valid row repeat it, in place."""
