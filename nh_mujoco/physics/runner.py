@@ -832,7 +832,8 @@ class PhysicsLoop:
         """The :class:`BatchResult`: the records decoded into the ``extra`` columns (values of periods
         not stepped held or zeroed), the commands held after each run's last, the metrics."""
         K, done, ledger = self.opt.n_samples, self.done, self.ledger
-        sat = {name: self.flags_rec[:, c].T.astype(float, order="C") for c, name in enumerate(self.servo.all_limits)}
+        flags = np.ascontiguousarray(self.flags_rec.transpose(1, 2, 0), dtype=float)   # (limits, N, K+1)
+        sat = dict(zip(self.servo.all_limits, flags, strict=True))
         steer = _held(self.steer0.T, self.steer_rec.transpose(0, 2, 1), self.still_rec, done, K)
         steer_cmd = {name: np.ascontiguousarray(steer[:, :, c]) for name, c in self.steer_col.items()}
         slip_rec, normal_rec = self.contacts.decode(self.contact_rec[:done])
@@ -851,29 +852,47 @@ class PhysicsLoop:
     def outputs(self, sat: dict[str, np.ndarray], steer_cmd: dict[str, np.ndarray], slip: np.ndarray,
                 normal: np.ndarray) -> tuple[dict[str, np.ndarray], dict[str, list[Any]]]:
         """Extra columns {name: (N, K+1)} and per-run metrics {name: list of N}."""
-        kin, contacts, stop, last_cmd = self.kin, self.contacts, self.ledger.stop_index, self.ledger.last_command
+        kin, contacts, stop = self.kin, self.contacts, self.ledger.stop_index
         extra = {f"{name}_applied": self.applied[:, :, c] for c, name in enumerate(kin.input_names)}
         extra.update({f"{name}_command": arr for name, arr in steer_cmd.items()})
         extra.update({f"sat_{name}": arr for name, arr in sat.items()})
         extra.update({f"slip_{w}": slip[:, :, c] for c, w in enumerate(contacts.wheels)})
         extra["normal_force_max"] = normal.max(axis=2)
+        stepped = (self.ledger.last_command + 1).tolist()   # control periods actually stepped
+        # rows after a run's last command are 0 (zero_after_last_command): the row sums count its periods
+        counts = {name: arr.sum(axis=1).astype(int).tolist() for name, arr in sat.items()}
+        slip_max, slip_rms, normal_max = _run_maxima(slip, extra["normal_force_max"], stop)
         metrics: dict[str, list[Any]] = {key: [] for key in (
             "saturation_count", "saturation_fraction", "max_slip_speed", "rms_slip_speed",
             "max_normal_force_over_weight", "physics_steps")}
-        for i in range(len(stop)):
-            j = int(stop[i])
-            stepped = int(last_cmd[i]) + 1            # control periods actually stepped
-            periods = max(stepped, 1)
-            counts = {name: int(arr[i, :stepped].sum()) for name, arr in sat.items()}
-            metrics["saturation_count"].append(counts)
-            metrics["saturation_fraction"].append({name: c / periods for name, c in counts.items()})
-            s = slip[i, 1:j + 1] if j > 0 else slip[i, :1]
-            metrics["max_slip_speed"].append({w: float(s[:, c].max()) for c, w in enumerate(contacts.wheels)})
-            metrics["rms_slip_speed"].append({w: float(np.sqrt(np.mean(s[:, c] ** 2)))
-                                              for c, w in enumerate(contacts.wheels)})
-            metrics["max_normal_force_over_weight"].append(float(normal[i, :j + 1].max() / self.weights[i]))
-            metrics["physics_steps"].append(stepped * self.nstep)
+        for i, steps in enumerate(stepped):
+            run_counts = {name: c[i] for name, c in counts.items()}
+            metrics["saturation_count"].append(run_counts)
+            metrics["saturation_fraction"].append({name: c / max(steps, 1) for name, c in run_counts.items()})
+            metrics["max_slip_speed"].append(dict(zip(contacts.wheels, slip_max[i], strict=True)))
+            metrics["rms_slip_speed"].append(dict(zip(contacts.wheels, slip_rms[i], strict=True)))
+            metrics["max_normal_force_over_weight"].append(float(normal_max[i] / self.weights[i]))
+            metrics["physics_steps"].append(steps * self.nstep)
         return extra, metrics
+
+
+def _run_maxima(slip: np.ndarray, normal_max: np.ndarray,
+                stop: np.ndarray) -> tuple[list[list[float]], list[list[float]], np.ndarray]:
+    """Per run i over its rows 1..stop[i] (row 0 if it stopped there): the largest slip speed and its
+    rms (each a list of N lists of W floats) from ``slip`` (N, K+1, W), and the largest of
+    ``normal_max`` (N, K+1) over rows 0..stop[i] (N,). The runs of one stop row together: each rms is
+    the mean of a contiguous row of squares, as ``np.mean`` of that run's column alone."""
+    N, W = len(stop), slip.shape[2]
+    slip_max, slip_rms, top = np.empty((N, W)), np.empty((N, W)), np.empty(N)
+    for j in np.unique(stop).tolist():
+        runs = np.flatnonzero(stop == j) if len(stop) > 1 and stop.min() != stop.max() else slice(None)
+        rows = slice(1, j + 1) if j > 0 else slice(0, 1)
+        cols = np.ascontiguousarray(slip[runs, rows].transpose(0, 2, 1))   # (R, W, rows)
+        slip_max[runs] = cols.max(axis=2)
+        squares = np.square(cols, out=cols)
+        slip_rms[runs] = np.sqrt(np.add.reduce(squares, axis=2) / squares.shape[2])
+        top[runs] = normal_max[runs, :j + 1].max(axis=1)
+    return [[float(v) for v in row] for row in slip_max], [[float(v) for v in row] for row in slip_rms], top
 
 
 def _step_recorded(engine: Engine, active: np.ndarray, chunks: list[int], recorder: StateRecorder,
@@ -901,10 +920,14 @@ def _held(first: np.ndarray, rec: np.ndarray, still: np.ndarray, done: int, K: i
     k's step), else row k again (a stopped run holds its last value); rows after ``done`` are 0. The
     loop ``out[:, k+1] = where(still[k], rec[k], out[:, k])``, as copies of the same values."""
     N = len(first)
-    out = np.zeros((N, K + 1) + first.shape[1:])
+    out = np.empty((N, K + 1) + first.shape[1:])
     out[:, 0] = first
+    out[:, done + 1:] = 0.0
     if done:
-        full = np.concatenate([first[None], rec[:done]], axis=0)                   # (done+1, N, ...)
-        src = np.maximum.accumulate(np.where(still[:done], np.arange(1, done + 1)[:, None], 0), axis=0)
-        out[:, 1:done + 1] = full[src, np.arange(N)].swapaxes(0, 1)
+        out[:, 1:done + 1] = rec[:done].swapaxes(0, 1)
+        held = np.flatnonzero(~still[:done].all(axis=0))   # the runs with a row that repeats an earlier one
+        if held.size:
+            full = np.concatenate([first[held][None], rec[:done, held]], axis=0)   # (done+1, H, ...)
+            src = np.maximum.accumulate(np.where(still[:done, held], np.arange(1, done + 1)[:, None], 0), axis=0)
+            out[held, 1:done + 1] = full[src, np.arange(held.size)].swapaxes(0, 1)
     return out
