@@ -706,7 +706,8 @@ class PhysicsLoop:
         self.fault_checks = (self.reader.quat_address, float(opt.blowup), self.upright_min,
                              self.contacts.depth_columns, PENETRATION_LIMIT, self.contacts.hull_columns)
         self.ctrl_mj = np.zeros((N, model.nu))
-        self.wheels = self.reader.wheel_speeds(engine.get("qvel"))   # the driven wheels' speeds, updated each period
+        # the driven wheels' speeds, updated each period (C order: the servo takes them without a copy)
+        self.wheels = np.ascontiguousarray(self.reader.wheel_speeds(engine.get("qvel")))
 
     def run(self) -> BatchResult:
         """All K periods (until every run has stopped), then the result."""
