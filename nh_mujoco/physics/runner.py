@@ -671,7 +671,7 @@ class PhysicsLoop:
         # the delay line: the measured states of the last max(latency) + 1 periods, newest last; run i
         # reads its own latency's entry (one group of runs per distinct latency)
         latency = np.array([row.latency for row in rows])
-        self.history: list[np.ndarray] = [q] * (int(latency.max()) + 1)
+        self.history = collections.deque([q] * (int(latency.max()) + 1), maxlen=int(latency.max()) + 1)
         self.delays = [(len(self.history) - 1 - int(d), np.flatnonzero(latency == d)) for d in np.unique(latency)]
 
         self.t = np.arange(K + 1) * opt.dt
@@ -786,14 +786,14 @@ class PhysicsLoop:
                               self.wheels)
         if errs or faults:
             self._stop_diverged(k, errs, warn, sensors)
-        still = ledger.active.copy()   # the runs whose step is valid: row k+1 is q_next
+        still = self.still_rec[k]   # the runs whose step is valid: row k+1 is q_next
+        still[:], all_still = ledger.active, ledger.all_active
         ledger.mark_singular(self.sets, self.params, q, q_next, k + 1, t[k + 1])
-        self.q = q = q_next if still.all() else np.where(still[:, None], q_next, q)
+        self.q = q = q_next if all_still else np.where(still[:, None], q_next, q)
         self.Q[:, k + 1] = q
         self.steer_rec[k] = self.servo.steering_array.T
-        self.still_rec[k] = still
         self.done = k + 1
-        self.history = self.history[1:] + [q]
+        self.history.append(q)   # the oldest state drops out
 
     def _stop_diverged(self, k: int, errs: dict[int, str], warn: np.ndarray, sensors: np.ndarray) -> None:
         """Stop, as ``diverged`` at row ``k``, the active runs with a MuJoCo error or a fault of period
