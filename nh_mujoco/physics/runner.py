@@ -662,12 +662,7 @@ class PhysicsLoop:
         q, unsettled = settle(engine, self.reader, servo, q0, int(round(phy.settle_time / phy.timestep)))
         self.q = q   # the true measured state after the last period stepped (N, n)
 
-        # (K, N, n): period k's noise of every run, run i's from default_rng([seed_i, 0]) (as alone)
-        self.noise = np.zeros((K, N, n))
-        for i, row in enumerate(rows):
-            std = np.array([float(row.noise_std.get(name, 0.0)) for name in kin.state_names])
-            if np.any(std > 0):
-                self.noise[:, i] = np.random.default_rng([row.seed, 0]).standard_normal((K, n)) * std
+        self.noise = _noise(rows, kin.state_names, K)
         # the delay line: the measured states of the last max(latency) + 1 periods, newest last; run i
         # reads its own latency's entry (one group of runs per distinct latency)
         latency = np.array([row.latency for row in rows])
@@ -685,7 +680,7 @@ class PhysicsLoop:
         self.still_rec = np.zeros((K, N), dtype=bool)
         self.steer_col = {name: c for c, name in enumerate(kin.steering_states)}
         self.steer_rec = np.zeros((K, len(self.steer_col), N))
-        self.contact_rec = np.zeros((K, N, len(self.contacts.columns)))
+        self.contact_rec = np.empty((K, N, len(self.contacts.columns)))   # row k written in period k
         self.done = 0   # periods whose physics step ran (records 0 .. done-1 are filled)
         self.slip0, self.normal0 = self.contacts.read(engine.get("sensordata"))
         self.steer0 = np.stack([kin.get(q0, name) for name in kin.steering_states]) if self.steer_col \
@@ -875,6 +870,21 @@ class PhysicsLoop:
             metrics["max_normal_force_over_weight"].append(float(normal_max[i] / self.weights[i]))
             metrics["physics_steps"].append(steps * self.nstep)
         return extra, metrics
+
+
+def _noise(rows: Sequence[PhysicsOptions], names: tuple[str, ...], K: int) -> np.ndarray:
+    """(K, N, n): period k's noise of every run, run i's from ``default_rng([seed_i, 0])`` (as alone);
+    without noise in any run, a read-only (K, N, n) view of zeros."""
+    N, n = len(rows), len(names)
+    noise = None
+    for i, row in enumerate(rows):
+        if not row.noise_std:
+            continue
+        std = np.array([float(row.noise_std.get(name, 0.0)) for name in names])
+        if np.any(std > 0):
+            noise = np.zeros((K, N, n)) if noise is None else noise
+            noise[:, i] = np.random.default_rng([row.seed, 0]).standard_normal((K, n)) * std
+    return noise if noise is not None else np.broadcast_to(np.zeros((N, n)), (K, N, n))
 
 
 def _run_maxima(slip: np.ndarray, normal_max: np.ndarray,
