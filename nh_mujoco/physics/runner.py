@@ -53,7 +53,7 @@ from nh_mujoco.physics.record import StateRecorder
 from nh_mujoco.physics.robots import Robot, robot_spec, wrap_servo
 from nh_mujoco.physics.state import VehicleState, WheelContacts, add_contact_sensors, servo_plant, vehicle_weight
 from nh_mujoco.progress import PERIOD_BLOCK, PeriodCallback
-from nh_mujoco.servo import Servo, ServoLimits, make_servo
+from nh_mujoco.servo import Servo, ServoLimits, ServoPlant, make_servo
 
 INTEGRATORS = {"euler": mujoco.mjtIntegrator.mjINT_EULER, "rk4": mujoco.mjtIntegrator.mjINT_RK4,
                "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
@@ -237,11 +237,12 @@ about 5 MB (mostly the floor's texture), and compiling one costs ~15-20 ms."""
 
 class _CompiledModel:
     """A compiled vehicle model and the spec it came from: hands out copies of the model (bit for bit
-    equal, free to mutate) and the spec's MJCF text (written once)."""
+    equal, free to mutate), the spec's MJCF text and the servo plant (each computed once)."""
 
     def __init__(self, model: mujoco.MjModel, spec: mujoco.MjSpec):
         self._model, self._spec = model, spec
         self._xml: str | None = None
+        self._plant: ServoPlant | None = None
 
     def model(self) -> mujoco.MjModel:
         """A new copy of the model."""
@@ -252,6 +253,12 @@ class _CompiledModel:
         if self._xml is None:
             self._xml = self._spec.to_xml()
         return self._xml
+
+    def plant(self) -> ServoPlant:
+        """The model's :func:`~nh_mujoco.physics.state.servo_plant` (measured once; it is immutable)."""
+        if self._plant is None:
+            self._plant = servo_plant(self._model)
+        return self._plant
 
 
 _compiled: collections.OrderedDict[Hashable, _CompiledModel] = collections.OrderedDict()
@@ -651,7 +658,7 @@ class PhysicsLoop:
         self.reader = VehicleState(model, models if len(distinct) > 1 else None)
         self.contacts = WheelContacts(model)
         self.weights = [vehicle_weight(mj) for mj in models]   # run i's weight [N] (payload)
-        plants = {id(mj): servo_plant(mj) for mj in distinct}
+        plants = {id(mj): compiled.plant() for mj, compiled in built.values()}
         limits = [row.servo for row in rows]
         self.servo = servo = make_servo(plants[id(model)], phy.servo if len(set(limits)) == 1 else limits)
         if len(distinct) > 1 and len(set(plants.values())) > 1:
