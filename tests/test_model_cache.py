@@ -145,3 +145,15 @@ def test_equal_values_of_other_types_or_bits_are_other_keys(compiles):
         build_model("car", PhysicsOptions(model_overrides={"wheel_kv": kv}))
     assert compiles[0] == 5
     assert np.signbit(build_model("car", PhysicsOptions(friction=-0.0)).geom_friction[0, 0]) and compiles[0] == 5
+
+
+def test_the_servo_plant_is_measured_once_per_compiled_model(compiles, monkeypatch):
+    measured = []
+    plant_of = runner.servo_plant
+    monkeypatch.setattr(runner, "servo_plant", lambda model: measured.append(1) or plant_of(model))
+    ctrl = lambda: make_controller("homogeneous_tv", "car")   # noqa: E731
+    for _ in range(2):
+        simulate_physics(ctrl(), [0.5, 0.3, 0.2, 0.1], options=SimOptions(t_final=0.05, dt=0.01))
+    assert compiles[0] == 1 and len(measured) == 1
+    assert runner._compiled_model("car", PhysicsOptions(), get_model("car").params()).plant() == plant_of(
+        build_model("car", PhysicsOptions(), get_model("car").params()))
