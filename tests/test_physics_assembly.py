@@ -59,3 +59,17 @@ def test_run_maxima_are_the_run_by_run_reductions(K):
         assert smax == emax and srms == erms
         assert np.asarray(etop).tobytes() == top.tobytes()
         assert all(type(v) is float for row in smax + srms for v in row)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_row_maximum_of_held_forces_is_the_held_row_maximum(seed):
+    """result() takes each row's largest wheel force before holding the rows: the same reduction of
+    the same four numbers, then copies."""
+    rng = np.random.default_rng(seed)
+    n, K, done = 5, 40, [40, 25, 0, 1][seed]
+    first, rec = rng.uniform(0, 300, (n, 4)), rng.uniform(0, 300, (K, n, 4))
+    rec[rng.random(rec.shape) < 0.2] = 0.0
+    still = np.arange(K)[:, None] < rng.integers(0, K + 1, n)[None, :]
+    held_then_max = runner._held(first, rec, still, done, K).max(axis=2)
+    max_then_held = runner._held(first.max(axis=1), rec.max(axis=2), still, done, K)
+    assert held_then_max.tobytes() == max_then_held.tobytes()

@@ -841,26 +841,28 @@ class PhysicsLoop:
         steer_cmd = {name: np.ascontiguousarray(steer[:, :, c]) for name, c in self.steer_col.items()}
         slip_rec, normal_rec = self.contacts.decode(self.contact_rec[:done])
         slip = _held(self.slip0, slip_rec, self.still_rec, done, K)
-        normal = _held(self.normal0, normal_rec, self.still_rec, done, K)
+        # the largest wheel force of each row, taken before the rows are held (held rows are copies)
+        normal_max = _held(self.normal0.max(axis=1), normal_rec.max(axis=2), self.still_rec, done, K)
         ledger.hold_last_command(self.U)
         ledger.hold_last_command(self.applied)
         for d in sat.values():          # no limit acts in periods that were not stepped
             ledger.zero_after_last_command(d)
-        for arr in (slip, normal, *steer_cmd.values()):
+        for arr in (slip, normal_max, *steer_cmd.values()):
             ledger.hold_after_stop(arr)
-        extra, extra_metrics = self.outputs(sat, steer_cmd, slip, normal)
+        extra, extra_metrics = self.outputs(sat, steer_cmd, slip, normal_max)
         return assemble_result(self.ctrl, self.opt, self.t, self.Q, self.U, ledger.stop_index, ledger.status,
                                ledger.reason, extra=extra, extra_metrics=extra_metrics)
 
     def outputs(self, sat: dict[str, np.ndarray], steer_cmd: dict[str, np.ndarray], slip: np.ndarray,
-                normal: np.ndarray) -> tuple[dict[str, np.ndarray], dict[str, list[Any]]]:
-        """Extra columns {name: (N, K+1)} and per-run metrics {name: list of N}."""
+                normal_max: np.ndarray) -> tuple[dict[str, np.ndarray], dict[str, list[Any]]]:
+        """Extra columns {name: (N, K+1)} and per-run metrics {name: list of N}; ``normal_max`` (N, K+1)
+        is the largest wheel normal force of each row."""
         kin, contacts, stop = self.kin, self.contacts, self.ledger.stop_index
         extra = {f"{name}_applied": self.applied[:, :, c] for c, name in enumerate(kin.input_names)}
         extra.update({f"{name}_command": arr for name, arr in steer_cmd.items()})
         extra.update({f"sat_{name}": arr for name, arr in sat.items()})
         extra.update({f"slip_{w}": slip[:, :, c] for c, w in enumerate(contacts.wheels)})
-        extra["normal_force_max"] = normal.max(axis=2)
+        extra["normal_force_max"] = normal_max
         stepped = (self.ledger.last_command + 1).tolist()   # control periods actually stepped
         # rows after a run's last command are 0 (zero_after_last_command): the row sums count its periods
         counts = {name: arr.sum(axis=1).astype(int).tolist() for name, arr in sat.items()}
