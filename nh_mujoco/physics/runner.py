@@ -584,7 +584,8 @@ def simulate_physics(ctrl: Controller, q0: Any, *, options: SimOptions | None = 
     model *values* and noise: they may differ in :data:`ROW_FIELDS` (friction, MJCF parameters such as
     ``wheel_kv``, ``solref``, force limits and the payload, noise_std, seed) and must equal ``physics``
     (default: ``rows[0]``) in :data:`SHARED_FIELDS`; engine and threads are ``physics``'s. One MjModel
-    is compiled per distinct model setting (``mujoco.batch.Batch.set_models``); the servo layer's lags
+    per distinct model setting (``mujoco.batch.Batch.set_models``; compiled once and kept, see
+    :func:`build_model`); the servo layer's lags
     and the weight of ``max_normal_force_over_weight`` are each run's own. Row i of the result is
     bit for bit the run of ``rows[i]`` from ``q0[i]`` alone.
 
