@@ -585,9 +585,8 @@ def simulate_physics(ctrl: Controller, q0: Any, *, options: SimOptions | None = 
     ``wheel_kv``, ``solref``, force limits and the payload, noise_std, seed) and must equal ``physics``
     (default: ``rows[0]``) in :data:`SHARED_FIELDS`; engine and threads are ``physics``'s. One MjModel
     per distinct model setting (``mujoco.batch.Batch.set_models``; compiled once and kept, see
-    :func:`build_model`); the servo layer's lags
-    and the weight of ``max_normal_force_over_weight`` are each run's own. Row i of the result is
-    bit for bit the run of ``rows[i]`` from ``q0[i]`` alone.
+    :func:`build_model`); the servo layer's lags and the weight of ``max_normal_force_over_weight``
+    are each run's own. Row i of the result is bit for bit the run of ``rows[i]`` from ``q0[i]`` alone.
 
     ``options``: horizon, ``dt`` (the control period), verdict tolerances (``SimOptions.substeps`` is
     not used: MuJoCo steps at ``physics.timestep``; ``mode`` must be ``sampled``).
@@ -867,7 +866,7 @@ class PhysicsLoop:
         stepped = (self.ledger.last_command + 1).tolist()   # control periods actually stepped
         # rows after a run's last command are 0 (zero_after_last_command): the row sums count its periods
         counts = {name: arr.sum(axis=1).astype(int).tolist() for name, arr in sat.items()}
-        slip_max, slip_rms, normal_max = _run_maxima(slip, extra["normal_force_max"], stop)
+        slip_max, slip_rms, normal_top = _run_maxima(slip, normal_max, stop)
         metrics: dict[str, list[Any]] = {key: [] for key in (
             "saturation_count", "saturation_fraction", "max_slip_speed", "rms_slip_speed",
             "max_normal_force_over_weight", "physics_steps")}
@@ -877,7 +876,7 @@ class PhysicsLoop:
             metrics["saturation_fraction"].append({name: c / max(steps, 1) for name, c in run_counts.items()})
             metrics["max_slip_speed"].append(dict(zip(contacts.wheels, slip_max[i], strict=True)))
             metrics["rms_slip_speed"].append(dict(zip(contacts.wheels, slip_rms[i], strict=True)))
-            metrics["max_normal_force_over_weight"].append(float(normal_max[i] / self.weights[i]))
+            metrics["max_normal_force_over_weight"].append(float(normal_top[i] / self.weights[i]))
             metrics["physics_steps"].append(steps * self.nstep)
         return extra, metrics
 
@@ -905,8 +904,9 @@ def _run_maxima(slip: np.ndarray, normal_max: np.ndarray,
     the mean of a contiguous row of squares, as ``np.mean`` of that run's column alone."""
     N, W = len(stop), slip.shape[2]
     slip_max, slip_rms, top = np.empty((N, W)), np.empty((N, W)), np.empty(N)
-    for j in np.unique(stop).tolist():
-        runs = np.flatnonzero(stop == j) if len(stop) > 1 and stop.min() != stop.max() else slice(None)
+    stops = np.unique(stop).tolist()
+    for j in stops:
+        runs = np.flatnonzero(stop == j) if len(stops) > 1 else slice(None)   # every run: no copy
         rows = slice(1, j + 1) if j > 0 else slice(0, 1)
         cols = np.ascontiguousarray(slip[runs, rows].transpose(0, 2, 1))   # (R, W, rows)
         slip_max[runs] = cols.max(axis=2)
