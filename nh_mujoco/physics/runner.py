@@ -230,9 +230,9 @@ def steps_per_period(dt: float, timestep: float) -> int:
     return k
 
 
-MODEL_CACHE_SIZE = 16
-"""How many compiled models :func:`build_model` keeps (least recently used dropped first): a model holds
-about 5 MB (mostly the floor's texture), and compiling one costs ~15-20 ms."""
+MODEL_CACHE_SIZE = 8
+"""How many compiled models :func:`build_model` keeps (least recently used dropped first): a model and
+its spec hold about 7.5 MB (mostly the floor's texture), and compiling one costs ~15-20 ms."""
 
 
 class _CompiledModel:
