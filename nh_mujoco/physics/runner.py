@@ -31,9 +31,13 @@ and ``rms_slip_speed`` {wheel: m/s}, ``max_normal_force_over_weight`` and ``phys
 from __future__ import annotations
 
 import abc
+import collections
+import copy
 import dataclasses
 import math
-from typing import Any, Mapping, Sequence
+import struct
+import threading
+from typing import Any, Hashable, Mapping, Sequence
 
 import mujoco
 import mujoco.batch
@@ -49,7 +53,7 @@ from nh_mujoco.physics.record import StateRecorder
 from nh_mujoco.physics.robots import Robot, robot_spec, wrap_servo
 from nh_mujoco.physics.state import VehicleState, WheelContacts, add_contact_sensors, servo_plant, vehicle_weight
 from nh_mujoco.progress import PERIOD_BLOCK, PeriodCallback
-from nh_mujoco.servo import Servo, ServoLimits, make_servo
+from nh_mujoco.servo import Servo, ServoLimits, ServoPlant, make_servo
 
 INTEGRATORS = {"euler": mujoco.mjtIntegrator.mjINT_EULER, "rk4": mujoco.mjtIntegrator.mjINT_RK4,
                "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
@@ -226,14 +230,98 @@ def steps_per_period(dt: float, timestep: float) -> int:
     return k
 
 
+MODEL_CACHE_SIZE = 8
+"""How many compiled models :func:`build_model` keeps (least recently used dropped first): a model and
+its spec hold about 7.5 MB (mostly the floor's texture), and compiling one costs ~15-20 ms."""
+
+
+class _CompiledModel:
+    """A compiled vehicle model and the spec it came from: hands out copies of the model (bit for bit
+    equal, free to mutate), the spec's MJCF text and the servo plant (each computed once)."""
+
+    def __init__(self, model: mujoco.MjModel, spec: mujoco.MjSpec):
+        self._model, self._spec = model, spec
+        self._xml: str | None = None
+        self._plant: ServoPlant | None = None
+
+    def model(self) -> mujoco.MjModel:
+        """A new copy of the model."""
+        return copy.copy(self._model)
+
+    def xml(self) -> str:
+        """The MJCF of the spec (``MjSpec.to_xml``)."""
+        if self._xml is None:
+            self._xml = self._spec.to_xml()
+        return self._xml
+
+    def plant(self) -> ServoPlant:
+        """The model's :func:`~nh_mujoco.physics.state.servo_plant` (measured once; it is immutable)."""
+        if self._plant is None:
+            self._plant = servo_plant(self._model)
+        return self._plant
+
+
+_compiled: collections.OrderedDict[Hashable, _CompiledModel] = collections.OrderedDict()
+_compiled_lock = threading.Lock()
+
+
+def clear_model_cache() -> None:
+    """Forget the compiled models of :func:`build_model` (e.g. after editing the MJCF files: the cache
+    reads each file once per setting)."""
+    with _compiled_lock:
+        _compiled.clear()
+
+
 def build_model(vehicle: str, physics: PhysicsOptions, model_params: Any = None) -> mujoco.MjModel:
     """The MuJoCo model of ``vehicle`` for ``physics``: ``load_spec`` with the controller's lengths,
-    the friction and overrides; timestep and integrator; one contact sensor per wheel."""
-    return _build(vehicle, physics, model_params)[0]
+    the friction and overrides; timestep and integrator; one contact sensor per wheel. A new model
+    on every call (from a cache of the last :data:`MODEL_CACHE_SIZE` compiled ones; robots are
+    compiled every time, their files may change)."""
+    return _compiled_model(vehicle, physics, model_params).model()
 
 
-def _build(vehicle: str, physics: PhysicsOptions, model_params: Any = None) -> tuple[mujoco.MjModel, mujoco.MjSpec]:
+def _compiled_model(vehicle: str, physics: PhysicsOptions, model_params: Any = None) -> _CompiledModel:
+    """:func:`build_model`'s compiled model and spec, cached by the values of every input it reads
+    (bad input raises on every call: only models that built are kept)."""
     lengths = dataclasses.asdict(model_params) if model_params is not None else {}
+    _check_build(vehicle, physics, lengths)
+    try:
+        key = _cache_key((vehicle, lengths, physics.friction, physics.model_overrides, physics.true_lengths,
+                          physics.timestep, physics.integrator)) if physics.robot is None else None
+    except TypeError:   # a value not known to compare by value: not cached
+        key = None
+    with _compiled_lock:
+        hit = _compiled.get(key) if key is not None else None
+        if hit is not None:
+            _compiled.move_to_end(key)
+            return hit
+    built = _compile(vehicle, physics, lengths)
+    if key is not None:
+        with _compiled_lock:
+            _compiled[key] = built
+            while len(_compiled) > MODEL_CACHE_SIZE:
+                _compiled.popitem(last=False)
+    return built
+
+
+def _cache_key(value: Any) -> Hashable:
+    """A hashable stand-in for a build input, equal only for inputs of the same types and the same
+    bits (``True`` and ``1``, ``0.0`` and ``-0.0`` differ); TypeError for any other kind of value."""
+    if value is None or isinstance(value, (bool, int, str)):
+        return type(value), value
+    if isinstance(value, np.generic):
+        return type(value), value.tobytes()
+    if isinstance(value, float):
+        return type(value), struct.pack("<d", value)
+    if isinstance(value, (tuple, list)):
+        return type(value), tuple(_cache_key(v) for v in value)
+    if isinstance(value, Mapping):
+        return type(value), tuple((_cache_key(k), _cache_key(v)) for k, v in value.items())
+    raise TypeError(f"no cache key for {type(value).__name__}")
+
+
+def _check_build(vehicle: str, physics: PhysicsOptions, lengths: Mapping[str, float]) -> None:
+    """BadParameterError / UnknownNameError for overrides and true lengths the model cannot take."""
     for key in physics.model_overrides:
         if key in lengths:
             raise errors.BadParameterError(
@@ -246,11 +334,16 @@ def _build(vehicle: str, physics: PhysicsOptions, model_params: Any = None) -> t
             raise errors.unknown_name(f"length of the {vehicle} model (true_lengths)", key, tuple(lengths))
         if not (isinstance(val, (int, float)) and not isinstance(val, bool) and math.isfinite(val) and val > 0):
             raise errors.BadParameterError(f"true length {key} must be a finite number > 0 [m], got {val!r}")
-    lengths.update({k: float(v) for k, v in physics.true_lengths.items()})
+
+
+def _compile(vehicle: str, physics: PhysicsOptions, lengths: Mapping[str, Any]) -> _CompiledModel:
+    """Load the spec (or the robot's), set timestep and integrator, add the contact sensors, compile;
+    BadParameterError if the timestep is too long for the contact."""
+    params: dict[str, Any] = {**lengths, **{k: float(v) for k, v in physics.true_lengths.items()}}
     if physics.robot is not None:
         spec = _robot_spec(vehicle, physics)
     else:
-        spec = load_spec(vehicle, friction=physics.friction, **lengths, **physics.model_overrides)
+        spec = load_spec(vehicle, friction=physics.friction, **params, **physics.model_overrides)
     spec.option.timestep = physics.timestep
     spec.option.integrator = INTEGRATORS[physics.integrator]
     add_contact_sensors(spec, vehicle)
@@ -261,7 +354,7 @@ def _build(vehicle: str, physics: PhysicsOptions, model_params: Any = None) -> t
             f"physics timestep ({physics.timestep:g}) must be <= half the contact time constant "
             f"(solref {floor_tc:g}); MuJoCo would silently soften the contact to 2 * timestep: "
             f"lower the timestep or raise solref")
-    return model, spec
+    return _CompiledModel(model, spec)
 
 
 def _robot_spec(vehicle: str, physics: PhysicsOptions) -> mujoco.MjSpec:
@@ -491,9 +584,9 @@ def simulate_physics(ctrl: Controller, q0: Any, *, options: SimOptions | None = 
     model *values* and noise: they may differ in :data:`ROW_FIELDS` (friction, MJCF parameters such as
     ``wheel_kv``, ``solref``, force limits and the payload, noise_std, seed) and must equal ``physics``
     (default: ``rows[0]``) in :data:`SHARED_FIELDS`; engine and threads are ``physics``'s. One MjModel
-    is compiled per distinct model setting (``mujoco.batch.Batch.set_models``); the servo layer's lags
-    and the weight of ``max_normal_force_over_weight`` are each run's own. Row i of the result is
-    bit for bit the run of ``rows[i]`` from ``q0[i]`` alone.
+    per distinct model setting (``mujoco.batch.Batch.set_models``; compiled once and kept, see
+    :func:`build_model`); the servo layer's lags and the weight of ``max_normal_force_over_weight``
+    are each run's own. Row i of the result is bit for bit the run of ``rows[i]`` from ``q0[i]`` alone.
 
     ``options``: horizon, ``dt`` (the control period), verdict tolerances (``SimOptions.substeps`` is
     not used: MuJoCo steps at ``physics.timestep``; ``mode`` must be ``sampled``).
@@ -547,12 +640,13 @@ class PhysicsLoop:
         self.rows = rows = [phy] * N if rows is None else list(rows)
         self.nstep = steps_per_period(opt.dt, phy.timestep)
         # one model per distinct model setting (friction, MJCF parameters), shared by the runs that have it
-        built: dict[str, tuple[mujoco.MjModel, mujoco.MjSpec]] = {}
+        built: dict[str, tuple[mujoco.MjModel, _CompiledModel]] = {}
         for row in rows:
             key = _model_key(row)
             if key not in built:
-                built[key] = _build(kin.name, row, ctrl.model_params)
-        model, spec = built[_model_key(rows[0])]
+                compiled = _compiled_model(kin.name, row, ctrl.model_params)
+                built[key] = compiled.model(), compiled
+        model, first = built[_model_key(rows[0])]
         models = [built[_model_key(row)][0] for row in rows]
         distinct = [mj for mj, _ in built.values()]
         if recorder is not None and len(distinct) > 1:
@@ -564,7 +658,7 @@ class PhysicsLoop:
         self.reader = VehicleState(model, models if len(distinct) > 1 else None)
         self.contacts = WheelContacts(model)
         self.weights = [vehicle_weight(mj) for mj in models]   # run i's weight [N] (payload)
-        plants = {id(mj): servo_plant(mj) for mj in distinct}
+        plants = {id(mj): compiled.plant() for mj, compiled in built.values()}
         limits = [row.servo for row in rows]
         self.servo = servo = make_servo(plants[id(model)], phy.servo if len(set(limits)) == 1 else limits)
         if len(distinct) > 1 and len(set(plants.values())) > 1:
@@ -575,16 +669,11 @@ class PhysicsLoop:
         q, unsettled = settle(engine, self.reader, servo, q0, int(round(phy.settle_time / phy.timestep)))
         self.q = q   # the true measured state after the last period stepped (N, n)
 
-        # (K, N, n): period k's noise of every run, run i's from default_rng([seed_i, 0]) (as alone)
-        self.noise = np.zeros((K, N, n))
-        for i, row in enumerate(rows):
-            std = np.array([float(row.noise_std.get(name, 0.0)) for name in kin.state_names])
-            if np.any(std > 0):
-                self.noise[:, i] = np.random.default_rng([row.seed, 0]).standard_normal((K, n)) * std
+        self.noise = _noise(rows, kin.state_names, K)
         # the delay line: the measured states of the last max(latency) + 1 periods, newest last; run i
         # reads its own latency's entry (one group of runs per distinct latency)
         latency = np.array([row.latency for row in rows])
-        self.history: list[np.ndarray] = [q] * (int(latency.max()) + 1)
+        self.history = collections.deque([q] * (int(latency.max()) + 1), maxlen=int(latency.max()) + 1)
         self.delays = [(len(self.history) - 1 - int(d), np.flatnonzero(latency == d)) for d in np.unique(latency)]
 
         self.t = np.arange(K + 1) * opt.dt
@@ -598,7 +687,7 @@ class PhysicsLoop:
         self.still_rec = np.zeros((K, N), dtype=bool)
         self.steer_col = {name: c for c, name in enumerate(kin.steering_states)}
         self.steer_rec = np.zeros((K, len(self.steer_col), N))
-        self.contact_rec = np.zeros((K, N, len(self.contacts.columns)))
+        self.contact_rec = np.empty((K, N, len(self.contacts.columns)))   # row k written in period k
         self.done = 0   # periods whose physics step ran (records 0 .. done-1 are filled)
         self.slip0, self.normal0 = self.contacts.read(engine.get("sensordata"))
         self.steer0 = np.stack([kin.get(q0, name) for name in kin.steering_states]) if self.steer_col \
@@ -610,7 +699,7 @@ class PhysicsLoop:
         self.warn0 = engine.warnings()
         self.chunks = [self.nstep]
         if recorder is not None:
-            recorder.start(kin.name, spec.to_xml())
+            recorder.start(kin.name, first.xml())
             recorder.append(0.0, engine.get("qpos"), engine.get("qvel"))
             self.chunks = recorder.chunks(self.nstep, phy.timestep)
         ctrl.reset(q, opt.dt)
@@ -619,7 +708,8 @@ class PhysicsLoop:
         self.fault_checks = (self.reader.quat_address, float(opt.blowup), self.upright_min,
                              self.contacts.depth_columns, PENETRATION_LIMIT, self.contacts.hull_columns)
         self.ctrl_mj = np.zeros((N, model.nu))
-        self.wheels = self.reader.wheel_speeds(engine.get("qvel"))   # the driven wheels' speeds, updated each period
+        # the driven wheels' speeds, updated each period (C order: the servo takes them without a copy)
+        self.wheels = np.ascontiguousarray(self.reader.wheel_speeds(engine.get("qvel")))
 
     def run(self) -> BatchResult:
         """All K periods (until every run has stopped), then the result."""
@@ -698,14 +788,14 @@ class PhysicsLoop:
                               self.wheels)
         if errs or faults:
             self._stop_diverged(k, errs, warn, sensors)
-        still = ledger.active.copy()   # the runs whose step is valid: row k+1 is q_next
+        still = self.still_rec[k]   # the runs whose step is valid: row k+1 is q_next
+        still[:], all_still = ledger.active, ledger.all_active
         ledger.mark_singular(self.sets, self.params, q, q_next, k + 1, t[k + 1])
-        self.q = q = q_next if still.all() else np.where(still[:, None], q_next, q)
+        self.q = q = q_next if all_still else np.where(still[:, None], q_next, q)
         self.Q[:, k + 1] = q
         self.steer_rec[k] = self.servo.steering_array.T
-        self.still_rec[k] = still
         self.done = k + 1
-        self.history = self.history[1:] + [q]
+        self.history.append(q)   # the oldest state drops out
 
     def _stop_diverged(self, k: int, errs: dict[int, str], warn: np.ndarray, sensors: np.ndarray) -> None:
         """Stop, as ``diverged`` at row ``k``, the active runs with a MuJoCo error or a fault of period
@@ -745,48 +835,85 @@ class PhysicsLoop:
         """The :class:`BatchResult`: the records decoded into the ``extra`` columns (values of periods
         not stepped held or zeroed), the commands held after each run's last, the metrics."""
         K, done, ledger = self.opt.n_samples, self.done, self.ledger
-        sat = {name: self.flags_rec[:, c].T.astype(float, order="C") for c, name in enumerate(self.servo.all_limits)}
+        flags = np.ascontiguousarray(self.flags_rec.transpose(1, 2, 0), dtype=float)   # (limits, N, K+1)
+        sat = dict(zip(self.servo.all_limits, flags, strict=True))
         steer = _held(self.steer0.T, self.steer_rec.transpose(0, 2, 1), self.still_rec, done, K)
         steer_cmd = {name: np.ascontiguousarray(steer[:, :, c]) for name, c in self.steer_col.items()}
         slip_rec, normal_rec = self.contacts.decode(self.contact_rec[:done])
         slip = _held(self.slip0, slip_rec, self.still_rec, done, K)
-        normal = _held(self.normal0, normal_rec, self.still_rec, done, K)
+        # the largest wheel force of each row, taken before the rows are held (held rows are copies)
+        normal_max = _held(self.normal0.max(axis=1), normal_rec.max(axis=2), self.still_rec, done, K)
         ledger.hold_last_command(self.U)
         ledger.hold_last_command(self.applied)
         for d in sat.values():          # no limit acts in periods that were not stepped
             ledger.zero_after_last_command(d)
-        for arr in (slip, normal, *steer_cmd.values()):
+        for arr in (slip, normal_max, *steer_cmd.values()):
             ledger.hold_after_stop(arr)
-        extra, extra_metrics = self.outputs(sat, steer_cmd, slip, normal)
+        extra, extra_metrics = self.outputs(sat, steer_cmd, slip, normal_max)
         return assemble_result(self.ctrl, self.opt, self.t, self.Q, self.U, ledger.stop_index, ledger.status,
                                ledger.reason, extra=extra, extra_metrics=extra_metrics)
 
     def outputs(self, sat: dict[str, np.ndarray], steer_cmd: dict[str, np.ndarray], slip: np.ndarray,
-                normal: np.ndarray) -> tuple[dict[str, np.ndarray], dict[str, list[Any]]]:
-        """Extra columns {name: (N, K+1)} and per-run metrics {name: list of N}."""
-        kin, contacts, stop, last_cmd = self.kin, self.contacts, self.ledger.stop_index, self.ledger.last_command
+                normal_max: np.ndarray) -> tuple[dict[str, np.ndarray], dict[str, list[Any]]]:
+        """Extra columns {name: (N, K+1)} and per-run metrics {name: list of N}; ``normal_max`` (N, K+1)
+        is the largest wheel normal force of each row."""
+        kin, contacts, stop = self.kin, self.contacts, self.ledger.stop_index
         extra = {f"{name}_applied": self.applied[:, :, c] for c, name in enumerate(kin.input_names)}
         extra.update({f"{name}_command": arr for name, arr in steer_cmd.items()})
         extra.update({f"sat_{name}": arr for name, arr in sat.items()})
         extra.update({f"slip_{w}": slip[:, :, c] for c, w in enumerate(contacts.wheels)})
-        extra["normal_force_max"] = normal.max(axis=2)
+        extra["normal_force_max"] = normal_max
+        stepped = (self.ledger.last_command + 1).tolist()   # control periods actually stepped
+        # rows after a run's last command are 0 (zero_after_last_command): the row sums count its periods
+        counts = {name: arr.sum(axis=1).astype(int).tolist() for name, arr in sat.items()}
+        slip_max, slip_rms, normal_top = _run_maxima(slip, normal_max, stop)
         metrics: dict[str, list[Any]] = {key: [] for key in (
             "saturation_count", "saturation_fraction", "max_slip_speed", "rms_slip_speed",
             "max_normal_force_over_weight", "physics_steps")}
-        for i in range(len(stop)):
-            j = int(stop[i])
-            stepped = int(last_cmd[i]) + 1            # control periods actually stepped
-            periods = max(stepped, 1)
-            counts = {name: int(arr[i, :stepped].sum()) for name, arr in sat.items()}
-            metrics["saturation_count"].append(counts)
-            metrics["saturation_fraction"].append({name: c / periods for name, c in counts.items()})
-            s = slip[i, 1:j + 1] if j > 0 else slip[i, :1]
-            metrics["max_slip_speed"].append({w: float(s[:, c].max()) for c, w in enumerate(contacts.wheels)})
-            metrics["rms_slip_speed"].append({w: float(np.sqrt(np.mean(s[:, c] ** 2)))
-                                              for c, w in enumerate(contacts.wheels)})
-            metrics["max_normal_force_over_weight"].append(float(normal[i, :j + 1].max() / self.weights[i]))
-            metrics["physics_steps"].append(stepped * self.nstep)
+        for i, steps in enumerate(stepped):
+            run_counts = {name: c[i] for name, c in counts.items()}
+            metrics["saturation_count"].append(run_counts)
+            metrics["saturation_fraction"].append({name: c / max(steps, 1) for name, c in run_counts.items()})
+            metrics["max_slip_speed"].append(dict(zip(contacts.wheels, slip_max[i], strict=True)))
+            metrics["rms_slip_speed"].append(dict(zip(contacts.wheels, slip_rms[i], strict=True)))
+            metrics["max_normal_force_over_weight"].append(float(normal_top[i] / self.weights[i]))
+            metrics["physics_steps"].append(steps * self.nstep)
         return extra, metrics
+
+
+def _noise(rows: Sequence[PhysicsOptions], names: tuple[str, ...], K: int) -> np.ndarray:
+    """(K, N, n): period k's noise of every run, run i's from ``default_rng([seed_i, 0])`` (as alone);
+    without noise in any run, a read-only (K, N, n) view of zeros."""
+    N, n = len(rows), len(names)
+    noise = None
+    for i, row in enumerate(rows):
+        if not row.noise_std:
+            continue
+        std = np.array([float(row.noise_std.get(name, 0.0)) for name in names])
+        if np.any(std > 0):
+            noise = np.zeros((K, N, n)) if noise is None else noise
+            noise[:, i] = np.random.default_rng([row.seed, 0]).standard_normal((K, n)) * std
+    return noise if noise is not None else np.broadcast_to(np.zeros((N, n)), (K, N, n))
+
+
+def _run_maxima(slip: np.ndarray, normal_max: np.ndarray,
+                stop: np.ndarray) -> tuple[list[list[float]], list[list[float]], np.ndarray]:
+    """Per run i over its rows 1..stop[i] (row 0 if it stopped there): the largest slip speed and its
+    rms (each a list of N lists of W floats) from ``slip`` (N, K+1, W), and the largest of
+    ``normal_max`` (N, K+1) over rows 0..stop[i] (N,). The runs of one stop row together: each rms is
+    the mean of a contiguous row of squares, as ``np.mean`` of that run's column alone."""
+    N, W = len(stop), slip.shape[2]
+    slip_max, slip_rms, top = np.empty((N, W)), np.empty((N, W)), np.empty(N)
+    stops = np.unique(stop).tolist()
+    for j in stops:
+        runs = np.flatnonzero(stop == j) if len(stops) > 1 else slice(None)   # every run: no copy
+        rows = slice(1, j + 1) if j > 0 else slice(0, 1)
+        cols = np.ascontiguousarray(slip[runs, rows].transpose(0, 2, 1))   # (R, W, rows)
+        slip_max[runs] = cols.max(axis=2)
+        squares = np.square(cols, out=cols)
+        slip_rms[runs] = np.sqrt(np.add.reduce(squares, axis=2) / squares.shape[2])
+        top[runs] = normal_max[runs, :j + 1].max(axis=1)
+    return [[float(v) for v in row] for row in slip_max], [[float(v) for v in row] for row in slip_rms], top
 
 
 def _step_recorded(engine: Engine, active: np.ndarray, chunks: list[int], recorder: StateRecorder,
@@ -814,10 +941,14 @@ def _held(first: np.ndarray, rec: np.ndarray, still: np.ndarray, done: int, K: i
     k's step), else row k again (a stopped run holds its last value); rows after ``done`` are 0. The
     loop ``out[:, k+1] = where(still[k], rec[k], out[:, k])``, as copies of the same values."""
     N = len(first)
-    out = np.zeros((N, K + 1) + first.shape[1:])
+    out = np.empty((N, K + 1) + first.shape[1:])
     out[:, 0] = first
+    out[:, done + 1:] = 0.0
     if done:
-        full = np.concatenate([first[None], rec[:done]], axis=0)                   # (done+1, N, ...)
-        src = np.maximum.accumulate(np.where(still[:done], np.arange(1, done + 1)[:, None], 0), axis=0)
-        out[:, 1:done + 1] = full[src, np.arange(N)].swapaxes(0, 1)
+        out[:, 1:done + 1] = rec[:done].swapaxes(0, 1)
+        held = np.flatnonzero(~still[:done].all(axis=0))   # the runs with a row that repeats an earlier one
+        if held.size:
+            full = np.concatenate([first[held][None], rec[:done, held]], axis=0)   # (done+1, H, ...)
+            src = np.maximum.accumulate(np.where(still[:done, held], np.arange(1, done + 1)[:, None], 0), axis=0)
+            out[held, 1:done + 1] = full[src, np.arange(held.size)].swapaxes(0, 1)
     return out
