@@ -158,6 +158,28 @@ def test_input_maps_are_inverse(vehicle, geom):
     assert (np.abs(cf.inputs_to_chained(q, u_back, p) - v) / scale).max() <= 1e-9
 
 
+def test_car_input_kernel_is_the_numpy_formula():
+    """The car's compiled inverse input map equals (6.31)'s formula in numpy to 1e-15 of the terms' size
+    (tan and pow: the C library's against numpy's SIMD ones), and exactly v1 / cos(theta) where numpy's
+    cos is the C library's; NaN in, NaN out."""
+    model, cf = get_model("car"), get_chained("car")
+    for l in (1.0, 0.37, 2.5):
+        p = model.params(l=l)
+        q, _ = _sample("car", seed=11)
+        v = np.random.default_rng(12).uniform(-2.0, 2.0, size=(len(q), 2))
+        th, ph = q[:, 2], q[:, 3]
+        c = np.cos(th)
+        a1 = 3.0 * np.tan(th) * np.tan(ph) ** 2 / (l ** 2 * c ** 4)
+        a2 = 1.0 / (l * np.cos(ph) ** 2 * c ** 3)
+        u = cf.inputs_from_chained(q, v, p)
+        assert np.array_equal(u[:, 0], v[:, 0] / c)
+        scale = np.abs(v[:, 1] / a2) + np.abs(a1 * v[:, 0] / a2)
+        assert np.all(np.abs(u[:, 1] - (v[:, 1] - a1 * v[:, 0]) / a2) <= 1e-15 * scale)
+    q = np.array([[0.0, 0.0, np.nan, 0.1], [0.0, 0.0, 0.1, 0.2]])
+    u = cf.inputs_from_chained(q, np.array([[1.0, 1.0], [np.nan, 1.0]]), model.params())
+    assert np.isnan(u).all()
+
+
 @pytest.mark.parametrize("vehicle", list(CHAINED))
 def test_maps_are_rowwise(vehicle):
     """A batch gives bit-for-bit the rows of single evaluations (no cross-row operations)."""
@@ -169,6 +191,7 @@ def test_maps_are_rowwise(vehicle):
         assert np.array_equal(cf.to_chained(q[i:i + 1], p)[0], x[i])
         assert np.array_equal(cf.inputs_to_chained(q[i:i + 1], u[i:i + 1], p)[0], v[i])
         assert np.array_equal(cf.from_chained(x[i:i + 1], p)[0], cf.from_chained(x, p)[i])
+        assert np.array_equal(cf.inputs_from_chained(q[i:i + 1], v[i:i + 1], p)[0], cf.inputs_from_chained(q, v, p)[i])
 
 
 @pytest.mark.parametrize("vehicle", list(CHAINED))

@@ -23,11 +23,13 @@ that check (see docs/ERRATA.md).
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any, Callable
 
 import numpy as np
 
 from nh_mujoco import errors
+from nh_mujoco.jit import kernel
 from nh_mujoco.kinematics.base import Array, SingularSet, columns
 from nh_mujoco.kinematics.vehicles import CarParams, CarTrailerParams, FiretruckParams, UnicycleParams
 
@@ -162,10 +164,27 @@ def _car_u_to(q: Array, u: Array, p: CarParams) -> Array:
 
 
 def _car_u_from(q: Array, vc: Array, p: CarParams) -> Array:
-    th, ph = q[:, 2], q[:, 3]
-    v1, v2 = vc.T
-    a1, a2 = _tractor_a1_a2(th, ph, p.l)
-    return columns(v1 / np.cos(th), (v2 - a1 * v1) / a2)
+    out = np.empty((len(q), 2))
+    car_inputs_rows(np.asarray(q, dtype=float), np.asarray(vc, dtype=float), float(p.l), out)
+    return out
+
+
+@kernel
+def car_inputs_rows(q: Array, vc: Array, l: float, out: Array) -> None:
+    """Row by row, the car's inputs ``out`` (N, 2) = (v, phi_rate) of chained inputs ``vc`` (N, 2) at
+    states ``q`` (N, 4): ``v = v1 / cos(theta)``, ``phi_rate = (v2 - a1 v1) / a2`` with the a1, a2 of
+    :func:`_tractor_a1_a2` (6.31), in its order of operations. Compiled: it is every car chained law's
+    last step in every control period; its tan and pow are the C library's (numpy's SIMD ones differ in
+    the last bit)."""
+    for r in range(q.shape[0]):
+        th, ph = q[r, 2], q[r, 3]
+        c = math.cos(th)
+        tp, cp = math.tan(ph), math.cos(ph)
+        a1 = 3.0 * math.tan(th) * (tp * tp) / (l * l * math.pow(c, 4.0))
+        a2 = 1.0 / (l * (cp * cp) * math.pow(c, 3.0))
+        v1 = vc[r, 0]
+        out[r, 0] = v1 / c
+        out[r, 1] = (vc[r, 1] - a1 * v1) / a2
 
 
 def car_inputs_to_chained_as_printed(q: Array, u: Array, l: float = 1.0) -> Array:
