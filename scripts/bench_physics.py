@@ -18,8 +18,11 @@ is the headline) and both engines:
 The raw controls are recorded from a closed-loop run, so the raw side replays the very same
 trajectory (checked bit for bit: "same" column) and does the same physics work; it only drops the
 controller, the servo layer, the state reading and the checks. Both sides run in this one process,
-interleaved (closed, raw, raw, closed, ...), ``--repeats`` times; the table gives medians. The
-closed-loop time is the whole call (model compile, settling, result assembly included).
+interleaved (closed, raw, raw, closed, ...), ``--repeats`` times. The ratios are medians over the
+repeats of each repeat's closed / raw (its two sides run back to back: this VM's speed drifts by tens
+of per cent over a minute, which a ratio of the two sides' separate medians would take in); the times
+in the table are medians. The closed-loop time is the whole call (settling and result assembly
+included; the model comes from ``build_model``'s cache after the warm-up run).
 
 Goals (the studies-at-scale issue, §2): single <= 6 (wall, and its idle-machine estimate); batch of 64
 <= 1.10 in wall time (and its idle-machine estimate) and <= 1.15 in CPU time. On 2 cores the batch's
@@ -33,8 +36,8 @@ timer (exclusive times; the wrappers cost ~0.3 us per call), and the rest of the
 (checks and bookkeeping) is the remainder.
 
 The default horizon is 5 s; ``--full`` runs the 10 s of docs/physics_performance.md (the fixed costs,
-compile ~15 ms and settling, weigh twice as much at 5 s: the car's loop ratio was 9.5 at 5 s, 8.9 at
-10 s in docs/physics_performance.md). A progress line goes to stderr every few seconds.
+settling and result assembly, weigh twice as much at 5 s). A progress line goes to stderr every few
+seconds.
 """
 
 from __future__ import annotations
@@ -258,20 +261,21 @@ class Row:
 
     @property
     def ratio(self) -> float:
-        return statistics.median(self.closed) / statistics.median(self.raw)
+        """Median over the repeats of closed / raw wall time of the same repeat (the two sides of a repeat
+        run back to back, so a drift of the machine's speed between repeats cancels)."""
+        return statistics.median(c / r for c, r in zip(self.closed, self.raw, strict=True))
 
     @property
     def cpu_ratio(self) -> float:
-        return statistics.median(self.closed_cpu) / statistics.median(self.raw_cpu)
+        return statistics.median(c / r for c, r in zip(self.closed_cpu, self.raw_cpu, strict=True))
 
     @property
     def idle_estimate(self) -> float:
         """Wall ratio expected on an idle machine, from the CPU times: the raw side's physics spread
         over ``threads`` CPUs (wall = CPU / threads), the closed loop adding its extra CPU time
-        serially on the main thread (the workers wait meanwhile)."""
-        raw_cpu = statistics.median(self.raw_cpu)
-        extra = statistics.median(self.closed_cpu) - raw_cpu
-        return 1.0 + self.threads * extra / raw_cpu
+        serially on the main thread (the workers wait meanwhile); median over the repeats."""
+        return statistics.median(1.0 + self.threads * (c - r) / r
+                                 for c, r in zip(self.closed_cpu, self.raw_cpu, strict=True))
 
     @property
     def goal(self) -> float:
