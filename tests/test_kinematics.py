@@ -80,3 +80,19 @@ def test_wrap_angle_keeps_small_angles_exact():
     assert wrap_angle(-1e-300) == -1e-300
     assert np.allclose(wrap_angle(np.array([np.pi, 3 * np.pi + 0.1, -np.pi - 0.1])),
                        [-np.pi, -np.pi + 0.1, np.pi - 0.1])
+
+
+@pytest.mark.parametrize("k", [1, 2, 3, 4])
+def test_abs_max_is_the_stacked_reduction(k):
+    """abs_max (the angle part of error_parts) has the values of np.max(np.abs(np.stack)) bit for bit:
+    NaN wherever a column is NaN, +0 for signed zeros, on 1-D to 3-D columns."""
+    from nh_mujoco.kinematics.base import abs_max
+    for shape in ((9,), (4, 7), (3, 5, 6)):
+        cols = [RNG.standard_normal(shape) * 10.0 ** RNG.integers(-5, 5, shape) for _ in range(k)]
+        for c in cols:
+            c.flat[RNG.integers(c.size)] = np.nan
+            c.flat[RNG.integers(c.size)] = -0.0
+            c.flat[RNG.integers(c.size)] = -np.inf
+        cols[0][RNG.random(shape) < 0.3] = -0.0
+        expected = np.max(np.abs(np.stack(cols, axis=-1)), axis=-1)
+        assert abs_max(cols).tobytes() == expected.tobytes()

@@ -351,7 +351,10 @@ def verdict_error(model: Model, err_vec: np.ndarray) -> tuple[np.ndarray, dict[s
     and their largest at each sample, which :func:`classify` judges: ``converged`` then means that the
     position error <= tol *and* every angle error <= tol (docs/thesis_results.md)."""
     parts = model.error_parts(err_vec)
-    return np.max(np.stack(list(parts.values()), axis=0), axis=0), parts
+    largest, *others = parts.values()
+    for part in others:   # the values of np.max(np.stack(parts), axis=0), NaN included
+        largest = np.maximum(largest, part)
+    return largest, parts
 
 
 _PART_WORDS = {"position": ("position error [m]", "position [m]"),

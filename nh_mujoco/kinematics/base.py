@@ -277,11 +277,21 @@ class Model:
                 parts[name] = np.hypot(self.get(e, "x"), self.get(e, "y"))
             elif name == "angle":
                 angles = tuple(self.angle_states) + tuple(self.steering_states)
-                parts[name] = np.max(np.abs(np.stack([self.get(e, a) for a in angles], axis=-1)), axis=-1)
+                parts[name] = abs_max([self.get(e, a) for a in angles])
             else:
                 others = self._other_states()
                 parts[name] = np.linalg.norm(np.stack([self.get(e, s) for s in others], axis=-1), axis=-1)
         return parts
+
+
+def abs_max(cols: list[Array]) -> Array:
+    """The largest ``|col|`` of ``cols`` (each of one shape) at each element: the values of
+    ``np.max(np.abs(np.stack(cols, axis=-1)), axis=-1)`` (NaN if any is NaN), without its reduction over a
+    short last axis."""
+    out = np.abs(cols[0])
+    for col in cols[1:]:
+        out = np.maximum(out, np.abs(col))
+    return out
 
 
 def make_params(cls: type, overrides: Mapping[str, Any], *, owner: str) -> Any:
