@@ -321,32 +321,48 @@ def classify(err: np.ndarray, t: np.ndarray, opt: SimOptions) -> tuple[str, floa
     stays <= practical_radius over the final window; else ``not_converged``.  The settling time is NaN
     unless converged.
     """
-    t_end = t[-1]
-    window_start = t_end - opt.final_window * opt.t_final
-    wmax = final_window_max(err, t, opt)
-    above = np.flatnonzero(err > opt.tol)
-    if above.size == 0:
-        settle = float(t[0])
-    elif above[-1] + 1 < len(t):
-        settle = float(t[above[-1] + 1])
-    else:
-        settle = math.nan
-    if not math.isnan(settle) and settle <= window_start + 1e-12:
-        return "converged", settle, wmax
-    # a settling time only means something when the run stays settled: NaN otherwise
-    if wmax <= opt.practical_radius:
-        return "practical", math.nan, wmax
-    return "not_converged", math.nan, wmax
+    return classify_rows(np.asarray(err)[None], t, opt)[0]
+
+
+def classify_rows(err: np.ndarray, t: np.ndarray, opt: SimOptions) -> list[tuple[str, float, float]]:
+    """:func:`classify` of each row of ``err`` (G, L), the errors of G runs on the same times ``t`` (L,)."""
+    window_start = t[-1] - opt.final_window * opt.t_final
+    wmax = final_window_max_rows(err, t, opt)
+    above = err > opt.tol
+    settled_from: list[int] = (len(t) - np.argmax(above[:, ::-1], axis=1)).tolist()   # after the last above tol
+    ever_above: list[bool] = np.asarray(above.any(axis=1)).tolist()
+    verdicts: list[tuple[str, float, float]] = []
+    for w, any_above, k in zip(wmax, ever_above, settled_from, strict=True):
+        if not any_above:
+            settle = float(t[0])
+        elif k < len(t):
+            settle = float(t[k])
+        else:
+            settle = math.nan
+        # a settling time only means something when the run stays settled: NaN otherwise
+        if not math.isnan(settle) and settle <= window_start + 1e-12:
+            verdicts.append(("converged", settle, w))
+        elif w <= opt.practical_radius:
+            verdicts.append(("practical", math.nan, w))
+        else:
+            verdicts.append(("not_converged", math.nan, w))
+    return verdicts
 
 
 def final_window_max(err: np.ndarray, t: np.ndarray, opt: SimOptions) -> float:
     """Largest ``err`` over the final window (the last ``final_window * t_final`` of the run)."""
+    return final_window_max_rows(np.asarray(err)[None], t, opt)[0]
+
+
+def final_window_max_rows(err: np.ndarray, t: np.ndarray, opt: SimOptions) -> list[float]:
+    """:func:`final_window_max` of each row of ``err`` (G, L), on the same times ``t`` (L,)."""
     window_start = t[-1] - opt.final_window * opt.t_final
-    return float(np.max(err[t >= window_start - 1e-12]))
+    top: list[float] = np.asarray(np.max(err[:, t >= window_start - 1e-12], axis=1), dtype=float).tolist()
+    return top
 
 
 def verdict_error(model: Model, err_vec: np.ndarray) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """``(verdict error, parts)`` of state errors ``err_vec`` (K, n): the parts of
+    """``(verdict error, parts)`` of state errors ``err_vec`` (..., n): the parts of
     :meth:`~nh_mujoco.kinematics.Model.error_parts` (position [m], angle [rad], a plant's state norm)
     and their largest at each sample, which :func:`classify` judges: ``converged`` then means that the
     position error <= tol *and* every angle error <= tol (docs/thesis_results.md)."""
@@ -380,16 +396,90 @@ def verdict_rule(opt: SimOptions | None = None) -> str:
             f"the final {window}")
 
 
-def _reason(model: Model, status: str, opt: SimOptions, settle: float, wmax: float, final: float) -> str:
-    terms = verdict_terms(model)
+def _reason(words: tuple[str, str], status: str, opt: SimOptions, settle: float, wmax: float, final: float) -> str:
+    """Why a complete run got ``status``; ``words``: :func:`_verdict_words` of its model."""
+    terms, largest = words
     if status == "converged":
         return f"{terms} <= tol={opt.tol:g} from t={settle:.4g} s on"
     if status == "practical":
         return (f"{terms} <= {wmax:.3g} over the final window "
                 f"(tol={opt.tol:g}, practical_radius={opt.practical_radius:g})")
+    return f"{largest} = {final:.3g} at the end; max {wmax:.3g} over the final window"
+
+
+def _verdict_words(model: Model) -> tuple[str, str]:
+    """What the verdict of ``model`` bounds (:func:`verdict_terms`) and the name of its largest error."""
     parts = [_PART_WORDS[p][1] for p in model.error_part_names]
     largest = parts[0] if len(parts) == 1 else f"largest error ({' or '.join(parts)})"
-    return f"{largest} = {final:.3g} at the end; max {wmax:.3g} over the final window"
+    return verdict_terms(model), largest
+
+
+_Verdict = tuple[str, float, float, float]
+"""A run's ``(status, settling time, final-window max, final verdict error)``."""
+
+
+@dataclasses.dataclass(frozen=True)
+class _Reduced:
+    """The per-run values of G runs on the same times, as Python floats: one list of G per metric."""
+
+    final_norm: list[float]
+    final_error: list[list[float]]            # (G, n)
+    final_parts: dict[str, list[float]]       # {"final_<part>_error": ...}
+    window_parts: dict[str, list[float]]      # {"final_window_max_<part>_error": ...}, [] if none is judged
+    verdicts: list[tuple[str, float, float]]  # classify_rows, [] if none is judged
+    final_verr: list[float]
+    peak_input: list[list[float]]             # (G, m)
+    peak_state: list[list[float]]             # (G, n)
+
+
+def _reduce_group(model: Model, opt: SimOptions, t: np.ndarray, q: np.ndarray, u_seen: np.ndarray,
+                  goal: np.ndarray, judged: bool) -> _Reduced:
+    """The values of G runs on the times ``t`` (L,): states ``q`` (G, L, n), the commands applied ``u_seen``
+    (G, ., m); the verdicts and final-window maxima only if ``judged`` (some run is to be classified)."""
+    err_vec = model.state_error(q, goal)
+    verr, parts = verdict_error(model, err_vec)
+    last = err_vec[:, -1]
+    return _Reduced(
+        final_norm=np.linalg.norm(last, axis=-1).tolist(),
+        final_error=last.tolist(),
+        final_parts={f"final_{p}_error": e[:, -1].tolist() for p, e in parts.items()},
+        window_parts={f"final_window_max_{p}_error": final_window_max_rows(e, t, opt) if judged else []
+                      for p, e in parts.items()},
+        verdicts=classify_rows(verr, t, opt) if judged else [],
+        final_verr=verr[:, -1].tolist(),
+        peak_input=_peak_abs(u_seen),
+        peak_state=_peak_abs(q))
+
+
+def _peak_abs(x: np.ndarray) -> list[list[float]]:
+    """``np.max(np.abs(x), axis=1)`` of ``x`` (G, L, c) as lists, each (g, c) reduced over its L
+    values laid out in a row (the maximum of the same values: NaN if any is NaN)."""
+    rows = np.empty((x.shape[0], x.shape[2], x.shape[1]))
+    np.abs(x.transpose(0, 2, 1), out=rows)
+    peak: list[list[float]] = rows.max(axis=-1).tolist()
+    return peak
+
+
+def _run_metrics(model: Model, r: _Reduced, g: int, judged: bool,
+                 t_stop: float) -> tuple[dict[str, Any], _Verdict | None]:
+    """The metrics of run ``g`` of ``r`` and, if it is ``judged``, its verdict (else NaN verdict metrics)."""
+    verdict: _Verdict | None = (*r.verdicts[g], r.final_verr[g]) if judged else None
+    settle, wmax = (verdict[1], verdict[2]) if verdict is not None else (math.nan, math.nan)
+    peak_state = dict(zip(model.state_names, r.peak_state[g], strict=True))
+    met: dict[str, Any] = {
+        "final_error_norm": r.final_norm[g],
+        "final_error": dict(zip(model.state_names, r.final_error[g], strict=True)),
+        "settling_time": settle,
+        "final_window_max_error": wmax,
+        **{key: vals[g] for key, vals in r.final_parts.items()},
+        **{key: vals[g] if judged else math.nan for key, vals in r.window_parts.items()},
+        "peak_abs_input": dict(zip(model.input_names, r.peak_input[g], strict=True)),
+        "peak_abs_state": peak_state,
+        "t_stop": t_stop,
+    }
+    if model.steering_states:
+        met["peak_abs_steering"] = {s: peak_state[s] for s in model.steering_states}
+    return met, verdict
 
 
 def assemble_result(ctrl: Controller, opt: SimOptions, t: np.ndarray, Q: np.ndarray, U: np.ndarray,
@@ -402,41 +492,28 @@ def assemble_result(ctrl: Controller, opt: SimOptions, t: np.ndarray, Q: np.ndar
     ``status``/``reason`` pre-filled for runs that stopped early ("" otherwise);
     ``extra``: further per-sample columns {name: (N, K+1)} written to the trajectory;
     ``extra_metrics``: per-run metrics {name: list of N values}.
+    The runs that stopped at the same row are reduced together, each row of them as alone.
     """
     model = ctrl.model
     goal = ctrl.goal_state()
-    info = ctrl.run_info()
-    metrics: list[dict[str, Any]] = []
-    for i in range(len(Q)):
-        j = int(stop[i])
-        err_vec = model.state_error(Q[i, : j + 1], goal)
-        err = np.linalg.norm(err_vec, axis=1)
-        verr, parts = verdict_error(model, err_vec)
-        if status[i] == "":
-            status[i], settle, wmax = classify(verr, t[: j + 1], opt)
-            reason[i] = _reason(model, str(status[i]), opt, settle, wmax, float(verr[-1]))
-            part_wmax = {p: final_window_max(e, t[: j + 1], opt) for p, e in parts.items()}
-        else:
-            settle, wmax = math.nan, math.nan
-            part_wmax = {p: math.nan for p in parts}
-        u_seen = U[i, : max(j, 1)]
-        peak_state = {name: float(np.max(np.abs(Q[i, : j + 1, c]))) for c, name in enumerate(model.state_names)}
-        met: dict[str, Any] = {
-            "final_error_norm": float(err[-1]),
-            "final_error": {name: float(err_vec[-1, c]) for c, name in enumerate(model.state_names)},
-            "settling_time": settle,
-            "final_window_max_error": wmax,
-            **{f"final_{p}_error": float(e[-1]) for p, e in parts.items()},
-            **{f"final_window_max_{p}_error": v for p, v in part_wmax.items()},
-            "peak_abs_input": {name: float(np.max(np.abs(u_seen[:, c]))) for c, name in enumerate(model.input_names)},
-            "peak_abs_state": peak_state,
-            "t_stop": float(t[j]),
-        }
-        if model.steering_states:
-            met["peak_abs_steering"] = {s: peak_state[s] for s in model.steering_states}
+    info = {key: np.asarray(arr) for key, arr in ctrl.run_info().items()}
+    words = _verdict_words(model)
+    metrics: list[dict[str, Any]] = [{} for _ in range(len(Q))]
+    for j in np.unique(stop).tolist():
+        rows = np.flatnonzero(stop == j)
+        every = len(rows) == len(Q)   # the usual case: no run stopped early
+        q = Q[:, : j + 1] if every else Q[rows, : j + 1]
+        u_seen = U[:, : max(j, 1)] if every else U[rows, : max(j, 1)]
+        judge = [status[i] == "" for i in rows]
+        reduced = _reduce_group(model, opt, t[: j + 1], q, u_seen, goal, any(judge))
+        for g, i in enumerate(rows.tolist()):
+            metrics[i], verdict = _run_metrics(model, reduced, g, judge[g], float(t[j]))
+            if verdict is not None:
+                status[i], settle, wmax, final = verdict
+                reason[i] = _reason(words, str(status[i]), opt, settle, wmax, final)
+    for i, met in enumerate(metrics):
         for key, arr in info.items():
-            met[key] = float(np.asarray(arr)[i])
+            met[key] = float(arr[i])
         for key, vals in (extra_metrics or {}).items():
             met[key] = vals[i]
-        metrics.append(met)
     return BatchResult(model, opt, t, Q, U, stop, status.astype(str), reason, metrics, dict(extra or {}))
