@@ -96,3 +96,30 @@ def test_abs_max_is_the_stacked_reduction(k):
         cols[0][RNG.random(shape) < 0.3] = -0.0
         expected = np.max(np.abs(np.stack(cols, axis=-1)), axis=-1)
         assert abs_max(cols).tobytes() == expected.tobytes()
+
+
+def test_margin_of_is_the_promoted_float_margin():
+    """SingularSet.margin_of: np.asarray(margin(np.atleast_2d(q)), dtype=float), the margin's own array
+    when that is already one (no copy), for every kind of state and margin."""
+    from nh_mujoco.kinematics import SingularSet
+
+    class Sub(np.ndarray):
+        pass
+
+    seen = []
+    outputs = {"float": lambda q: np.cos(q[:, 0]), "int": lambda q: (q[:, 0] > 0).astype(int),
+               "float32": lambda q: q[:, 0].astype(np.float32), "list": lambda q: q[:, 0].tolist(),
+               "sub": lambda q: np.cos(q[:, 0]).view(Sub), "swapped": lambda q: q[:, 0].astype(">f8")}
+    for kind, out in outputs.items():
+        ss = SingularSet("s", lambda q, p, out=out: seen.append(q) or out(q), "test")
+        for q in ([0.3, -0.2], np.array([0.3, -0.2]), np.array([[0.3, 1.0], [-0.2, 2.0]]),
+                  np.array([[0.3, 1.0]]).view(Sub)):
+            expected = np.asarray(out(np.atleast_2d(q)), dtype=float)
+            got = ss.margin_of(q, None)
+            assert type(got) is np.ndarray and got.dtype == np.float64 and got.tobytes() == expected.tobytes(), kind
+            assert type(seen[-1]) is type(np.atleast_2d(q)) and seen[-1].ndim == 2
+            if isinstance(q, np.ndarray) and q.ndim == 2:
+                assert seen[-1] is q
+    q = np.array([[0.3, 1.0], [-0.2, 2.0]])
+    ss = SingularSet("s", lambda q, p: seen.append(np.cos(q[:, 0])) or seen[-1], "test")
+    assert ss.margin_of(q, None) is seen[-1]

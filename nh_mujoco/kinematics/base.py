@@ -25,6 +25,8 @@ BoolArray = NDArray[np.bool_]
 """Boolean mask, e.g. ``(N,)`` from :meth:`SingularSet.inside`."""
 IntArray = NDArray[np.int_]
 """Integer array, e.g. per-run counters or phase numbers."""
+FLOAT = np.dtype(float)
+"""The dtype of :data:`Array` (native float64)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -53,11 +55,13 @@ class SingularSet:
 
     def inside(self, q: Array, params: Any) -> BoolArray:
         """Boolean mask ``(N,)``: True where ``q`` is in the singular set (or outside the domain)."""
-        return self._inside_margin(np.asarray(self.margin(np.atleast_2d(q), params), dtype=float))
+        return self._inside_margin(self.margin_of(q, params))
 
     def margin_of(self, q: Array, params: Any) -> Array:
-        """The margin ``(N,)`` of states ``q`` as floats."""
-        return np.asarray(self.margin(np.atleast_2d(q), params), dtype=float)
+        """The margin ``(N,)`` of states ``q`` (promoted to 2-D) as floats: ``np.asarray(margin(np.atleast_2d(q),
+        params), dtype=float)``, without those calls where they would return their argument unchanged."""
+        m = self.margin(q if isinstance(q, np.ndarray) and q.ndim >= 2 else np.atleast_2d(q), params)
+        return m if type(m) is np.ndarray and m.dtype is FLOAT else np.asarray(m, dtype=float)
 
     def crossed(self, q_prev: Array, q: Array, params: Any) -> BoolArray:
         """Mask ``(N,)``: the state entered the set, or stepped over its zero set, since ``q_prev``."""
