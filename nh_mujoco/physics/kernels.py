@@ -75,9 +75,10 @@ def read_rows(qpos: Array, previous: Array, has_previous: bool, free: int, ref: 
 
 
 @kernel
-def _all_finite(row: Array) -> bool:
-    for v in row:
-        if not math.isfinite(v):
+def _finite_row(a: Array, i: int) -> bool:
+    """Whether every value of row ``i`` of ``a`` is finite (indexed in place: no row views)."""
+    for j in range(a.shape[1]):
+        if not math.isfinite(a[i, j]):
             return False
     return True
 
@@ -89,19 +90,19 @@ def _row_fault(i: int, qpos: Array, qvel: Array, q: Array, sensors: Array, warn:
     for j in range(warn.shape[1]):
         if warn[i, j] > warn0[i, j]:
             return 1
-    if not (_all_finite(qpos[i]) and _all_finite(qvel[i]) and _all_finite(q[i])):
+    if not (_finite_row(qpos, i) and _finite_row(qvel, i) and _finite_row(q, i)):
         return 2
-    for v in q[i]:
-        if not abs(v) <= blowup:
+    for j in range(q.shape[1]):
+        if not abs(q[i, j]) <= blowup:
             return 3
     x, y = qpos[i, quat + 1], qpos[i, quat + 2]
     if 1 - 2 * (x * x + y * y) < upright_min:
         return 4
-    for col in hull_cols:
-        if sensors[i, col] > 0:
+    for c in range(hull_cols.shape[0]):
+        if sensors[i, hull_cols[c]] > 0:
             return 5
-    for col in depth_cols:
-        if -sensors[i, col] > depth_limit:
+    for c in range(depth_cols.shape[0]):
+        if -sensors[i, depth_cols[c]] > depth_limit:
             return 6
     return 0
 
