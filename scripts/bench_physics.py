@@ -1,9 +1,9 @@
 #!/usr/bin/env python
 """Cost of the MuJoCo closed loop against raw MuJoCo stepping of the same model and steps.
 
-    python scripts/bench_physics.py                  # all four vehicles, N = 64, 5 s, 3 repeats: 1-2 min
+    python scripts/bench_physics.py                  # all four vehicles, N = 64, 5 s, 5 repeats: 1-2 min
     python scripts/bench_physics.py --full           # 10 s runs, as in docs/physics_performance.md: 2-4 min
-    python scripts/bench_physics.py [--t-final 10] [--n 64] [--repeats 3] [--vehicles car ...]
+    python scripts/bench_physics.py [--t-final 10] [--n 64] [--repeats 5] [--vehicles car ...]
 
 For each case (one law per vehicle; the first, car + homogeneous_tv from the thesis IC of Figs 6.7,
 is the headline) and both engines:
@@ -258,12 +258,26 @@ class Row:
     threads: int                 # threads stepping the physics (1 for the loop engine)
     timers: Timers
     instrumented_total: tuple[float, float]      # (wall, CPU) of the instrumented run
+    stubbed: list[float]         # wall times [s] of the closed loop with the physics step a no-op
+
+    @property
+    def python_share(self) -> float:
+        """The closed loop's work besides the physics (timed with the physics step a no-op: the law, the
+        servo layer, the reads, checks and records, settling and result assembly) over the raw replay's
+        time, both medians: the wall ratio's excess over 1 if the physics inside the loop ran as fast as
+        the replay's. It does not depend on the speed of the physics threads, which this VM's noise moves."""
+        return statistics.median(self.stubbed) / statistics.median(self.raw)
 
     @property
     def ratio(self) -> float:
         """Median over the repeats of closed / raw wall time of the same repeat (the two sides of a repeat
         run back to back, so a drift of the machine's speed between repeats cancels)."""
-        return statistics.median(c / r for c, r in zip(self.closed, self.raw, strict=True))
+        return statistics.median(self.repeat_ratios)
+
+    @property
+    def repeat_ratios(self) -> list[float]:
+        """closed / raw wall time of every repeat, in the order they ran (their spread is the machine's noise)."""
+        return [c / r for c, r in zip(self.closed, self.raw, strict=True)]
 
     @property
     def cpu_ratio(self) -> float:
@@ -323,10 +337,23 @@ def bench_case(case: Case, engine: str, n: int, opt: SimOptions, repeats: int, t
                 wall, cpu = timed(raw)
                 raw_t.append(wall)
                 raw_cpu.append(cpu)
+    TICK(f"{label}: the closed loop with the physics stubbed")
+    stubbed = [stubbed_physics(case, q0, opt, phy) for _ in range(repeats)]
     steps = sum(int(nstep) * int(np.count_nonzero(active)) for active, nstep, _ in record["calls"])
     used = 1 if engine == "loop" else min(threads or os.cpu_count() or 1, os.cpu_count() or 1, n)
     return Row(case, engine, n, len(record["calls"]) - 1, steps, closed_t, raw_t, closed_cpu, raw_cpu, same, used,
-               timers, instrumented_total)
+               timers, instrumented_total, stubbed)
+
+
+def stubbed_physics(case: Case, q0: np.ndarray, opt: SimOptions, phy: runner.PhysicsOptions) -> float:
+    """Wall time of the closed loop with ``engine.step`` a no-op (the vehicles stay where they settled):
+    every other part of the loop does its usual work on arrays of the usual sizes."""
+    saved = runner.LoopEngine.step, runner.BatchEngine.step
+    runner.LoopEngine.step = runner.BatchEngine.step = lambda self, active, nstep: None   # type: ignore[method-assign]
+    try:
+        return timed(closed_loop, case, q0, opt, phy)[0]
+    finally:
+        runner.LoopEngine.step, runner.BatchEngine.step = saved
 
 
 # --- output ----------------------------------------------------------------------------------------
@@ -371,16 +398,24 @@ class Load:
         return max(0.0, (busy - self._busy) - (self._own_cpu() - self._own)) / (time.perf_counter() - self._t)
 
 
+def print_repeats(rows: list[Row]) -> None:
+    """Each row's closed / raw wall ratio of every repeat, in the order they ran (their spread is the
+    machine's noise)."""
+    for r in rows:
+        ratios = ", ".join(f"{x:.2f}" for x in r.repeat_ratios)
+        print(f"  {r.case.vehicle} {r.engine} N={r.n}: wall ratio per repeat {ratios}")
+
+
 def print_rows(rows: list[Row]) -> None:
     print(f"{'vehicle':12s} {'law':15s} {'engine':6s} {'N':>3s} {'periods':>7s} {'sim-steps':>9s} "
           f"{'closed s':>9s} {'raw s':>8s} {'ratio':>6s} {'goal':>5s}  met?  same?  {'cpu ratio':>9s} "
-          f"{'idle est.':>9s}  us/period closed/raw")
+          f"{'idle est.':>9s}  us/period closed/raw/besides physics")
     for r in rows:
-        c, w = statistics.median(r.closed), statistics.median(r.raw)
+        c, w, b = statistics.median(r.closed), statistics.median(r.raw), statistics.median(r.stubbed)
         print(f"{r.case.vehicle:12s} {r.case.law:15s} {r.engine:6s} {r.n:3d} {r.periods:7d} {r.steps:9d} "
               f"{c:9.3f} {w:8.3f} {r.ratio:6.2f} {r.goal:5.2f}  {'NO ' if r.missed else 'yes':3s}   "
               f"{'yes' if r.same else 'NO ':3s}   {r.cpu_ratio:9.2f} {r.idle_estimate:9.2f}  "
-              f"{1e6 * c / r.periods:7.0f} / {1e6 * w / r.periods:.0f}")
+              f"{1e6 * c / r.periods:7.0f} / {1e6 * w / r.periods:.0f} / {1e6 * b / r.periods:.0f}")
 
 
 DOC = ROOT / "docs" / "physics_performance.md"
@@ -398,13 +433,14 @@ def markdown_rows(rows: list[Row], others: float | None,
     load, the table (medians), and the verdict against the goals (``--write-docs`` writes it)."""
     load = f" (others used {others:.2f} CPUs meanwhile)" if others is not None else ""
     out = [f"`{command}`{load}:", "",
-           "| vehicle | law | engine | N | closed s | raw s | wall ratio | CPU ratio | idle est. | goal |",
-           "|---|---|---|---|---|---|---|---|---|---|"]
+           "| vehicle | law | engine | N | closed s | raw s | wall ratio | wall ratio per repeat | CPU ratio | "
+           "idle est. | besides physics / raw | goal |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         goal = f"{r.goal:g}" if r.engine == "loop" else f"{r.goal:.2f} wall, {r.cpu_goal:.2f} CPU"
         out.append(f"| {r.case.vehicle} | {r.case.law} | {r.engine} | {r.n} | {statistics.median(r.closed):.3f} | "
-                   f"{statistics.median(r.raw):.3f} | {r.ratio:.2f} | {r.cpu_ratio:.2f} | {r.idle_estimate:.2f} | "
-                   f"{goal} |")
+                   f"{statistics.median(r.raw):.3f} | {r.ratio:.2f} | {_range(r.repeat_ratios, '.2f')} | "
+                   f"{r.cpu_ratio:.2f} | {r.idle_estimate:.2f} | {r.python_share:.3f} | {goal} |")
     single = [r for r in rows if r.engine == "loop"]
     batch = [r for r in rows if r.engine != "loop"]
     verdict = "the goals are met" if not any(r.missed for r in rows) else "the goals are not met"
@@ -413,12 +449,14 @@ def markdown_rows(rows: list[Row], others: float | None,
         parts.append(f"Single runs: {_range([r.ratio for r in single], '.1f')} against ≤ {single[0].goal:g}.")
     if batch:
         cpu_met = [r.case.vehicle for r in batch if r.cpu_ratio <= r.cpu_goal]
+        names = cpu_met[0] if len(cpu_met) == 1 else f"{', '.join(cpu_met[:-1])} and {cpu_met[-1]}" if cpu_met else ""
         which = ("met by no row" if not cpu_met else "met by every row" if len(cpu_met) == len(batch)
-                 else f"met by the {' and '.join(cpu_met)} row{'s' if len(cpu_met) > 1 else ''} only")
+                 else f"met by the {names} row{'s' if len(cpu_met) > 1 else ''} only")
         ns = sorted({r.n for r in batch})
         parts.append(f"Batches of {', '.join(map(str, ns))}: {_range([r.ratio for r in batch], '.2f')} wall against "
                      f"≤ {batch[0].goal:.2f}, CPU {_range([r.cpu_ratio for r in batch], '.2f')} against "
-                     f"≤ {batch[0].cpu_goal:.2f} ({which}).")
+                     f"≤ {batch[0].cpu_goal:.2f} ({which}); single repeats "
+                     f"{_range([x for r in batch for x in r.repeat_ratios], '.2f')} wall.")
     return "\n".join(out) + "\n\n" + textwrap.fill(" ".join(parts), 104, break_on_hyphens=False) + "\n"
 
 
@@ -501,7 +539,7 @@ def main(argv=None) -> int:
                     help=f"the long version of docs/physics_performance.md: {T_FINAL_FULL:g} s runs")
     ap.add_argument("--dt", type=float, default=0.01)
     ap.add_argument("--n", type=int, nargs="+", default=[64], help="runs in the batch (several: one row each)")
-    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--threads", type=int, default=0, help="Batch threads (0: all CPUs)")
     ap.add_argument("--vehicles", nargs="*", default=None, help="cases to run (default: all; the first is car)")
     ap.add_argument("--no-batch", action="store_true", help="single runs only")
@@ -528,14 +566,16 @@ def main(argv=None) -> int:
     others = load.others()
     print()
     print_rows(rows)
+    print_repeats(rows)
     if others is not None:
         print(f"other processes kept {others:.2f} of {os.cpu_count()} CPUs busy meanwhile"
               + (" (wall-time ratios of the batch rows are inflated by the contention; the CPU ratio is not)"
                  if others > 0.2 else ""))
-    print("columns: ratio = median wall closed / median wall raw (the goal's measure); cpu ratio = the same with "
-          "process CPU time (all threads); idle est. = 1 + threads * (CPU closed - CPU raw) / CPU raw, the wall "
-          "ratio of an idle machine when the runner's Python work is serial and the physics parallel; same = the "
-          "raw replay ends bit-identical to the closed loop")
+    print("columns: ratio = median over the repeats of wall closed / wall raw (the goal's measure); cpu ratio = the "
+          "same with process CPU time (all threads); idle est. = 1 + threads * (CPU closed - CPU raw) / CPU raw, the "
+          "wall ratio of an idle machine when the runner's Python work is serial and the physics parallel; same = the "
+          "raw replay ends bit-identical to the closed loop; besides physics = the closed loop timed with the physics "
+          "step a no-op (law, servo layer, reads, checks, records, settling, assembly)")
     missed = [r for r in rows if r.missed]
     head = [r for r in rows if r.case == cases[0]]
 

@@ -41,10 +41,11 @@ def test_bench_physics_writes_its_section_of_physics_performance():
     body = section("docs/physics_performance.md", bp.DOC_COMMAND)
     others = float(re.search(r"others used ([\d.]+) CPUs", body).group(1))
     fake = []
-    for vehicle, law, engine, n, closed, raw, ratio, cpu, idle, _goal in table_rows(body):
+    for vehicle, law, engine, n, closed, raw, ratio, repeats, cpu, idle, besides, _goal in table_rows(body):
         r = SimpleNamespace(case=SimpleNamespace(vehicle=vehicle, law=law), engine=engine, n=int(n),
                             closed=[float(closed)], raw=[float(raw)], ratio=float(ratio), cpu_ratio=float(cpu),
-                            idle_estimate=float(idle))
+                            idle_estimate=float(idle), repeat_ratios=[float(x) for x in repeats.split("–")],
+                            python_share=float(besides))
         r.goal = bp.GOAL_SINGLE if engine == "loop" else bp.GOAL_BATCH
         r.cpu_goal = bp.GOAL_SINGLE if engine == "loop" else bp.GOAL_BATCH_CPU
         r.missed = max(r.ratio, r.idle_estimate) > r.goal or r.cpu_ratio > r.cpu_goal

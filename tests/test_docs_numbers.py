@@ -714,20 +714,32 @@ def test_physics_performance_what_is_left():
     check(raw1, per_period["single raw"], "raw µs per period")
     assert int(allowed) == 6 * int(raw1)
     check(closed1, per_period["single closed"], "closed-loop µs per period")
-    ratio64, cpu64, raw64, budget, raw64b, more = find(
-        plain, r"Batch of 64, ≤ 1.10 wall: not met\*\* \(([\d.]+); the CPU ratio, ([\d.]+), meets its ≤ 1.15\)\. "
-               r"The goal\s+allows 0.1 × (\d+) = (\d+) µs per period beyond the raw replay's (\d+) µs, and the closed "
-               r"loop takes (\d+)\s+µs more")
-    assert (ratio64, cpu64) == (batch[6], batch[7]) and float(ratio64) > 1.10 and float(cpu64) <= 1.15
+    ratio64, spread, cpu64, raw64, budget, raw64b, more, besides, share = find(
+        plain, r"Batch of 64, ≤ 1.10 wall: not met\*\* \(([\d.]+), single repeats ([\d.]+–[\d.]+); the CPU ratio, "
+               r"([\d.]+), meets\s+its ≤ 1.15\)\. The goal allows 0.1 × (\d+) = (\d+) µs per period beyond the raw "
+               r"replay's (\d+) µs, and\s+the closed loop takes (\d+) µs more\. Of that excess, the work besides the "
+               r"physics \(the closed loop\s+timed with the physics step a no-op\) is (\d+) µs per period, ([\d.]+) "
+               r"of the raw replay")
+    assert (ratio64, spread, cpu64) == (batch[6], batch[7], batch[8])
+    assert float(ratio64) > 1.10 and float(cpu64) <= 1.15
     check(raw64, per_period["batch raw"], "raw µs per period (batch)")
     assert raw64b == raw64 and int(budget) == round(0.1 * int(raw64))
     assert int(more) == int(round(per_period["batch closed"])) - int(raw64)
-    ctl, outside = find(plain, r"the user's law\s+\((\d+) µs of (\d+) µs of instrumented stages outside the physics\)")
+    assert share == batch[10]
+    # the share is written to 3 decimals: the µs it gives are known to half a unit of its last digit
+    assert abs(int(besides) - float(share) * per_period["batch raw"]) <= 0.0005 * per_period["batch raw"] + 0.5
+    ctl, outside = find(plain, r"the law is (\d+) µs of the (\d+) µs of\s+instrumented stages outside the\s+physics")
     breakdown = _generated_rows(text, "scripts/bench_physics.py --full --write-docs (breakdown)")[1:]
     assert ctl == [r[2] for r in breakdown if r[0].startswith("controller")][0]
     assert int(outside) == sum(int(r[2]) for r in breakdown if not r[0].startswith("physics"))
-    (other,) = find(plain, r"The car_trailer's `sstsmc` single run \(([\d.]+)\) spends more")
+    others = find(plain, r"share of their raw replays, ([\d.]+) \(unicycle `aicardi`, whose physics is the cheapest\), "
+                         r"([\d.]+)\s+\(car_trailer `sstsmc`\) and ([\d.]+) \(firetruck `astolfi`\)")
+    assert list(others) == [rows[v, law, "batch"][10] for v, law in
+                      (("unicycle", "aicardi"), ("car_trailer", "sstsmc"), ("firetruck", "astolfi"))]
+    assert all(float(x) > float(share) for x in others)
+    (other,) = find(plain, r"The car_trailer's `sstsmc`\s+single run \(([\d.]+)\) is the closest to its goal")
     assert other == rows["car_trailer", "sstsmc", "loop"][6]
+    assert float(other) == max(float(r[6]) for r in rows.values() if r[2] == "loop")
 
 
 def test_physics_performance_machine_load():
