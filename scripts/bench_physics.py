@@ -235,6 +235,38 @@ def raw_batch(model: mujoco.MjModel, record: dict, n: int, threads: int) -> np.n
     return np.array(b.bind("qpos"))
 
 
+def step_after_work(model: mujoco.MjModel, record: dict, n: int, threads: int, gap: float,
+                    repeats: int) -> list[float]:
+    """Per repeat, how much longer [µs per period] ``Batch.step`` takes when each call follows ``gap``
+    seconds of spinning on the calling thread (as the closed loop's own work precedes it) than in
+    back-to-back calls; the two replays of a repeat run back to back, in alternating order."""
+    out = []
+    for rep in range(repeats):
+        order = (False, True) if rep % 2 == 0 else (True, False)
+        t = {spin: _step_time(model, record, n, threads, gap if spin else 0.0) for spin in order}
+        out.append(1e6 * (t[True] - t[False]) / len(record["calls"]))
+    return out
+
+
+def _step_time(model: mujoco.MjModel, record: dict, n: int, threads: int, gap: float) -> float:
+    """The replay of :func:`raw_batch`, timing only its ``Batch.step`` calls; ``gap`` seconds of
+    spinning after each."""
+    b = mujoco.batch.Batch(model, n, nthread=threads)
+    ctrl_view = b.bind("ctrl")
+    total, clock = 0.0, time.perf_counter
+    for j, (active, nstep, ctrl) in enumerate(record["calls"]):
+        if j < 2:
+            b.state[...] = record["states"][j]
+        ctrl_view[...] = ctrl
+        t0 = clock()
+        b.step(ids=active, nstep=nstep)
+        t1 = clock()
+        total += t1 - t0
+        while clock() - t1 < gap:
+            pass
+    return total
+
+
 def timed(fn: Callable, *args) -> tuple[float, float]:
     """(wall time, CPU time of this process: all threads) of ``fn(*args)``."""
     gc.collect()
@@ -259,6 +291,7 @@ class Row:
     timers: Timers
     instrumented_total: tuple[float, float]      # (wall, CPU) of the instrumented run
     stubbed: list[float]         # wall times [s] of the closed loop with the physics step a no-op
+    step_penalty: list[float] = dataclasses.field(default_factory=list)   # step_after_work [µs/period]
 
     @property
     def python_share(self) -> float:
@@ -305,7 +338,8 @@ class Row:
         return max(self.ratio, self.idle_estimate) > self.goal or self.cpu_ratio > self.cpu_goal
 
 
-def bench_case(case: Case, engine: str, n: int, opt: SimOptions, repeats: int, threads: int) -> Row:
+def bench_case(case: Case, engine: str, n: int, opt: SimOptions, repeats: int, threads: int,
+               gap_test: bool = False) -> Row:
     phy = runner.PhysicsOptions(engine=engine, threads=threads if engine == "batch" else 0)
     q0 = case.q0() if n == 1 else case.batch_q0(n)
     # one instrumented run: the breakdown and the controls the raw side replays
@@ -341,8 +375,13 @@ def bench_case(case: Case, engine: str, n: int, opt: SimOptions, repeats: int, t
     stubbed = [stubbed_physics(case, q0, opt, phy) for _ in range(repeats)]
     steps = sum(int(nstep) * int(np.count_nonzero(active)) for active, nstep, _ in record["calls"])
     used = 1 if engine == "loop" else min(threads or os.cpu_count() or 1, os.cpu_count() or 1, n)
+    penalty = []
+    if gap_test and engine == "batch":
+        TICK(f"{label}: Batch.step after the loop's own work, and back to back")
+        gap = statistics.median(stubbed) / len(record["calls"])
+        penalty = step_after_work(model, record, n, threads, gap, repeats)
     return Row(case, engine, n, len(record["calls"]) - 1, steps, closed_t, raw_t, closed_cpu, raw_cpu, same, used,
-               timers, instrumented_total, stubbed)
+               timers, instrumented_total, stubbed, penalty)
 
 
 def stubbed_physics(case: Case, q0: np.ndarray, opt: SimOptions, phy: runner.PhysicsOptions) -> float:
@@ -404,6 +443,11 @@ def print_repeats(rows: list[Row]) -> None:
     for r in rows:
         ratios = ", ".join(f"{x:.2f}" for x in r.repeat_ratios)
         print(f"  {r.case.vehicle} {r.engine} N={r.n}: wall ratio per repeat {ratios}")
+        if r.step_penalty:
+            gap = 1e6 * statistics.median(r.stubbed) / r.periods
+            print(f"  {r.case.vehicle} {r.engine} N={r.n}: Batch.step after {gap:.0f} us of spinning (the loop's work "
+                  f"besides the physics) takes {statistics.median(r.step_penalty):.0f} us more per period than back "
+                  f"to back (per repeat {', '.join(f'{x:.0f}' for x in r.step_penalty)})")
 
 
 def print_rows(rows: list[Row]) -> None:
@@ -562,7 +606,7 @@ def main(argv=None) -> int:
         rows.append(bench_case(c, "loop", 1, opt, a.repeats, a.threads))
         if not a.no_batch:
             for n in a.n:
-                rows.append(bench_case(c, "batch", n, opt, a.repeats, a.threads))
+                rows.append(bench_case(c, "batch", n, opt, a.repeats, a.threads, gap_test=c == cases[0]))
     others = load.others()
     print()
     print_rows(rows)
