@@ -165,15 +165,6 @@ class WithInfo(Controller):
                 "count": np.arange(n, dtype=np.int64) * 7, "flag": np.arange(n) % 2 == 0}
 
 
-class SignedZeroGoal(WithInfo):
-    """The goal -0.0 in every state: q - goal turns a state -0.0 into +0.0 (q - 0.0 would not)."""
-
-    name = "_signed_zero_goal"
-
-    def goal_state(self):
-        return np.full(self.model.n, -0.0)
-
-
 LAWS = [("homogeneous_tv", "car"), ("aicardi", "unicycle"), ("sstsmc", "car_trailer"), ("astolfi", "firetruck"),
         ("smc", "example31"), ("backstepping", "backstep310"), ("adaptive_backstepping", "endi"),
         ("adaptive_backstepping", "rigid_body"), ("aismc", "unicycle")]
@@ -182,10 +173,6 @@ LAWS = [("homogeneous_tv", "car"), ("aicardi", "unicycle"), ("sstsmc", "car_trai
 def controller(law: str, vehicle: str, n_runs: int) -> Controller:
     if law == "with_info":
         ctrl: Controller = WithInfo()
-        ctrl.n_runs = n_runs   # type: ignore[attr-defined]
-        return ctrl
-    if law == "signed_zero_goal":
-        ctrl = SignedZeroGoal()
         ctrl.n_runs = n_runs   # type: ignore[attr-defined]
         return ctrl
     if law == "goal":
@@ -216,7 +203,6 @@ def batch(model: Model, n_runs: int, K: int, seed: int, *, nan_rows: bool) -> di
     for i in range(n_runs):
         Q[i, stop[i] + 1:] = np.nan if i % 2 else 1e300
         U[i, max(stop[i], 1):] = np.nan if i % 2 else -1e300
-    Q[n_runs // 2, stop[n_runs // 2]] = -0.0          # signed zeros in a last row
     if nan_rows:
         Q[0, K // 3] = np.nan                       # NaN in the middle of a complete run
         Q[2, -1, 0] = np.nan                        # NaN in its last row
@@ -229,8 +215,7 @@ OPTS = [SimOptions(t_final=2.0, dt=0.01), SimOptions(t_final=2.0, dt=0.01, tol=0
         SimOptions(t_final=2.0, dt=0.01, final_window=1.0, tol=1e-3, practical_radius=1e-2)]
 
 
-@pytest.mark.parametrize("law,vehicle", LAWS + [("with_info", "car"), ("goal", "unicycle"),
-                                                 ("signed_zero_goal", "car")])
+@pytest.mark.parametrize("law,vehicle", LAWS + [("with_info", "car"), ("goal", "unicycle")])
 @pytest.mark.parametrize("nan_rows", [False, True])
 def test_assemble_result_is_the_per_run_loop(law, vehicle, nan_rows):
     for seed, opt in enumerate(OPTS):

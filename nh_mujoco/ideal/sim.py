@@ -432,14 +432,8 @@ class _Reduced:
     peak_state: list[list[float]]             # (G, n)
 
 
-def _goal_or_origin(goal: np.ndarray, n: int) -> np.ndarray | None:
-    """``goal``, or None (no goal: ``q - 0.0``) for a goal (n,) of +0.0s: the same differences, without
-    broadcasting the goal over every row."""
-    return None if goal.shape == (n,) and not goal.any() and not np.signbit(goal).any() else goal
-
-
 def _reduce_group(model: Model, opt: SimOptions, t: np.ndarray, q: np.ndarray, u_seen: np.ndarray,
-                  goal: np.ndarray | None, judged: bool) -> _Reduced:
+                  goal: np.ndarray, judged: bool) -> _Reduced:
     """The values of G runs on the times ``t`` (L,): states ``q`` (G, L, n), the commands applied ``u_seen``
     (G, ., m); the verdicts and final-window maxima only if ``judged`` (some run is to be classified)."""
     err_vec = model.state_error(q, goal)
@@ -501,7 +495,7 @@ def assemble_result(ctrl: Controller, opt: SimOptions, t: np.ndarray, Q: np.ndar
     The runs that stopped at the same row are reduced together, each row of them as alone.
     """
     model = ctrl.model
-    goal = _goal_or_origin(np.asarray(ctrl.goal_state(), dtype=float), model.n)
+    goal = ctrl.goal_state()
     info = {key: np.asarray(arr) for key, arr in ctrl.run_info().items()}
     words = _verdict_words(model)
     metrics: list[dict[str, Any]] = [{} for _ in range(len(Q))]
