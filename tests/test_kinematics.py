@@ -99,8 +99,8 @@ def test_abs_max_is_the_stacked_reduction(k):
 
 
 def test_margin_of_is_the_promoted_float_margin():
-    """SingularSet.margin_of: np.asarray(margin(np.atleast_2d(q)), dtype=float), the margin's own array
-    when that is already one (no copy), for every kind of state and margin."""
+    """SingularSet.margin_of: np.asarray(margin(np.atleast_2d(q)), dtype=float) for every kind of state and
+    margin: a float64 ndarray of the margin's values, the law's margin called on a 2-D state."""
     from nh_mujoco.kinematics import SingularSet
 
     class Sub(np.ndarray):
@@ -117,9 +117,4 @@ def test_margin_of_is_the_promoted_float_margin():
             expected = np.asarray(out(np.atleast_2d(q)), dtype=float)
             got = ss.margin_of(q, None)
             assert type(got) is np.ndarray and got.dtype == np.float64 and got.tobytes() == expected.tobytes(), kind
-            assert type(seen[-1]) is type(np.atleast_2d(q)) and seen[-1].ndim == 2
-            if isinstance(q, np.ndarray) and q.ndim == 2:
-                assert seen[-1] is q
-    q = np.array([[0.3, 1.0], [-0.2, 2.0]])
-    ss = SingularSet("s", lambda q, p: seen.append(np.cos(q[:, 0])) or seen[-1], "test")
-    assert ss.margin_of(q, None) is seen[-1]
+            assert seen[-1].ndim == 2

@@ -25,8 +25,6 @@ BoolArray = NDArray[np.bool_]
 """Boolean mask, e.g. ``(N,)`` from :meth:`SingularSet.inside`."""
 IntArray = NDArray[np.int_]
 """Integer array, e.g. per-run counters or phase numbers."""
-FLOAT = np.dtype(float)
-"""The dtype of :data:`Array` (native float64)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -58,10 +56,8 @@ class SingularSet:
         return self._inside_margin(self.margin_of(q, params))
 
     def margin_of(self, q: Array, params: Any) -> Array:
-        """The margin ``(N,)`` of states ``q`` (promoted to 2-D) as floats: ``np.asarray(margin(np.atleast_2d(q),
-        params), dtype=float)``, without those calls where they would return their argument unchanged."""
-        m = self.margin(q if isinstance(q, np.ndarray) and q.ndim >= 2 else np.atleast_2d(q), params)
-        return m if type(m) is np.ndarray and m.dtype is FLOAT else np.asarray(m, dtype=float)
+        """The margin ``(N,)`` of states ``q`` (promoted to 2-D) as floats."""
+        return np.asarray(self.margin(np.atleast_2d(q), params), dtype=float)
 
     def crossed(self, q_prev: Array, q: Array, params: Any) -> BoolArray:
         """Mask ``(N,)``: the state entered the set, or stepped over its zero set, since ``q_prev``."""
