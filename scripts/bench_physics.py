@@ -222,17 +222,24 @@ def raw_single(model: mujoco.MjModel, record: dict) -> np.ndarray:
     return d.qpos[None].copy()
 
 
-def raw_batch(model: mujoco.MjModel, record: dict, n: int, threads: int) -> np.ndarray:
-    """Replay the recorded controls with ``Batch.step`` on n rows (same active rows); final qpos (n, nq)."""
+def raw_batch(model: mujoco.MjModel, record: dict, n: int, threads: int, gap: float = 0.0) -> tuple[np.ndarray, float]:
+    """Replay the recorded controls with ``Batch.step`` on n rows (same active rows), spinning ``gap``
+    seconds after each call; returns the final qpos (n, nq) and the time spent in ``Batch.step``."""
     b = mujoco.batch.Batch(model, n, nthread=threads)
     ctrl_view = b.bind("ctrl")
     calls, states = record["calls"], record["states"]
+    stepping, clock = 0.0, time.perf_counter
     for j, (active, nstep, ctrl) in enumerate(calls):
         if j < 2:
             b.state[...] = states[j]
         ctrl_view[...] = ctrl
+        t0 = clock()
         b.step(ids=active, nstep=nstep)
-    return np.array(b.bind("qpos"))
+        t1 = clock()
+        stepping += t1 - t0
+        while clock() - t1 < gap:
+            pass
+    return np.array(b.bind("qpos")), stepping
 
 
 def step_after_work(model: mujoco.MjModel, record: dict, n: int, threads: int, gap: float,
@@ -243,28 +250,9 @@ def step_after_work(model: mujoco.MjModel, record: dict, n: int, threads: int, g
     out = []
     for rep in range(repeats):
         order = (False, True) if rep % 2 == 0 else (True, False)
-        t = {spin: _step_time(model, record, n, threads, gap if spin else 0.0) for spin in order}
+        t = {spin: raw_batch(model, record, n, threads, gap if spin else 0.0)[1] for spin in order}
         out.append(1e6 * (t[True] - t[False]) / len(record["calls"]))
     return out
-
-
-def _step_time(model: mujoco.MjModel, record: dict, n: int, threads: int, gap: float) -> float:
-    """The replay of :func:`raw_batch`, timing only its ``Batch.step`` calls; ``gap`` seconds of
-    spinning after each."""
-    b = mujoco.batch.Batch(model, n, nthread=threads)
-    ctrl_view = b.bind("ctrl")
-    total, clock = 0.0, time.perf_counter
-    for j, (active, nstep, ctrl) in enumerate(record["calls"]):
-        if j < 2:
-            b.state[...] = record["states"][j]
-        ctrl_view[...] = ctrl
-        t0 = clock()
-        b.step(ids=active, nstep=nstep)
-        t1 = clock()
-        total += t1 - t0
-        while clock() - t1 < gap:
-            pass
-    return total
 
 
 def timed(fn: Callable, *args) -> tuple[float, float]:
@@ -356,7 +344,7 @@ def bench_case(case: Case, engine: str, n: int, opt: SimOptions, repeats: int, t
         runner.simulate_physics(ctrl, q0, options=opt, physics=phy)
     instrumented_total = (time.perf_counter() - t0, time.process_time() - c0)
     model = runner.build_model(case.vehicle, phy, ctrl.model_params)
-    raw = (lambda: raw_single(model, record)) if engine == "loop" else (lambda: raw_batch(model, record, n, threads))
+    raw = (lambda: raw_single(model, record)) if engine == "loop" else (lambda: raw_batch(model, record, n, threads)[0])
     same = bool(np.array_equal(raw(), record["final_qpos"]))
     closed_t, raw_t, closed_cpu, raw_cpu = [], [], [], []
     for rep in range(repeats):
